@@ -1,0 +1,189 @@
+"""Local geometry of a desired path: Frenet-Serret frame and arc-length derivatives (Eqs. 3-6).
+
+:class:`PathGeometry` holds the arc-length derivatives R_s, R_ss, R_sss, ... of a desired
+point path at the current point. From them follow the paper's T, N, B, κ, τ and κ_s
+(Eqs. 4-6 and the Frenet-Serret relations R_ss = κN, R_sss = -κ²T + κ_s N + κτ B), and the
+known part of d^p R(s(λ))/dλ^p that enters the coordination equation (Eqs. 10-13).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import factorial
+
+import numpy as np
+
+from . import series
+from .exceptions import GeometryError
+
+__all__ = ["PathGeometry", "Line", "Circle", "Helix"]
+
+_FLAT = 1e-12  # curvature [1/m] below which the path counts as straight
+
+
+@dataclass(frozen=True)
+class PathGeometry:
+    """Arc-length derivatives of a desired path at one point.
+
+    Attributes:
+        position: (3,) R at the current point [m].
+        arc_derivatives: (m, 3) rows d^j R/ds^j, j = 1..m; row 0 is the unit tangent T.
+    """
+
+    position: np.ndarray
+    arc_derivatives: np.ndarray
+
+    @classmethod
+    def from_derivatives(cls, derivs, direction: int = 1) -> PathGeometry:
+        """Geometry from R(q), dR/dq, ..., d^mR/dq^m for any regular path parameter q.
+
+        Args:
+            derivs: (m+1, 3) array of parameter derivatives at the current point.
+            direction: +1 when the motion goes toward increasing q, -1 otherwise.
+        """
+        derivs = np.asarray(derivs, dtype=float)
+        if derivs.ndim != 2 or derivs.shape[1] != 3 or len(derivs) < 2:
+            raise GeometryError(f"derivs must have shape (m+1, 3), m >= 1; got {derivs.shape}")
+        if direction not in (1, -1):
+            raise GeometryError(
+                f"direction must be +1 or -1, got {direction!r}", direction, [1, -1]
+            )
+        if not np.all(np.isfinite(derivs)):
+            raise GeometryError("path derivatives contain NaN or inf", derivs)
+        m = len(derivs) - 1
+        signs = float(direction) ** np.arange(m + 1)
+        taylor = derivs * (signs / np.array([factorial(k) for k in range(m + 1)]))[:, None]
+        speed0 = np.linalg.norm(taylor[1])
+        if speed0 <= 1e-12 * max(1.0, np.linalg.norm(taylor[0])):
+            raise GeometryError(
+                f"the path tangent dR/dq = {derivs[1].tolist()} vanishes: no Frenet-Serret frame "
+                "(Eq. 4); reparameterize the path or move the control point off the screw axis",
+                derivs[1],
+            )
+        velocity = series.derivative(taylor)  # series of dR/dq
+        speed_sq = np.array(
+            [sum(velocity[j] @ velocity[k - j] for j in range(k + 1)) for k in range(m)]
+        )
+        inv_speed = series.reciprocal(series.sqrt(speed_sq))  # dq/ds as a series in q
+        arc = np.empty((m, 3))
+        f = taylor
+        for j in range(m):  # d/ds = (dq/ds) d/dq
+            df = series.derivative(f)
+            f = np.array(
+                [sum(inv_speed[i] * df[k - i] for i in range(k + 1)) for k in range(len(df))]
+            )
+            arc[j] = f[0]
+        return cls(position=derivs[0].copy(), arc_derivatives=arc)
+
+    @property
+    def order(self) -> int:
+        """Highest arc-length derivative m available."""
+        return len(self.arc_derivatives)
+
+    @property
+    def T(self) -> np.ndarray:  # noqa: N802
+        """Unit tangent (Eq. 4)."""
+        return self.arc_derivatives[0]
+
+    @property
+    def kappa(self) -> float:
+        """Curvature κ = |R_ss| [1/m]."""
+        return float(np.linalg.norm(self.arc_derivatives[1])) if self.order >= 2 else 0.0
+
+    @property
+    def N(self) -> np.ndarray:  # noqa: N802
+        """Unit principal normal (Eq. 5); on a straight stretch, a fixed unit vector ⊥ T."""
+        if self.kappa > _FLAT:
+            return self.arc_derivatives[1] / self.kappa
+        helper = np.eye(3)[int(np.argmin(np.abs(self.T)))]
+        normal = helper - (helper @ self.T) * self.T
+        return normal / np.linalg.norm(normal)
+
+    @property
+    def B(self) -> np.ndarray:  # noqa: N802
+        """Unit binormal B = T × N (Eq. 6)."""
+        return np.cross(self.T, self.N)
+
+    @property
+    def kappa_s(self) -> float:
+        """dκ/ds [1/m²], from R_sss · N."""
+        return float(self.arc_derivatives[2] @ self.N) if self.order >= 3 else 0.0
+
+    @property
+    def tau(self) -> float:
+        """Torsion τ [1/m], from R_sss · B = κτ; zero on a straight stretch."""
+        if self.order < 3 or self.kappa <= _FLAT:
+            return 0.0
+        return float(self.arc_derivatives[2] @ self.B) / self.kappa
+
+    def known_term(self, s: np.ndarray, p: int) -> np.ndarray:
+        """The part of d^p R(s(λ))/dλ^p fixed by s_1..s_{p-1} (Eqs. 3 and 10).
+
+        d^p R/dλ^p = s_p T + Σ_{j>=2} R^(j)(s) B_{p,j}(s_1, ...). Its component along T is
+        u_p - s_p; its normal part is v_p N + w_p B of Eq. 11. ``s`` holds s_1..s_{p-1}.
+        """
+        if p > self.order:
+            raise GeometryError(f"order {p} needs {p} path derivatives, geometry has {self.order}")
+        if p == 1:
+            return np.zeros(3)
+        x = np.zeros(p)
+        x[: p - 1] = s[: p - 1]
+        b = series.bell(x, p)
+        return b[p, 2 : p + 1] @ self.arc_derivatives[1:p]
+
+
+class Line:
+    """Straight line R(q) = point + q · direction."""
+
+    def __init__(self, point, direction):
+        self.point = np.asarray(point, dtype=float)
+        self.direction = np.asarray(direction, dtype=float)
+
+    def derivatives(self, q: float, m: int) -> np.ndarray:
+        """(m+1, 3) rows d^kR/dq^k at q."""
+        out = np.zeros((m + 1, 3))
+        out[0] = self.point + q * self.direction
+        if m >= 1:
+            out[1] = self.direction
+        return out
+
+
+def _plane_axes(normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthonormal u, v, w with w along ``normal``; u is world x projected when possible."""
+    w = np.asarray(normal, dtype=float)
+    w = w / np.linalg.norm(w)
+    helper = np.eye(3)[0] if abs(w[0]) < 0.9 else np.eye(3)[1]
+    u = helper - (helper @ w) * w
+    u /= np.linalg.norm(u)
+    return u, np.cross(w, u), w
+
+
+class Helix:
+    """R(q) = center + radius (cos q u + sin q v) + pitch · q w, with w the unit axis.
+
+    ``pitch`` is the rise per radian [m/rad]; pitch 0 is a circle.
+    """
+
+    def __init__(self, center, radius: float, axis=(0.0, 0.0, 1.0), pitch: float = 0.0):
+        self.center = np.asarray(center, dtype=float)
+        self.radius = float(radius)
+        self.pitch = float(pitch)
+        self.u, self.v, self.w = _plane_axes(axis)
+
+    def derivatives(self, q: float, m: int) -> np.ndarray:
+        """(m+1, 3) rows d^kR/dq^k at q."""
+        out = np.empty((m + 1, 3))
+        for k in range(m + 1):
+            c, s = np.cos(q + k * np.pi / 2), np.sin(q + k * np.pi / 2)
+            out[k] = self.radius * (c * self.u + s * self.v)
+        out[0] += self.center + self.pitch * q * self.w
+        if m >= 1:
+            out[1] += self.pitch * self.w
+        return out
+
+
+class Circle(Helix):
+    """Circle R(q) = center + radius (cos q u + sin q v) in the plane normal to ``normal``."""
+
+    def __init__(self, center, radius: float, normal=(0.0, 0.0, 1.0)):
+        super().__init__(center, radius, normal, pitch=0.0)

@@ -1,0 +1,76 @@
+"""Truncated Taylor-series arithmetic and Faà di Bruno's formula (paper App. A, App. B).
+
+Series are arrays of *normalized* coefficients c_k = f^(k)(0) / k!, along axis 0, so that
+products are Cauchy products. Vector-valued series carry the vector on the trailing axis.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import numpy as np
+
+__all__ = ["bell", "compose", "mul", "derivative", "sqrt", "reciprocal"]
+
+
+def bell(x: np.ndarray, p: int) -> np.ndarray:
+    """Partial Bell polynomials B_{n,k}(x_1, ..., x_{n-k+1}) for 0 <= k <= n <= p.
+
+    ``x[i-1]`` is the i-th derivative of the inner function; returns a (p+1, p+1) array B[n, k].
+    With them, Faà di Bruno's formula reads d^n f(g)/dt^n = Σ_k f^(k)(g) B_{n,k}(g', g'', ...).
+    """
+    b = np.zeros((p + 1, p + 1) + np.shape(x)[1:])
+    b[0, 0] = 1.0
+    for n in range(1, p + 1):
+        for k in range(1, n + 1):
+            b[n, k] = sum(
+                comb(n - 1, i - 1) * x[i - 1] * b[n - i, k - 1] for i in range(1, n - k + 2)
+            )
+    return b
+
+
+def compose(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
+    """Derivatives of f(g(t)) at t = 0, orders 1..p (Faà di Bruno, Eqs. 23-25 and B1).
+
+    Args:
+        outer: (p, ...) derivatives f^(k), k = 1..p, at g(0).
+        inner: (p,) derivatives g^(k)(0), k = 1..p.
+
+    Returns:
+        (p, ...) array whose row n-1 is d^n f(g)/dt^n.
+    """
+    p = len(inner)
+    b = bell(np.asarray(inner, dtype=float), p)
+    return np.array(
+        [np.tensordot(b[n, 1 : n + 1], outer[:n], axes=(0, 0)) for n in range(1, p + 1)]
+    )
+
+
+def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cauchy product of two scalar series, truncated to the shorter length."""
+    n = min(len(a), len(b))
+    return np.array([sum(a[j] * b[k - j] for j in range(k + 1)) for k in range(n)])
+
+
+def derivative(a: np.ndarray) -> np.ndarray:
+    """Series of the derivative: one term shorter."""
+    k = np.arange(1, len(a)).reshape((-1,) + (1,) * (np.ndim(a) - 1))
+    return a[1:] * k
+
+
+def sqrt(a: np.ndarray) -> np.ndarray:
+    """Series of sqrt(a) for a[0] > 0."""
+    s = np.zeros(len(a))
+    s[0] = np.sqrt(a[0])
+    for k in range(1, len(a)):
+        s[k] = (a[k] - sum(s[j] * s[k - j] for j in range(1, k))) / (2 * s[0])
+    return s
+
+
+def reciprocal(a: np.ndarray) -> np.ndarray:
+    """Series of 1/a for a[0] != 0."""
+    r = np.zeros(len(a))
+    r[0] = 1.0 / a[0]
+    for k in range(1, len(a)):
+        r[k] = -sum(a[j] * r[k - j] for j in range(1, k + 1)) / a[0]
+    return r
