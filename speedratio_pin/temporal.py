@@ -1,0 +1,108 @@
+"""Temporal solution: leading-joint rates and joint commands (paper Sec. 2.4, 2.5).
+
+The leading joint's time derivatives come from matching the time series of one control point's
+generated path r(λ(t)) with its desired trajectory R(t): Eqs. 20-22 when the configuration is
+nonsingular, Eqs. 32-33 at an ordinary singularity, where r_λ = 0. The following joints then
+follow from the speed ratios by Faà di Bruno's formula (Eqs. 23-25, App. B).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import series
+from .exceptions import SingularityError
+
+__all__ = ["lead_rates", "singular_lead_rates", "joint_derivatives", "lead_ratios_for"]
+
+
+def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """λ̇, λ̈, λ⃛, ... at a nonsingular configuration (Eqs. 20-22).
+
+    Each order matches the tangential component of d^p r/dt^p = Σ_j r_λ^(j) B_{p,j}(λ̇, ...)
+    with that of the desired R^(p): λ^(p) = (R^(p) - Σ_{j>=2} r_λ^(j) B_{p,j}) · r_λ / r_λ·r_λ.
+
+    Args:
+        curve: (P, 3) generated path derivatives r_λ, r_λλ, ... of the point [m].
+        desired: (P, 3) desired time derivatives Ṙ, R̈, ... of the point.
+
+    Returns:
+        (P,) leading-joint time derivatives [rad/s^k].
+    """
+    order = len(desired)
+    r1 = curve[0]
+    norm_sq = r1 @ r1
+    rates = np.zeros(order)
+    for p in range(1, order + 1):
+        b = series.bell(rates, p)
+        known = b[p, 2 : p + 1] @ curve[1:p] if p > 1 else np.zeros(3)
+        rates[p - 1] = (desired[p - 1] - known) @ r1 / norm_sq
+    return rates
+
+
+def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> np.ndarray:
+    """λ̇, λ̈ at an ordinary singularity, where r_λ = 0 (Eqs. 32-33); λ⃛ is set to 0.
+
+    λ̇ = ±sqrt(R̈·r_λλ / r_λλ·r_λλ) matches the tangential acceleration (Eq. 32) and
+    λ̈ = (R⃛ - λ̇³ r_λλλ)·r_λλ / (3 λ̇ r_λλ·r_λλ) the tangential jerk (Eq. 33). Both signs are
+    valid solutions; ``branch`` (+1 or -1) picks one.
+
+    Args:
+        curve: (3, 3) r_λ (≈ 0), r_λλ, r_λλλ of the point, from third-order coordination.
+        desired: (3, 3) Ṙ, R̈, R⃛ of the point.
+        branch: sign of λ̇.
+    """
+    r2, r3 = curve[1], curve[2]
+    norm_sq = r2 @ r2
+    if norm_sq <= 1e-300:
+        raise SingularityError(
+            "r_λλ vanishes at the singular configuration: the singularity is not ordinary "
+            "(App. C); choose another leading joint",
+            norm_sq,
+        )
+    along = desired[1] @ r2 / norm_sq
+    scale = max(np.linalg.norm(desired[1]), 1e-300) / np.sqrt(norm_sq)
+    if along < -1e-12 * scale:
+        raise SingularityError(
+            f"at the singular configuration the desired acceleration points against r_λλ "
+            f"(R̈·r_λλ / |r_λλ|² = {along:.3g}): the path leaves the reachable side of the "
+            "singularity",
+            along,
+        )
+    rates = np.zeros(3)
+    if along <= 0.0 or np.sqrt(along) <= 1e-12 * scale:
+        return rates  # at rest with zero acceleration: hold still
+    rates[0] = branch * np.sqrt(along)
+    rates[1] = (desired[2] - rates[0] ** 3 * r3) @ r2 / (3.0 * rates[0] * norm_sq)
+    return rates
+
+
+def joint_derivatives(n: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """Joint time derivatives θ^(p) = Σ_g n^(g) B_{p,g}(λ̇, λ̈, ...) (Eqs. 23-25, B1).
+
+    Args:
+        n: (P, nv) speed ratios d^kθ/dλ^k (lead entry 1 at k = 1).
+        rates: (P,) λ̇, λ̈, ... of the leading joint.
+
+    Returns:
+        (P, nv): q̇, q̈, q⃛, ...
+    """
+    return series.compose(n, rates)
+
+
+def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:
+    """Speed ratios with respect to another leading joint, orders 1..P (Sec. 2.6).
+
+    Inverts the series λ ↦ θ_new(λ) and composes: d/dθ_new = (dλ/dθ_new) d/dλ. For order 2
+    this gives 1/n, k/n, -n^(2)/n³ and (n k^(2) - k n^(2))/n³, the paper's formulas.
+    """
+    order = len(n)
+    g = n[:, new_lead]  # derivatives of θ_new w.r.t. λ
+    if abs(g[0]) <= 1e-300:
+        raise SingularityError(f"joint {new_lead} dwells (dθ/dλ = 0) and cannot lead", new_lead)
+    inverse = np.zeros(order)  # derivatives of λ w.r.t. θ_new, by series reversion
+    inverse[0] = 1.0 / g[0]
+    for p in range(2, order + 1):
+        b = series.bell(g, p)
+        inverse[p - 1] = -sum(inverse[j - 1] * b[p, j] for j in range(1, p)) / g[0] ** p
+    return series.compose(n, inverse)

@@ -1,0 +1,235 @@
+"""The tracker: one feedback step from measured (q, q̇) to a joint command (paper Sec. 4).
+
+Per step: kinematics at q → errors e_i, ė_i → corrected accelerations
+P̈*_i = P̈_i - k_v ė_i - k_p e_i → local geometry of each point (tangent kept from the desired
+motion, curvature from P̈*) → speed ratios (Eq. 39) → leading-joint rates (Eqs. 20-22, or
+32-33 at a singularity) → joint command (Eqs. 23-25) → joint limits by time scaling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .coordination import Coordination, coordinate, resolve_lead
+from .exceptions import LimitsError, SingularityError, TaskError
+from .geometry import PathGeometry
+from .robot import Robot
+from .task import Task
+from .temporal import joint_derivatives, lead_rates, singular_lead_rates
+
+__all__ = ["Limits", "StepInfo", "Command", "Tracker"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Joint rate limits, one value for all joints or one per joint.
+
+    Attributes:
+        velocity: (nv,) or scalar [rad/s].
+        acceleration: (nv,) or scalar [rad/s²].
+    """
+
+    velocity: np.ndarray | float = np.inf
+    acceleration: np.ndarray | float = np.inf
+
+    def __post_init__(self):
+        for name in ("velocity", "acceleration"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if np.any(np.isnan(value)) or np.any(value <= 0):
+                raise LimitsError(f"{name} limit must be positive, got {value.tolist()}", value)
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What one step saw and decided.
+
+    Attributes:
+        lead: leading joint index; lead_name its name.
+        singular: True at an ordinary singularity (Sec. 2.5).
+        errors: (K, 3) position errors e_i = r_i - P_i [m]; error_rates: (K, 3) ė_i [m/s].
+        coordination: speed ratios and arc-length derivatives (Eq. 39).
+        lead_rates: λ̇, λ̈ (, λ⃛) after limits.
+        saturated: True when a joint limit scaled the command; velocity_scale the λ̇ factor.
+    """
+
+    lead: int
+    lead_name: str
+    singular: bool
+    errors: np.ndarray
+    error_rates: np.ndarray
+    coordination: Coordination
+    lead_rates: np.ndarray
+    saturated: bool
+    velocity_scale: float
+
+
+@dataclass(frozen=True)
+class Command:
+    """Joint command for the interval until the next feedback instant.
+
+    Attributes:
+        dq: (nv,) joint velocities [rad/s]; ddq: (nv,) accelerations [rad/s²];
+        dddq: (nv,) jerks [rad/s³] at order 3, else None.
+        info: a :class:`StepInfo`.
+    """
+
+    dq: np.ndarray
+    ddq: np.ndarray
+    dddq: np.ndarray | None
+    info: StepInfo
+
+
+class Tracker:
+    """Speed-ratio trajectory tracker with resolved-acceleration feedback (Sec. 4).
+
+    Args:
+        robot: the robot; its control points must match the task's.
+        task: the timed rigid-body task.
+        lead: leading joint, by index or name.
+        order: 2 for the paper's scheme (second-order command, third-order coordination only at
+            singular configurations), 3 for third-order commands with jerk everywhere.
+        kp, kv: feedback gains [1/s²], [1/s].
+        limits: joint velocity and acceleration limits (:class:`Limits`), default none.
+        branch: sign of λ̇ at a singularity (Eqs. 32-33): +1, -1, or "auto" (keep the sign of
+            the measured lead velocity, +1 from rest).
+        start_tolerance: largest position error accepted at the first step [m].
+        temporal_point: the control point whose trajectory times the lead (Eqs. 20-22).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        task: Task,
+        lead: int | str = 0,
+        order: int = 2,
+        kp: float = 0.0,
+        kv: float = 0.0,
+        limits: Limits | None = None,
+        branch: int | str = "auto",
+        start_tolerance: float = 1e-6,
+        temporal_point: int = 0,
+    ):
+        if task.num_points != robot.num_points:
+            raise TaskError(
+                f"task has {task.num_points} control points, robot {robot.num_points}",
+                task.num_points,
+                [robot.num_points],
+            )
+        if order not in (2, 3):
+            from .exceptions import OrderError
+
+            raise OrderError(f"tracker order {order!r} is not supported", order, [2, 3])
+        if branch not in (1, -1, "auto"):
+            raise SingularityError(f"branch {branch!r} is not valid", branch, [1, -1, "auto"])
+        for name, gain in (("kp", kp), ("kv", kv)):
+            if not np.isfinite(gain) or gain < 0:
+                raise TaskError(f"gain {name} must be finite and >= 0, got {gain!r}", gain)
+        self.robot, self.task = robot, task
+        self.lead = resolve_lead(robot, lead)
+        self.order, self.kp, self.kv = order, float(kp), float(kv)
+        self.limits = limits or Limits()
+        self.velocity_limit = np.broadcast_to(np.asarray(self.limits.velocity, float), robot.nv)
+        self.acceleration_limit = np.broadcast_to(
+            np.asarray(self.limits.acceleration, float), robot.nv
+        )
+        self.branch = branch
+        self.start_tolerance = start_tolerance
+        self.temporal_point = temporal_point
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the run: the next step checks the start pose again."""
+        self._started = False
+
+    def step(self, t: float, q, dq) -> Command:
+        """Joint command at time t from the measured configuration q and velocity dq."""
+        robot, task = self.robot, self.task
+        q = robot.check_configuration(q)
+        dq = robot.check_velocity(dq)
+        desired = task.time_derivatives(t, 3)  # (K, 4, 3): P, Ṗ, P̈, P⃛
+        state = robot.state(q)
+        errors = state.positions - desired[:, 0]
+        if not self._started:
+            worst = float(np.max(np.linalg.norm(errors, axis=1)))
+            if worst > self.start_tolerance:
+                raise TaskError(
+                    f"start pose is {worst:.3g} m off the desired path at t = {t} (tolerance "
+                    f"{self.start_tolerance:g} m): move the robot onto the path first",
+                    worst,
+                )
+            self._started = True
+        error_rates = state.jacobians @ dq - desired[:, 1]
+        corrected = desired.copy()
+        corrected[:, 2] -= self.kv * error_rates + self.kp * errors
+        geometries = self._geometries(t, corrected)
+        coordination = coordinate(robot, state, geometries, self.lead, self.order)
+        if coordination.singular and coordination.order < 3:
+            coordination = coordinate(robot, state, geometries, self.lead, 3)
+        point = corrected[self.temporal_point, 1:]
+        curve = coordination.curve[:, self.temporal_point]
+        if coordination.singular:
+            rates = singular_lead_rates(curve[:3], point[:3], self._branch(dq))[: self.order]
+        else:
+            rates = lead_rates(curve[: self.order], point[: self.order])
+        rates, scale, saturated = self._limit(coordination.n, rates)
+        joint = joint_derivatives(coordination.n[: self.order], rates)
+        if not np.all(np.isfinite(joint)):
+            raise SingularityError(
+                f"non-finite joint command at t = {t} (speed ratios {coordination.n[0]}): the "
+                "leading joint may dwell or the singularity is not ordinary"
+            )
+        info = StepInfo(
+            self.lead,
+            robot.joint_names[self.lead],
+            coordination.singular,
+            errors,
+            error_rates,
+            coordination,
+            rates,
+            saturated,
+            scale,
+        )
+        return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+
+    def _geometries(self, t: float, corrected: np.ndarray) -> list[PathGeometry]:
+        """Local geometry per point: from (Ṗ, P̈*, P⃛) while moving, from the path at rest.
+
+        Keeping the tangent of the desired motion and taking the curvature from the corrected
+        acceleration P̈* is how the paper's feedback reaches the geometry (Sec. 4).
+        """
+        path = None
+        out = []
+        for i, derivs in enumerate(corrected):
+            speed = np.linalg.norm(derivs[1])
+            if speed > 1e-9 * max(1.0, np.linalg.norm(derivs[2])):
+                out.append(PathGeometry.from_derivatives(derivs))
+            else:
+                path = path or self.task.path_geometries(t, 3)
+                out.append(path[i])
+        return out
+
+    def _branch(self, dq: np.ndarray) -> int:
+        if self.branch != "auto":
+            return int(self.branch)
+        return -1 if dq[self.lead] < 0 else 1
+
+    def _limit(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """Scale λ̇ and clip λ̈ so that |q̇| and |q̈| respect the limits (keeps the path)."""
+        rates = rates.copy()
+        ratios = np.abs(n[0] * rates[0])
+        scale = float(min(1.0, np.min(self.velocity_limit / np.maximum(ratios, 1e-300))))
+        saturated = scale < 1.0
+        rates[0] *= scale
+        # q̈ = n λ̈ + n^(2) λ̇²: intersect the per-joint intervals for λ̈
+        base = n[1] * rates[0] ** 2
+        low, high = -np.inf, np.inf
+        for ni, bi, ai in zip(n[0], base, self.acceleration_limit):
+            if abs(ni) > 1e-12:
+                a, b = sorted(((-ai - bi) / ni, (ai - bi) / ni))
+                low, high = max(low, a), min(high, b)
+        if len(rates) > 1 and low <= high and not (low <= rates[1] <= high):
+            rates[1] = min(max(rates[1], low), high)
+            saturated = True
+        return rates, scale, saturated
