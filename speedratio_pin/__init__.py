@@ -1,6 +1,7 @@
 """speedratio-pin: speed-ratio trajectory tracking (Ambike et al. 2011) on Pinocchio."""
 
 from .coordination import MAX_ORDER, Coordination, coordinate
+from .example import PaperExample, paper_example
 from .exceptions import (
     ControlPointError,
     GeometryError,
@@ -18,8 +19,22 @@ from .exceptions import (
 )
 from .geometry import Circle, Helix, Line, PathGeometry
 from .robot import KinematicState, Robot
+from .simulate import Run, simulate
+from .task import ConstantOrientation, PolynomialTiming, Task
+from .tracker import Command, Limits, StepInfo, Tracker
 
 __all__ = [
+    "Command",
+    "ConstantOrientation",
+    "Limits",
+    "PaperExample",
+    "PolynomialTiming",
+    "Run",
+    "StepInfo",
+    "Task",
+    "Tracker",
+    "paper_example",
+    "simulate",
     "MAX_ORDER",
     "Circle",
     "ControlPointError",

@@ -1,0 +1,105 @@
+"""Command line: ``speedratio-pin lamina`` reruns the paper's example (Sec. 4)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .exceptions import SpeedRatioError
+
+__all__ = ["main"]
+
+
+def _branch(text: str):
+    return text if text == "auto" else int(text)
+
+
+def _add_run_options(parser: argparse.ArgumentParser, rate: float, kp: float, kv: float) -> None:
+    parser.add_argument("--rate", type=float, default=rate, help="feedback rate [Hz]")
+    parser.add_argument("--kp", type=float, default=kp, help="position gain [1/s^2]")
+    parser.add_argument("--kv", type=float, default=kv, help="velocity gain [1/s]")
+    parser.add_argument(
+        "--order",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="2: the paper's scheme (third order only at singular configurations); 3: jerk too",
+    )
+    parser.add_argument("--hold", type=int, choices=(2, 3), default=2, help="plant hold order")
+    parser.add_argument(
+        "--branch",
+        type=_branch,
+        choices=("auto", 1, -1),
+        default="auto",
+        help="sign of the lead velocity at a singularity (Eq. 32)",
+    )
+    parser.add_argument("--out", type=Path, help="write plots, run.npz and replay.html here")
+    parser.add_argument("--html", type=Path, help="write the standalone browser replay here")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _report(run, args) -> None:
+    summary = run.summary()
+    if args.out:
+        from .plots import write_plots
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        written = write_plots(run, args.out) + [run.save(args.out / "run.npz")]
+        summary["files"] = [str(p) for p in written]
+    if args.json:
+        print(json.dumps(summary))
+        return
+    rows = [
+        ("max position error", f"{summary['max_position_error']:.3g}"),
+        ("final position error", f"{summary['final_position_error']:.3g}"),
+        ("max joint velocity [rad/s]", f"{summary['max_joint_velocity']:.3g}"),
+        ("max joint acceleration [rad/s^2]", f"{summary['max_joint_acceleration']:.3g}"),
+        ("singular at start", str(summary["singular_at_start"])),
+        ("lead joint", summary["lead_joint"]),
+        ("steps", str(summary["steps"])),
+        ("median step time [us]", f"{summary['step_time_median_us']:.0f}"),
+        (
+            "final joint angles [deg]",
+            " ".join(f"{a:.2f}" for a in summary["final_joint_angles_deg"]),
+        ),
+    ]
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"{name:<{width}}  {value}")
+    for path in summary.get("files", []):
+        print(f"wrote {path}")
+
+
+def _lamina(args) -> None:
+    from .example import paper_example
+    from .simulate import simulate
+
+    example = paper_example()
+    tracker = example.tracker(
+        lead=args.lead, order=args.order, kp=args.kp, kv=args.kv, branch=args.branch
+    )
+    run = simulate(tracker, example.q0, example.duration, rate=args.rate, hold=args.hold)
+    _report(run, args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``speedratio-pin`` command."""
+    parser = argparse.ArgumentParser(prog="speedratio-pin", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    lamina = commands.add_parser("lamina", help="the paper's 6R lamina-following run (Sec. 4)")
+    _add_run_options(lamina, rate=90.0, kp=250.0, kv=70.0)
+    lamina.add_argument("--lead", default="theta2", help="leading joint name")
+    lamina.set_defaults(handler=_lamina)
+    args = parser.parse_args(argv)
+    try:
+        args.handler(args)
+    except SpeedRatioError as exc:
+        print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
