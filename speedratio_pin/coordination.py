@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import GeometryError, LeadJointError, OrderError
-from .geometry import PathGeometry
+from .geometry import PathGeometry, known_terms
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
 
 __all__ = ["Coordination", "coordinate", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
@@ -43,7 +43,7 @@ class Coordination:
         singular: True at an ordinary singularity, where u_1 = 0 (Sec. 2.5).
         residual: (order,) norm of 𝕁 x - Ψ per order; zero for a rigid-body-consistent task.
         lead: index of the leading joint (velocity order).
-        singular_values: singular values of the stacked matrix 𝕁 (Eq. 39).
+        stacked: the 3K × (nv-1+K) matrix 𝕁 of Eq. 39.
     """
 
     n: np.ndarray
@@ -53,7 +53,12 @@ class Coordination:
     singular: bool
     residual: np.ndarray
     lead: int
-    singular_values: np.ndarray
+    stacked: np.ndarray
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of 𝕁 (Eq. 39), largest first."""
+        return np.linalg.svd(self.stacked, compute_uv=False)
 
     @property
     def order(self) -> int:
@@ -115,38 +120,66 @@ def coordinate(
     state = q if isinstance(q, KinematicState) else robot.state(q)
     nv, k_points = robot.nv, robot.num_points
     jac = state.jacobians
-    others = np.array([j for j in range(nv) if j != lead], dtype=int)
-    tangents = np.array([g.T for g in geometries])
-
-    stacked = np.zeros((3 * k_points, nv - 1 + k_points))
-    for i in range(k_points):
-        stacked[3 * i : 3 * i + 3, : nv - 1] = jac[i][:, others]
-        stacked[3 * i : 3 * i + 3, nv - 1 + i] = -tangents[i]
-    left, values, right_t = np.linalg.svd(stacked, full_matrices=False)
-    rank = int(np.sum(values > RANK_TOLERANCE * values[0]))
-    left_r, scale_r, right_r = left[:, :rank], 1.0 / values[:rank], right_t[:rank].T
-
+    others = _OTHERS.get((nv, lead))
+    if others is None:
+        others = _OTHERS[(nv, lead)] = np.array([j for j in range(nv) if j != lead], dtype=int)
+    arcs = np.array([g.arc_derivatives[:order] for g in geometries])  # (K, order, 3)
+    tangents = arcs[:, 0]
+    solver = _StackedSolver(jac, tangents, others)
     n = np.zeros((order, nv))
-    u = np.zeros((order, k_points))
+    n[0, lead] = 1.0
     s = np.zeros((order, k_points))
-    curve = np.zeros((order, k_points, 3))
-    residual = np.zeros(order)
+    phi = np.empty((order, k_points, 3))
+    rhs = np.empty((order, 3 * k_points))
+    x = np.empty((order, solver.matrix.shape[1]))
+    zero = np.zeros(nv)
     for p in range(1, order + 1):
-        if p == 1:
-            phi = jac[:, :, lead]
-        else:
-            phi = state.curve_derivative([*n[: p - 1], np.zeros(nv)])
-        known = np.array([g.known_term(s[: p - 1, i], p) for i, g in enumerate(geometries)])
-        known_t = np.einsum("ij,ij->i", known, tangents)
-        rhs = (known - known_t[:, None] * tangents - phi).reshape(-1)  # Ψ_{p-1}, Eq. 13
-        x = right_r @ (scale_r * (left_r.T @ rhs))
-        residual[p - 1] = np.linalg.norm(stacked @ x - rhs)
-        n[p - 1, others] = x[: nv - 1]
-        if p == 1:
-            n[0, lead] = 1.0
-        u[p - 1] = x[nv - 1 :]
-        s[p - 1] = u[p - 1] - known_t
-        curve[p - 1] = phi + jac @ (n[p - 1] if p > 1 else n[0] - np.eye(nv)[lead])
-    column_scale = np.max(np.linalg.norm(jac, axis=1))
+        phi[p - 1] = jac[:, :, lead] if p == 1 else state.curve_derivative([*n[: p - 1], zero])
+        known = known_terms(arcs, s, p)
+        known_t = np.sum(known * tangents, axis=1)
+        rhs[p - 1] = (known - known_t[:, None] * tangents - phi[p - 1]).reshape(-1)  # Eq. 13
+        x[p - 1] = solver.pinv @ rhs[p - 1]
+        n[p - 1, others] = x[p - 1, : nv - 1]
+        s[p - 1] = x[p - 1, nv - 1 :] - known_t
+    u = x[:, nv - 1 :]
+    residual = np.linalg.norm(x @ solver.matrix.T - rhs, axis=1)
+    increments = n.copy()
+    increments[0, lead] = 0.0
+    curve = phi + np.moveaxis(jac @ increments.T, 2, 0)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
+    column_scale = np.sqrt(np.max(np.sum(jac * jac, axis=1)))
     singular = bool(np.max(np.abs(u[0])) <= SINGULAR_TOLERANCE * max(column_scale, 1e-300))
-    return Coordination(n, u, s, curve, singular, residual, lead, values)
+    return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix)
+
+
+_OTHERS: dict[tuple[int, int], np.ndarray] = {}
+
+
+class _StackedSolver:
+    """𝕁 = [J_i* | -T_i] of Eq. 39, factored once into its pseudoinverse ``pinv``.
+
+    With full column rank (the nonredundant case) the pseudoinverse is (𝕁ᵀ𝕁)⁻¹𝕁ᵀ; otherwise
+    (redundant arms, a vanishing tangent) it comes from a truncated SVD: the minimum-norm
+    solution.
+    """
+
+    def __init__(self, jac: np.ndarray, tangents: np.ndarray, others: np.ndarray):
+        k_points, _, nv = jac.shape
+        cols = len(others) + k_points
+        matrix = np.zeros((3 * k_points, cols))
+        matrix[:, : len(others)] = jac[:, :, others].reshape(3 * k_points, len(others))
+        rows = np.arange(3 * k_points)
+        matrix[rows, len(others) + rows // 3] = -tangents.reshape(-1)
+        self.matrix = matrix
+        pinv = None
+        if matrix.shape[0] >= cols:
+            try:
+                pinv = np.linalg.inv(matrix.T @ matrix) @ matrix.T
+            except np.linalg.LinAlgError:
+                pinv = None
+            if pinv is not None and np.abs(pinv @ matrix - np.eye(cols)).max() > 1e-8:
+                pinv = None  # ill-conditioned normal equations: use the SVD
+        if pinv is None:
+            left, values, right_t = np.linalg.svd(matrix, full_matrices=False)
+            rank = int(np.sum(values > RANK_TOLERANCE * values[0]))
+            pinv = (right_t[:rank].T / values[:rank]) @ left[:, :rank].T
+        self.pinv = pinv

@@ -8,6 +8,7 @@ known part of d^p R(s(λ))/dλ^p that enters the coordination equation (Eqs. 10-
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from math import factorial
 
@@ -16,7 +17,7 @@ import numpy as np
 from . import series
 from .exceptions import GeometryError
 
-__all__ = ["PathGeometry", "Line", "Circle", "Helix"]
+__all__ = ["PathGeometry", "arc_length_derivatives", "known_terms", "Line", "Circle", "Helix"]
 
 _FLAT = 1e-12  # curvature [1/m] below which the path counts as straight
 
@@ -42,38 +43,15 @@ class PathGeometry:
             direction: +1 when the motion goes toward increasing q, -1 otherwise.
         """
         derivs = np.asarray(derivs, dtype=float)
-        if derivs.ndim != 2 or derivs.shape[1] != 3 or len(derivs) < 2:
+        if derivs.ndim != 2:
             raise GeometryError(f"derivs must have shape (m+1, 3), m >= 1; got {derivs.shape}")
-        if direction not in (1, -1):
-            raise GeometryError(
-                f"direction must be +1 or -1, got {direction!r}", direction, [1, -1]
-            )
-        if not np.all(np.isfinite(derivs)):
-            raise GeometryError("path derivatives contain NaN or inf", derivs)
-        m = len(derivs) - 1
-        signs = float(direction) ** np.arange(m + 1)
-        taylor = derivs * (signs / np.array([factorial(k) for k in range(m + 1)]))[:, None]
-        speed0 = np.linalg.norm(taylor[1])
-        if speed0 <= 1e-12 * max(1.0, np.linalg.norm(taylor[0])):
-            raise GeometryError(
-                f"the path tangent dR/dq = {derivs[1].tolist()} vanishes: no Frenet-Serret frame "
-                "(Eq. 4); reparameterize the path or move the control point off the screw axis",
-                derivs[1],
-            )
-        velocity = series.derivative(taylor)  # series of dR/dq
-        speed_sq = np.array(
-            [sum(velocity[j] @ velocity[k - j] for j in range(k + 1)) for k in range(m)]
-        )
-        inv_speed = series.reciprocal(series.sqrt(speed_sq))  # dq/ds as a series in q
-        arc = np.empty((m, 3))
-        f = taylor
-        for j in range(m):  # d/ds = (dq/ds) d/dq
-            df = series.derivative(f)
-            f = np.array(
-                [sum(inv_speed[i] * df[k - i] for i in range(k + 1)) for k in range(len(df))]
-            )
-            arc[j] = f[0]
-        return cls(position=derivs[0].copy(), arc_derivatives=arc)
+        return cls(derivs[0].copy(), arc_length_derivatives(derivs, direction))
+
+    @classmethod
+    def batch(cls, derivs: np.ndarray, direction: int = 1) -> list[PathGeometry]:
+        """One geometry per row of a (K, m+1, 3) derivative array (vectorized)."""
+        arcs = arc_length_derivatives(derivs, direction)
+        return [cls(d[0], a) for d, a in zip(derivs, arcs)]
 
     @property
     def order(self) -> int:
@@ -124,12 +102,93 @@ class PathGeometry:
         """
         if p > self.order:
             raise GeometryError(f"order {p} needs {p} path derivatives, geometry has {self.order}")
-        if p == 1:
-            return np.zeros(3)
-        x = np.zeros(p)
-        x[: p - 1] = s[: p - 1]
-        b = series.bell(x, p)
-        return b[p, 2 : p + 1] @ self.arc_derivatives[1:p]
+        return known_terms(self.arc_derivatives[None], np.asarray(s, float)[:, None], p)[0]
+
+
+def known_terms(arcs: np.ndarray, s: np.ndarray, p: int) -> np.ndarray:
+    """(K, 3) part of d^p R_i/dλ^p fixed by s_1..s_{p-1}: Σ_{j>=2} R_i^(j) B_{p,j}(s_i) (Eq. 3)."""
+    if p == 1:
+        return np.zeros(arcs[:, 0].shape)
+    s1 = s[0][:, None]
+    if p == 2:
+        return arcs[:, 1] * s1**2
+    if p == 3:
+        return arcs[:, 2] * s1**3 + arcs[:, 1] * (3 * s1 * s[1][:, None])
+    x = np.zeros((p,) + s.shape[1:])
+    x[: p - 1] = s[: p - 1]
+    b = series.bell(x, p)  # (p+1, p+1, K)
+    return np.einsum("jk,kjc->kc", b[p, 2 : p + 1], arcs[:, 1:p])
+
+
+def arc_length_derivatives(derivs, direction: int = 1) -> np.ndarray:
+    """Arc-length derivatives d^jR/ds^j, j = 1..m, from parameter derivatives d^kR/dq^k.
+
+    Args:
+        derivs: (..., m+1, 3) rows R, dR/dq, ..., d^mR/dq^m (leading axes: several points).
+        direction: +1 when the motion goes toward increasing q, -1 otherwise.
+
+    Returns:
+        (..., m, 3). Closed forms for m <= 3, with a, b, c = R', R'', R^(3) and σ = |a|:
+        R_s = a/σ, R_ss = b/σ² - a σ'/σ³, R_sss = c/σ³ - 3bσ'/σ⁴ - aσ''/σ⁴ + 3aσ'²/σ⁵;
+        truncated Taylor series (d/ds = σ⁻¹ d/dq) above.
+    """
+    derivs = np.asarray(derivs, dtype=float)
+    if derivs.shape[-1] != 3 or derivs.ndim < 2 or derivs.shape[-2] < 2:
+        raise GeometryError(f"derivs must have shape (..., m+1, 3), m >= 1; got {derivs.shape}")
+    if direction not in (1, -1):
+        raise GeometryError(f"direction must be +1 or -1, got {direction!r}", direction, [1, -1])
+    if not math.isfinite(derivs.sum()):
+        raise GeometryError("path derivatives contain NaN or inf", derivs)
+    m = derivs.shape[-2] - 1
+    if direction == -1:
+        derivs = derivs * (-1.0) ** np.arange(m + 1)[:, None]
+    a = derivs[..., 1, :]
+    aa = ((a * a) @ _ONES)[..., None]
+    scale = 1.0 + (derivs[..., 0, :] * derivs[..., 0, :]) @ _ONES
+    if any(x <= 1e-24 * y for x, y in zip(aa.ravel().tolist(), scale.ravel().tolist())):
+        raise GeometryError(
+            f"the path tangent dR/dq = {a.tolist()} vanishes: no Frenet-Serret frame (Eq. 4); "
+            "reparameterize the path or move the control point off the screw axis",
+            a,
+        )
+    if m > 3:
+        flat = derivs.reshape(-1, m + 1, 3)
+        return np.array([_arc_series(d) for d in flat]).reshape(derivs.shape[:-2] + (m, 3))
+    speed = np.sqrt(aa)
+    out = np.empty(derivs.shape[:-2] + (m, 3))
+    out[..., 0, :] = a / speed
+    if m >= 2:
+        b = derivs[..., 2, :]
+        ab = ((a * b) @ _ONES)[..., None]
+        d1 = ab / speed  # dσ/dq
+        out[..., 1, :] = b / aa - a * (d1 / (aa * speed))
+    if m >= 3:
+        c = derivs[..., 3, :]
+        bb_ac = ((b * b + a * c) @ _ONES)[..., None]
+        d2 = (bb_ac - d1 * d1) / speed  # d²σ/dq²
+        out[..., 2, :] = (c - (3 * b * d1 + a * d2) / speed + 3 * a * d1**2 / aa) / (aa * speed)
+    return out
+
+
+_ONES = np.ones(3)
+
+
+def _arc_series(derivs: np.ndarray) -> np.ndarray:
+    """Arc-length derivatives of one path by truncated Taylor series, any order."""
+    m = len(derivs) - 1
+    taylor = derivs / np.array([factorial(k) for k in range(m + 1)])[:, None]
+    velocity = series.derivative(taylor)
+    speed_sq = np.array(
+        [sum(velocity[j] @ velocity[k - j] for j in range(k + 1)) for k in range(m)]
+    )
+    inv_speed = series.reciprocal(series.sqrt(speed_sq))
+    arc = np.empty((m, 3))
+    f = taylor
+    for j in range(m):  # d/ds = (dq/ds) d/dq
+        df = series.derivative(f)
+        f = np.array([sum(inv_speed[i] * df[k - i] for i in range(k + 1)) for k in range(len(df))])
+        arc[j] = f[0]
+    return arc
 
 
 class Line:
@@ -169,13 +228,13 @@ class Helix:
         self.radius = float(radius)
         self.pitch = float(pitch)
         self.u, self.v, self.w = _plane_axes(axis)
+        self._plane = self.radius * np.array([self.u, self.v])
 
     def derivatives(self, q: float, m: int) -> np.ndarray:
         """(m+1, 3) rows d^kR/dq^k at q."""
-        out = np.empty((m + 1, 3))
-        for k in range(m + 1):
-            c, s = np.cos(q + k * np.pi / 2), np.sin(q + k * np.pi / 2)
-            out[k] = self.radius * (c * self.u + s * self.v)
+        c, s = math.cos(q), math.sin(q)
+        cycle = ((c, s), (-s, c), (-c, -s), (s, -c))  # d^k/dq^k (cos q, sin q)
+        out = np.array([cycle[k % 4] for k in range(m + 1)]) @ self._plane
         out[0] += self.center + self.pitch * q * self.w
         if m >= 1:
             out[1] += self.pitch * self.w

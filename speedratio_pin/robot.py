@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import importlib.metadata
 from collections.abc import Mapping, Sequence
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ControlPointError, ModelError, StateError, UnknownFrameError
+from .exceptions import (
+    ControlPointError,
+    ModelError,
+    OrderError,
+    StateError,
+    UnknownFrameError,
+)
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
@@ -144,9 +149,9 @@ class Robot:
         if not np.all(np.isfinite(arr)):
             raise ControlPointError(f"control points must be finite, got {arr.tolist()}", arr)
         if arr.shape[0] == 3:
-            span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]), 1e-300)
+            span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]))
             area = np.linalg.norm(np.cross(arr[1] - arr[0], arr[2] - arr[0]))
-            if area < 1e-6 * span**2:
+            if span == 0.0 or area <= 1e-6 * span**2:
                 raise ControlPointError(
                     f"the three control points {arr.tolist()} are collinear; choose points "
                     "spanning a triangle",
@@ -227,7 +232,7 @@ class Robot:
 
     def positions(self, q) -> np.ndarray:
         """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
-        pin.forwardKinematics(self.model, self.data, q)
+        pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
         return np.array(
             [(self.data.oMi[self.point_joint] * p).translation for p in self.point_placements]
         )
@@ -246,7 +251,11 @@ def _check_vector(x, size: int, name: str) -> np.ndarray:
 
 
 class KinematicState:
-    """Kinematics of a :class:`Robot` at one configuration, computed once and cached.
+    """Kinematics of a :class:`Robot` at one configuration, computed once.
+
+    Positions and Jacobians are computed on construction. The robot's Pinocchio ``Data`` is
+    reused (creating one costs more than a whole kinematics pass), and every call that needs it
+    recomputes from ``q``; so states stay valid, but a robot must not be used from two threads.
 
     Attributes:
         q: (nq,) configuration (read-only).
@@ -256,21 +265,14 @@ class KinematicState:
         self.robot = robot
         self.q = q.copy()
         self.q.setflags(write=False)
-        self._data = robot.model.createData()
-        pin.computeJointJacobians(robot.model, self._data, self.q)
-        pin.updateFramePlacements(robot.model, self._data)
-
-    @cached_property
-    def positions(self) -> np.ndarray:
-        """(K, 3) world positions r_i of the control points [m]."""
-        return np.array([self._data.oMf[f].translation for f in self.robot.frame_ids])
-
-    @cached_property
-    def jacobians(self) -> np.ndarray:
-        """(K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8)."""
-        model, data = self.robot.model, self._data
-        return np.array(
-            [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in self.robot.frame_ids]
+        model, data = robot.model, robot.data
+        pin.computeJointJacobians(model, data, self.q)
+        pin.updateFramePlacements(model, data)
+        #: (K, 3) world positions r_i of the control points [m].
+        self.positions = np.array([data.oMf[f].translation for f in robot.frame_ids])
+        #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
+        self.jacobians = np.array(
+            [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
         )
 
     def curve_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
@@ -281,7 +283,7 @@ class KinematicState:
         top entry of ``jet`` zero, this is the paper's Φ_{p-1} (Eq. 9).
         """
         order = len(jet)
-        robot, data = self.robot, self._data
+        robot, data = self.robot, self.robot.data
         model = robot.model
         if order == 1:
             return self.jacobians @ jet[0]
@@ -302,7 +304,11 @@ class KinematicState:
                 )
                 out[i] = a_dq @ jet[0] + a_dv @ jet[1] + a_da @ jet[2]
             return out
-        raise ValueError(f"curve derivatives are available for orders 1..{MAX_CURVE_ORDER}")
+        raise OrderError(
+            f"curve derivatives of order {order} are not available",
+            order,
+            list(range(1, MAX_CURVE_ORDER + 1)),
+        )
 
     def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
         """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""

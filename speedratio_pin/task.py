@@ -79,8 +79,15 @@ class PolynomialTiming:
             raise TimeDomainError(
                 f"time t = {t!r} is outside the timing domain [{self.t_start}, {self.t_end}] s", t
             )
-        poly = np.polynomial.Polynomial(self.coefficients)
-        return np.array([poly.deriv(k)(t) if k else poly(t) for k in range(m + 1)])
+        out = np.empty(m + 1)
+        coefficients = list(self.coefficients)
+        for k in range(m + 1):
+            value = 0.0
+            for c in reversed(coefficients):  # Horner
+                value = value * t + c
+            out[k] = value
+            coefficients = [i * c for i, c in enumerate(coefficients)][1:] or [0.0]
+        return out
 
     @property
     def direction(self) -> int:
@@ -130,6 +137,10 @@ class Task:
     def path_derivatives(self, sigma: float, m: int) -> np.ndarray:
         """(K, m+1, 3) σ-derivatives d^kP_i/dσ^k of each point path [m]."""
         position = self.curve.derivatives(sigma, m)
+        if isinstance(self.orientation, ConstantOrientation):
+            out = np.repeat(position[None], self.num_points, axis=0)
+            out[:, 0] += self.offsets @ self.orientation.rotation.T
+            return out
         rotation = self.orientation.derivatives(sigma, m)
         return position[None] + np.einsum("kab,ib->ikb", rotation, self.offsets)
 
@@ -139,9 +150,19 @@ class Task:
         path = self.path_derivatives(sigma[0], m)
         out = np.empty_like(path)
         out[:, 0] = path[:, 0]
-        if m:
+        if m > 3:
             composed = series.compose(np.moveaxis(path[:, 1:], 1, 0), sigma[1:])
             out[:, 1:] = np.moveaxis(composed, 0, 1)
+            return out
+        s1 = sigma[1] if m >= 1 else 0.0  # Faà di Bruno, orders 1..3
+        if m >= 1:
+            out[:, 1] = path[:, 1] * s1
+        if m >= 2:
+            out[:, 2] = path[:, 2] * s1**2 + path[:, 1] * sigma[2]
+        if m >= 3:
+            out[:, 3] = (
+                path[:, 3] * s1**3 + path[:, 2] * (3 * s1 * sigma[2]) + path[:, 1] * sigma[3]
+            )
         return out
 
     def positions(self, t: float) -> np.ndarray:
@@ -152,7 +173,4 @@ class Task:
     def path_geometries(self, t: float, m: int = 3) -> list[PathGeometry]:
         """Geometry of each point path at the desired point at time t, in the motion's direction."""
         sigma = self.timing.derivatives(t, 0)[0]
-        return [
-            PathGeometry.from_derivatives(d, self.timing.direction)
-            for d in self.path_derivatives(sigma, m)
-        ]
+        return PathGeometry.batch(self.path_derivatives(sigma, m), self.timing.direction)

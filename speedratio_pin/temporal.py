@@ -31,7 +31,16 @@ def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """
     order = len(desired)
     r1 = curve[0]
-    norm_sq = r1 @ r1
+    norm_sq = float(r1 @ r1)
+    rate1 = float(desired[0] @ r1) / norm_sq  # Eq. 20
+    if order == 1:
+        return np.array([rate1])
+    rate2 = float((desired[1] - rate1**2 * curve[1]) @ r1) / norm_sq  # Eq. 21
+    if order == 2:
+        return np.array([rate1, rate2])
+    if order == 3:  # Eq. 22
+        known = 3 * rate1 * rate2 * curve[1] + rate1**3 * curve[2]
+        return np.array([rate1, rate2, float((desired[2] - known) @ r1) / norm_sq])
     rates = np.zeros(order)
     for p in range(1, order + 1):
         b = series.bell(rates, p)
@@ -87,7 +96,16 @@ def joint_derivatives(n: np.ndarray, rates: np.ndarray) -> np.ndarray:
     Returns:
         (P, nv): q̇, q̈, q⃛, ...
     """
-    return series.compose(n, rates)
+    order = len(rates)
+    if order > 3:
+        return series.compose(n, rates)
+    out = np.empty((order, n.shape[1]))
+    out[0] = n[0] * rates[0]  # Eq. 23
+    if order >= 2:
+        out[1] = n[0] * rates[1] + n[1] * rates[0] ** 2  # Eq. 24
+    if order == 3:
+        out[2] = n[0] * rates[2] + 3 * n[1] * (rates[0] * rates[1]) + n[2] * rates[0] ** 3  # Eq. 25
+    return out
 
 
 def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:

@@ -199,16 +199,15 @@ class Tracker:
         Keeping the tangent of the desired motion and taking the curvature from the corrected
         acceleration P̈* is how the paper's feedback reaches the geometry (Sec. 4).
         """
-        path = None
-        out = []
-        for i, derivs in enumerate(corrected):
-            speed = np.linalg.norm(derivs[1])
-            if speed > 1e-9 * max(1.0, np.linalg.norm(derivs[2])):
-                out.append(PathGeometry.from_derivatives(derivs))
-            else:
-                path = path or self.task.path_geometries(t, 3)
-                out.append(path[i])
-        return out
+        speed_sq = np.sum(corrected[:, 1] ** 2, axis=1)
+        moving = speed_sq > 1e-18 * np.maximum(1.0, np.sum(corrected[:, 2] ** 2, axis=1))
+        if moving.all():
+            return PathGeometry.batch(corrected)
+        path = self.task.path_geometries(t, 3)
+        if not moving.any():
+            return path
+        timed = PathGeometry.batch(corrected)
+        return [timed[i] if moving[i] else path[i] for i in range(len(path))]
 
     def _branch(self, dq: np.ndarray) -> int:
         if self.branch != "auto":

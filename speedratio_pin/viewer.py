@@ -1,0 +1,433 @@
+"""Browser replay of a :class:`~speedratio_pin.simulate.Run` with meshcat.
+
+The robot is drawn from its URDF visuals (yourdfpy parses the URDF and gives the forward
+kinematics, trimesh reads mesh files), with the control points (the lamina triangle when K = 3),
+the desired paths (blue, translucent) and the generated paths (red); the run plays as a meshcat
+animation with play and scrub controls. The scene is shifted so that its center is the world
+origin, which the camera orbits. Only this module imports meshcat. The meshcat server is a
+subprocess bound to 127.0.0.1 that :func:`meshcat_server` kills on exit (and that exits by
+itself when its parent process dies).
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import queue
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import warnings
+import webbrowser
+from collections.abc import Iterator
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import yourdfpy
+import zmq
+
+with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.eventloop.ioloop
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
+    import meshcat.geometry as mg
+    import meshcat.transformations as tf
+    from meshcat.animation import Animation
+    from meshcat.visualizer import ViewerWindow
+
+from .exceptions import ModelError
+from .robot import _example_robot_data_dir
+from .simulate import Run
+
+__all__ = ["meshcat_server", "draw_run", "export_html", "serve"]
+
+DESIRED_COLOR, TRACED_COLOR, LAMINA_COLOR, DEFAULT_COLOR = 0x2F6FD0, 0xD62828, 0x2A9D5C, 0xA0A0A8
+ROOT = "speedratio"  # the scene's node under /meshcat
+# meshcat's own server (web server bound to 127.0.0.1), exiting when its stdin (our pipe) closes.
+_LAUNCHER = """import functools, os, sys, threading, tornado.web as w
+threading.Thread(target=lambda: (sys.stdin.buffer.read(), os._exit(0)), daemon=True).start()
+w.Application.listen = functools.partialmethod(w.Application.listen, address="127.0.0.1")
+import meshcat.servers.zmqserver as z
+z.main()
+"""
+_Y_TO_Z = tf.rotation_matrix(np.pi / 2, [1, 0, 0])  # meshcat cylinders lie along y, URDF's on z
+
+
+class _Window(ViewerWindow):
+    """A meshcat window on a running server whose ZMQ requests time out instead of hanging."""
+
+    def __init__(self, proc: subprocess.Popen, urls: dict, timeout: float):
+        self.server_proc, self.zmq_url, self.web_url = proc, urls["zmq_url"], urls["web_url"]
+        self._timeout_ms = int(timeout * 1000)
+        self.connect_zmq()
+
+    def connect_zmq(self):  # noqa: D102
+        self.zmq_socket = self.context.socket(zmq.REQ)
+        for option in (zmq.RCVTIMEO, zmq.SNDTIMEO):
+            self.zmq_socket.setsockopt(option, self._timeout_ms)
+        self.zmq_socket.setsockopt(zmq.LINGER, 0)
+        self.zmq_socket.connect(self.zmq_url)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    with contextlib.suppress(OSError):
+        proc.stdin.close()
+    if proc.poll() is None:
+        proc.kill()
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=10)
+
+
+def _pump(stream, lines: queue.Queue) -> None:
+    """Forward the server's stdout lines to ``lines`` (then None), so that it never blocks."""
+    with contextlib.suppress(ValueError, OSError):
+        for line in iter(stream.readline, b""):
+            lines.put(line.decode(errors="replace").strip())
+    lines.put(None)
+
+
+@contextlib.contextmanager
+def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
+    """Start a meshcat server subprocess on 127.0.0.1 and connect a visualizer to it.
+
+    The server is killed and waited for when the ``with`` block exits, however it exits; no
+    call waits for a browser, and every request to the server times out after ``timeout``.
+
+    Args:
+        timeout: seconds to wait for the server to start, and for each request.
+
+    Yields:
+        The ``meshcat.Visualizer``; ``vis.window.server_proc`` is the server process.
+    """
+    errors = tempfile.TemporaryFile()
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-c", _LAUNCHER],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=errors,
+    )
+    lines: queue.Queue = queue.Queue()
+    pump = threading.Thread(target=_pump, args=(proc.stdout, lines), daemon=True)
+    pump.start()
+    cleanup, window = partial(_stop, proc), None
+    atexit.register(cleanup)
+    try:
+        urls, deadline = {}, time.monotonic() + timeout
+        while len(urls) < 2:
+            try:
+                line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                raise RuntimeError(f"the meshcat server did not start in {timeout} s") from None
+            if line is None:
+                errors.seek(0)
+                detail = errors.read().decode(errors="replace")[-2000:]
+                raise RuntimeError(f"the meshcat server exited: {detail}")
+            if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
+                urls[match[1]] = match[2]
+        window = _Window(proc, urls, timeout)
+        yield meshcat.Visualizer(window=window)
+    finally:
+        if window is not None:
+            window.zmq_socket.close(linger=0)
+        cleanup()
+        atexit.unregister(cleanup)
+        pump.join(timeout=5)
+        proc.stdout.close()
+        errors.close()
+
+
+def _resolve_mesh(filename: str, urdf_path: Path) -> Path | None:
+    """The file a URDF mesh URI names: ``package://`` is tried against the URDF's parents."""
+    stripped = yourdfpy.filename_handler_ignore_directive(filename)  # "package/rest" or a path
+    rest = yourdfpy.filename_handler_ignore_directive_package(filename) if "/" in stripped else ""
+    folders = [urdf_path.parent, *urdf_path.parent.parents]
+    if filename.startswith("package://example-robot-data/"):
+        with contextlib.suppress(ModelError):
+            folders.insert(0, _example_robot_data_dir().parent)
+    candidates = (f / name for f in folders for name in (rest, stripped) if name)
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _material(rgba=None, color: int = DEFAULT_COLOR, opacity: float = 1.0):
+    if rgba is not None:
+        rgb = np.round(np.clip(np.asarray(rgba, float)[:3], 0.0, 1.0) * 255).astype(int)
+        color, opacity = int(rgb[0]) << 16 | int(rgb[1]) << 8 | int(rgb[2]), float(rgba[3])
+    return mg.MeshPhongMaterial(color=color, opacity=opacity, shininess=30)
+
+
+def _mesh_parts(filename: str, urdf_path: Path) -> list:
+    """(geometry, rgba or None, transform) per part of a mesh file; [] + a warning if unusable."""
+    path, scene, problem = _resolve_mesh(filename, urdf_path), None, "not found"
+    if path is not None:
+        try:
+            scene = trimesh.load(str(path), force="scene")
+        except Exception as exc:  # noqa: BLE001 - any reader error
+            problem = f"unreadable ({exc})"
+    parts = []
+    for node in scene.graph.nodes_geometry if scene is not None else ():
+        transform, name = scene.graph[node]
+        mesh = scene.geometry[name]
+        if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
+            kind, rgba = mesh.visual.kind, None
+            if kind == "texture" and hasattr(mesh.visual.material, "main_color"):
+                rgba = mesh.visual.material.main_color / 255.0
+            elif kind in ("face", "vertex"):
+                rgba = mesh.visual.main_color / 255.0
+            shaded = mesh.smooth_shaded  # vertices split at sharp edges, for browser normals
+            geometry = mg.TriangularMeshGeometry(shaded.vertices, shaded.faces)
+            parts.append((geometry, rgba, transform))
+    if not parts:
+        problem = problem if scene is None else "without triangles"
+        warnings.warn(f"mesh file {filename!r} {problem}; drawing a placeholder box", stacklevel=4)
+    return parts
+
+
+def _visual_parts(visual, colors: dict, urdf_path: Path) -> list:
+    """(geometry, rgba or None, transform in the link frame) of the parts of one URDF visual."""
+    shape, origin = visual.geometry, visual.origin if visual.origin is not None else np.eye(4)
+    color = visual.material and (visual.material.color or colors.get(visual.material.name))
+    rgba = color.rgba if color else None
+    if shape is None:
+        return []
+    if shape.box is not None:
+        return [(mg.Box(shape.box.size), rgba, origin)]
+    if shape.sphere is not None:
+        return [(mg.Sphere(shape.sphere.radius), rgba, origin)]
+    if shape.cylinder is not None:
+        return [(mg.Cylinder(shape.cylinder.length, shape.cylinder.radius), rgba, origin @ _Y_TO_Z)]
+    if shape.mesh is None:
+        return []
+    factors = 1.0 if shape.mesh.scale is None else shape.mesh.scale
+    scale = np.diag(np.append(np.broadcast_to(factors, 3), 1.0))
+    if not (parts := _mesh_parts(shape.mesh.filename, urdf_path)):
+        return [(mg.Box([0.05, 0.05, 0.05]), (1.0, 0.0, 1.0, 1.0), origin)]  # placeholder
+    # like RViz: the mesh file's own colors (e.g. in .dae) first, then the URDF material
+    return [(g, rgba if c is None else c, origin @ scale @ t) for g, c, t in parts]
+
+
+def _load_urdf(run: Run) -> tuple[yourdfpy.URDF, Path]:
+    text = str(run.meta.get("urdf", ""))
+    path = Path(text)
+    if not text or not path.is_file():
+        raise ModelError(f"the run's URDF is not found: {text!r}", text)
+    try:
+        urdf = yourdfpy.URDF.load(str(path), load_meshes=False)  # meshes: see _mesh_parts
+    except Exception as exc:  # noqa: BLE001 - any parser error
+        raise ModelError(f"cannot load URDF {text!r}: {exc}", text) from exc
+    return urdf, path
+
+
+def _joint_angles(run: Run, urdf: yourdfpy.URDF) -> np.ndarray:
+    """(N+1, nv) joint values from ``run.q`` (Pinocchio's continuous joints are cos, sin)."""
+    if missing := [n for n in run.joint_names if n not in urdf.joint_map]:
+        raise ModelError(f"joints {missing} of the run are not in the URDF", missing)
+    continuous = [urdf.joint_map[n].type == "continuous" for n in run.joint_names]
+    pairs = run.q.shape[1] == len(continuous) + sum(continuous)
+    if not pairs and run.q.shape[1] != len(continuous):
+        raise ModelError(f"run.q has {run.q.shape[1]} columns for joints {run.joint_names}")
+    columns, i = [], 0
+    for two in (c and pairs for c in continuous):
+        columns.append(np.unwrap(np.arctan2(run.q[:, i + 1], run.q[:, i])) if two else run.q[:, i])
+        i += 2 if two else 1
+    return np.column_stack(columns) if columns else np.zeros((len(run.q), 0))
+
+
+def _tube(points: np.ndarray, radius: float, sides: int = 10, closed: bool = False):
+    """A tube mesh around a polyline (parallel-transported rings); None if it has no length."""
+    points = np.vstack([points, points[:1]]) if closed else np.asarray(points, dtype=float)
+    length = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    if length[-1] < 1e-9:
+        return None
+    keep = np.unique(np.r_[np.searchsorted(length, np.linspace(0, length[-1], 600)[:-1]), -1])
+    points = points[np.unique(keep % len(points))]
+    points = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]]
+    tangents = np.gradient(points, axis=0)
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    normal = np.cross(tangents[0], np.eye(3)[np.argmin(np.abs(tangents[0]))])
+    circle = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    rings = []
+    for point, tangent in zip(points, tangents):
+        normal = normal - normal.dot(tangent) * tangent
+        normal /= np.linalg.norm(normal)
+        rings.append(
+            point
+            + radius
+            * (
+                np.outer(np.cos(circle), normal)
+                + np.outer(np.sin(circle), np.cross(tangent, normal))
+            )
+        )
+    i, j = np.meshgrid(np.arange(len(points) - 1) * sides, np.arange(sides), indexing="ij")
+    a, b = i + j, i + (j + 1) % sides
+    faces = np.stack([a, b, b + sides, a, b + sides, a + sides], axis=-1).reshape(-1, 3)
+    return mg.TriangularMeshGeometry(np.concatenate(rings), faces)
+
+
+def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | None = None):
+    """Draw the robot, control points and paths of ``run`` and return its animation.
+
+    Args:
+        vis: the visualizer to draw in (under ``/speedratio``; also sets camera and background).
+        run: the run to replay.
+        fps: animation frames per second of run time.
+        at: run time [s] of the pose set outside the animation (default the start).
+
+    Returns:
+        The ``meshcat.animation.Animation`` of the link poses, for ``vis.set_animation``.
+
+    Raises:
+        ModelError: the run's URDF is missing or does not match the run.
+    """
+    urdf, urdf_path = _load_urdf(run)
+    tip = str(run.meta.get("tip", ""))
+    tip = urdf.joint_map[tip].child if tip in urdf.joint_map else tip
+    if tip not in urdf.link_map:
+        raise ModelError(f"tip {tip!r} is not a link of {str(urdf_path)!r}", tip)
+    angles, links, names = _joint_angles(run, urdf), list(urdf.link_map), run.joint_names
+
+    def poses(t: float) -> dict[str, np.ndarray]:
+        cfg = dict.fromkeys(urdf.actuated_joint_names, 0.0)  # locked joints stay at 0
+        cfg.update({n: np.interp(t, run.times, angles[:, j]) for j, n in enumerate(names)})
+        urdf.update_cfg(cfg)
+        return {link: urdf.get_transform(link, urdf.base_link) for link in links}
+
+    t0, t1 = float(run.sample_times[0]), float(run.sample_times[-1])
+    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
+    frames = [poses(t) for t in (times if times[-1] >= t1 - 1e-9 else np.r_[times, t1])]
+    desired, traced = np.asarray(run.desired), np.asarray(run.positions)
+    corners = np.concatenate(
+        [
+            desired.reshape(-1, 3),
+            traced.reshape(-1, 3),
+            [pose[:3, 3] for frame in frames for pose in frame.values()],
+        ]
+    )
+    low, high = corners.min(axis=0), corners.max(axis=0)
+    center, size = (low + high) / 2, max(float(np.linalg.norm(high - low)), 0.1)
+
+    root = vis[ROOT]
+    root.delete()
+    root.set_transform(tf.translation_matrix(-center))
+    colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
+    for link in links:
+        for i, visual in enumerate(urdf.link_map[link].visuals):
+            for k, (shape, rgba, pose) in enumerate(_visual_parts(visual, colors, urdf_path)):
+                root["robot"][link][f"visual{i}_{k}"].set_object(shape, _material(rgba))
+                root["robot"][link][f"visual{i}_{k}"].set_transform(pose)
+    points = np.asarray(run.meta.get("points", [[0.0, 0.0, 0.0]]), dtype=float).reshape(-1, 3)
+    lamina = root["robot"][tip]["lamina"]  # in the tip frame, so it moves with the robot
+    for i, point in enumerate(points):
+        lamina[f"point{i}"].set_object(mg.Sphere(0.012 * size), _material(color=LAMINA_COLOR))
+        lamina[f"point{i}"].set_transform(tf.translation_matrix(point))
+    if len(points) == 3:
+        face = mg.TriangularMeshGeometry(points, [[0, 1, 2]])
+        lamina["face"].set_object(face, _material(color=LAMINA_COLOR, opacity=0.55))
+        edges = _tube(points, 0.003 * size, 6, closed=True)
+        lamina["edges"].set_object(edges, _material(color=LAMINA_COLOR))
+    for i in range(desired.shape[1]):
+        for name, path, radius, color, opacity in (
+            ("desired", desired[:, i], 0.006, DESIRED_COLOR, 0.45),
+            ("traced", traced[:, i], 0.0028, TRACED_COLOR, 1.0),
+        ):
+            if (tube := _tube(path, radius * size)) is not None:
+                root["paths"][f"{name}{i}"].set_object(tube, _material(None, color, opacity))
+
+    for link, pose in poses(t0 if at is None else float(at)).items():
+        root["robot"][link].set_transform(pose)
+    animation = Animation(default_framerate=fps)
+    for k, frame in enumerate(frames):
+        with animation.at_frame(root["robot"], k) as target:
+            for link, pose in frame.items():
+                target[link].set_transform(pose)
+
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [0.84, 0.87, 0.92])
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    view = np.array([0.6, -0.8, 1.0]) / np.linalg.norm([0.6, -0.8, 1.0])
+    eye = 1.1 * size * view  # world (x, y, z) is (x, z, -y) in the y-up camera frame
+    camera = vis["/Cameras/default/rotated/<object>"]
+    camera.set_property("fov", 40)
+    camera.set_property("position", [eye[0], eye[2], -eye[1]])
+    return animation
+
+
+def _as_run(run: Run | str | Path) -> Run:
+    return run if isinstance(run, Run) else Run.load(run)  # RunFileError if missing/corrupt
+
+
+def export_html(
+    run: Run | str | Path,
+    path: str | Path,
+    *,
+    fps: float = 30.0,
+    play: bool = True,
+    at: float | None = None,
+) -> Path:
+    """Write a standalone HTML replay of ``run`` (a Run or a run file) to ``path``.
+
+    The file embeds meshcat's viewer and the whole scene, so it opens from disk without a server
+    or network access. A meshcat server runs only while the scene is built.
+
+    Args:
+        run: the run, or the path of a run file.
+        path: the HTML file to write (missing parent folders are created).
+        fps: animation frames per second.
+        play: start the animation when the page opens.
+        at: run time [s] of the pose shown before (or without) playing; default the start.
+
+    Returns:
+        The path written.
+
+    Raises:
+        RunFileError: ``run`` is the path of a missing or corrupt run file.
+        ModelError: the run's URDF is missing.
+    """
+    run, path = _as_run(run), Path(path)
+    with meshcat_server() as vis:
+        vis.set_animation(draw_run(vis, run, fps=fps, at=at), play=play)
+        html = vis.static_html()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(html, encoding="utf-8")
+    return path
+
+
+def serve(
+    run: Run | str | Path,
+    open_browser: bool = False,
+    fps: float = 30.0,
+    duration: float | None = None,
+) -> None:
+    """Serve a live replay of ``run`` on 127.0.0.1 until Ctrl-C (or for ``duration`` seconds).
+
+    Prints the URL; the animation plays when a browser connects. The server is shut down on
+    return, on Ctrl-C and on errors.
+
+    Args:
+        run: the run, or the path of a run file.
+        open_browser: also open the URL in the default web browser.
+        fps: animation frames per second.
+        duration: stop after this many seconds (default: run until interrupted).
+
+    Raises:
+        RunFileError: ``run`` is the path of a missing or corrupt run file.
+        ModelError: the run's URDF is missing.
+    """
+    run = _as_run(run)
+    with meshcat_server() as vis:
+        vis.set_animation(draw_run(vis, run, fps=fps), play=True)
+        print(f"replay at {vis.url()} (Ctrl-C to stop)", flush=True)
+        if open_browser:
+            webbrowser.open(vis.url(), new=2)
+        deadline = None if duration is None else time.monotonic() + duration
+        try:
+            while deadline is None or time.monotonic() < deadline:
+                if vis.window.server_proc.poll() is not None:
+                    raise RuntimeError("the meshcat server exited unexpectedly")
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            print("stopped", flush=True)
