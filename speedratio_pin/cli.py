@@ -47,7 +47,13 @@ def _report(run, args) -> None:
 
         args.out.mkdir(parents=True, exist_ok=True)
         written = write_plots(run, args.out) + [run.save(args.out / "run.npz")]
+        if not args.html:
+            args.html = args.out / "replay.html"
         summary["files"] = [str(p) for p in written]
+    if args.html:
+        from .viewer import export_html
+
+        summary.setdefault("files", []).append(str(export_html(run, args.html)))
     if args.json:
         print(json.dumps(summary))
         return
@@ -84,6 +90,15 @@ def _lamina(args) -> None:
     _report(run, args)
 
 
+def _view(args) -> None:
+    from .viewer import export_html, serve
+
+    if args.html:
+        print(f"wrote {export_html(args.runfile, args.html)}")
+    else:
+        serve(args.runfile, open_browser=args.open)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``speedratio-pin`` command."""
     parser = argparse.ArgumentParser(prog="speedratio-pin", description=__doc__)
@@ -92,6 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     _add_run_options(lamina, rate=90.0, kp=250.0, kv=70.0)
     lamina.add_argument("--lead", default="theta2", help="leading joint name")
     lamina.set_defaults(handler=_lamina)
+    view = commands.add_parser("view", help="replay a saved run in the browser (meshcat)")
+    view.add_argument("runfile", type=Path, help="a run.npz written by --out")
+    view.add_argument("--open", action="store_true", help="open a browser tab")
+    view.add_argument("--html", type=Path, help="write a standalone HTML replay instead")
+    view.set_defaults(handler=_view)
     args = parser.parse_args(argv)
     try:
         args.handler(args)

@@ -44,6 +44,8 @@ class Coordination:
         residual: (order,) norm of 𝕁 x - Ψ per order; zero for a rigid-body-consistent task.
         lead: index of the leading joint (velocity order).
         stacked: the 3K × (nv-1+K) matrix 𝕁 of Eq. 39.
+        deficient: 𝕁 has lower rank than redundancy and stationary points explain: the
+            configuration is near a non-ordinary singularity, or the lead dwells (Sec. 2.6).
     """
 
     n: np.ndarray
@@ -54,6 +56,7 @@ class Coordination:
     residual: np.ndarray
     lead: int
     stacked: np.ndarray
+    deficient: bool = False
 
     @property
     def singular_values(self) -> np.ndarray:
@@ -148,7 +151,7 @@ def coordinate(
     curve = phi + np.moveaxis(jac @ increments.T, 2, 0)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
     column_scale = np.sqrt(np.max(np.sum(jac * jac, axis=1)))
     singular = bool(np.max(np.abs(u[0])) <= SINGULAR_TOLERANCE * max(column_scale, 1e-300))
-    return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix)
+    return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix, solver.deficient)
 
 
 _OTHERS: dict[tuple[int, int], np.ndarray] = {}
@@ -157,9 +160,12 @@ _OTHERS: dict[tuple[int, int], np.ndarray] = {}
 class _StackedSolver:
     """𝕁 = [J_i* | -T_i] of Eq. 39, factored once into its pseudoinverse ``pinv``.
 
-    With full column rank (the nonredundant case) the pseudoinverse is (𝕁ᵀ𝕁)⁻¹𝕁ᵀ; otherwise
-    (redundant arms, a vanishing tangent) it comes from a truncated SVD: the minimum-norm
-    solution.
+    With full column rank (the nonredundant case) the pseudoinverse is (𝕁ᵀ𝕁)⁻¹𝕁ᵀ. Otherwise it
+    comes from a truncated SVD, the minimum-norm solution: for redundant arms (9×9 with a null
+    space) and for control points whose tangent vanishes (a point on the screw axis of a pure
+    rotation, Sec. 3), whose zero column then gets u_ip = 0, as deleting it would.
+    ``deficient`` tells that the rank is below what these cases explain: all J* are singular,
+    which happens near a non-ordinary singularity (Sec. 2.6, App. C).
     """
 
     def __init__(self, jac: np.ndarray, tangents: np.ndarray, others: np.ndarray):
@@ -170,16 +176,20 @@ class _StackedSolver:
         rows = np.arange(3 * k_points)
         matrix[rows, len(others) + rows // 3] = -tangents.reshape(-1)
         self.matrix = matrix
+        stationary = int(np.sum(np.sum(tangents * tangents, axis=1) == 0.0))
+        expected = cols - max(0, nv - (3 if k_points == 1 else 6)) - stationary
         pinv = None
-        if matrix.shape[0] >= cols:
+        if expected == cols and matrix.shape[0] >= cols:
             try:
                 pinv = np.linalg.inv(matrix.T @ matrix) @ matrix.T
             except np.linalg.LinAlgError:
                 pinv = None
             if pinv is not None and np.abs(pinv @ matrix - np.eye(cols)).max() > 1e-8:
                 pinv = None  # ill-conditioned normal equations: use the SVD
+        rank = cols
         if pinv is None:
             left, values, right_t = np.linalg.svd(matrix, full_matrices=False)
             rank = int(np.sum(values > RANK_TOLERANCE * values[0]))
             pinv = (right_t[:rank].T / values[:rank]) @ left[:, :rank].T
         self.pinv = pinv
+        self.deficient = rank < expected

@@ -48,9 +48,14 @@ class PathGeometry:
         return cls(derivs[0].copy(), arc_length_derivatives(derivs, direction))
 
     @classmethod
-    def batch(cls, derivs: np.ndarray, direction: int = 1) -> list[PathGeometry]:
-        """One geometry per row of a (K, m+1, 3) derivative array (vectorized)."""
-        arcs = arc_length_derivatives(derivs, direction)
+    def batch(
+        cls, derivs: np.ndarray, direction: int = 1, allow_stationary: bool = False
+    ) -> list[PathGeometry]:
+        """One geometry per row of a (K, m+1, 3) derivative array (vectorized).
+
+        With ``allow_stationary``, a point whose tangent vanishes gets T = 0 (Sec. 3).
+        """
+        arcs = arc_length_derivatives(derivs, direction, allow_stationary)
         return [cls(d[0], a) for d, a in zip(derivs, arcs)]
 
     @property
@@ -59,8 +64,13 @@ class PathGeometry:
         return len(self.arc_derivatives)
 
     @property
+    def stationary(self) -> bool:
+        """True for a point that does not move along its path (T = 0, Sec. 3)."""
+        return not self.arc_derivatives[0].any()
+
+    @property
     def T(self) -> np.ndarray:  # noqa: N802
-        """Unit tangent (Eq. 4)."""
+        """Unit tangent (Eq. 4); zero for a stationary point."""
         return self.arc_derivatives[0]
 
     @property
@@ -120,12 +130,16 @@ def known_terms(arcs: np.ndarray, s: np.ndarray, p: int) -> np.ndarray:
     return np.einsum("jk,kjc->kc", b[p, 2 : p + 1], arcs[:, 1:p])
 
 
-def arc_length_derivatives(derivs, direction: int = 1) -> np.ndarray:
+def arc_length_derivatives(
+    derivs, direction: int = 1, allow_stationary: bool = False
+) -> np.ndarray:
     """Arc-length derivatives d^jR/ds^j, j = 1..m, from parameter derivatives d^kR/dq^k.
 
     Args:
         derivs: (..., m+1, 3) rows R, dR/dq, ..., d^mR/dq^m (leading axes: several points).
         direction: +1 when the motion goes toward increasing q, -1 otherwise.
+        allow_stationary: give all-zero rows (T = 0) for a point whose tangent vanishes, e.g.
+            on the screw axis of a pure rotation (Sec. 3), instead of a :class:`GeometryError`.
 
     Returns:
         (..., m, 3). Closed forms for m <= 3, with a, b, c = R', R'', R^(3) and σ = |a|:
@@ -145,7 +159,13 @@ def arc_length_derivatives(derivs, direction: int = 1) -> np.ndarray:
     a = derivs[..., 1, :]
     aa = ((a * a) @ _ONES)[..., None]
     scale = 1.0 + (derivs[..., 0, :] * derivs[..., 0, :]) @ _ONES
-    if any(x <= 1e-24 * y for x, y in zip(aa.ravel().tolist(), scale.ravel().tolist())):
+    still = [x <= 1e-24 * y for x, y in zip(aa.ravel().tolist(), scale.ravel().tolist())]
+    if any(still) and allow_stationary and m <= 3:
+        still = np.array(still).reshape(aa.shape)
+        out = arc_length_derivatives(np.where(still[..., None], _UNIT_LINE[: m + 1], derivs))
+        out[np.broadcast_to(still[..., None], out.shape)] = 0.0
+        return out
+    if any(still):
         raise GeometryError(
             f"the path tangent dR/dq = {a.tolist()} vanishes: no Frenet-Serret frame (Eq. 4); "
             "reparameterize the path or move the control point off the screw axis",
@@ -171,6 +191,7 @@ def arc_length_derivatives(derivs, direction: int = 1) -> np.ndarray:
 
 
 _ONES = np.ones(3)
+_UNIT_LINE = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 0, 0]])  # a regular stand-in
 
 
 def _arc_series(derivs: np.ndarray) -> np.ndarray:

@@ -173,4 +173,5 @@ class Task:
     def path_geometries(self, t: float, m: int = 3) -> list[PathGeometry]:
         """Geometry of each point path at the desired point at time t, in the motion's direction."""
         sigma = self.timing.derivatives(t, 0)[0]
-        return PathGeometry.batch(self.path_derivatives(sigma, m), self.timing.direction)
+        derivs = self.path_derivatives(sigma, m)
+        return PathGeometry.batch(derivs, self.timing.direction, allow_stationary=True)

@@ -15,7 +15,9 @@ import numpy as np
 from .coordination import Coordination, coordinate, resolve_lead
 from .exceptions import LimitsError, SingularityError, TaskError
 from .geometry import PathGeometry
+from .lead import LeadSelector, check_dwell, initial_lead
 from .robot import Robot
+from .singular import Singularity, classify, coordinate_nonordinary
 from .task import Task
 from .temporal import joint_derivatives, lead_rates, singular_lead_rates
 
@@ -47,15 +49,18 @@ class StepInfo:
 
     Attributes:
         lead: leading joint index; lead_name its name.
-        singular: True at an ordinary singularity (Sec. 2.5).
+        singularity: "nonsingular", "ordinary" or "non-ordinary" (Sec. 2.5, App. C).
+        singular: True at a singular configuration (ordinary or not).
         errors: (K, 3) position errors e_i = r_i - P_i [m]; error_rates: (K, 3) ė_i [m/s].
         coordination: speed ratios and arc-length derivatives (Eq. 39).
         lead_rates: λ̇, λ̈ (, λ⃛) after limits.
         saturated: True when a joint limit scaled the command; velocity_scale the λ̇ factor.
+        temporal_point: index of the control point that timed the lead.
     """
 
     lead: int
     lead_name: str
+    singularity: str
     singular: bool
     errors: np.ndarray
     error_rates: np.ndarray
@@ -63,6 +68,7 @@ class StepInfo:
     lead_rates: np.ndarray
     saturated: bool
     velocity_scale: float
+    temporal_point: int
 
 
 @dataclass(frozen=True)
@@ -87,7 +93,8 @@ class Tracker:
     Args:
         robot: the robot; its control points must match the task's.
         task: the timed rigid-body task.
-        lead: leading joint, by index or name.
+        lead: leading joint, by index or name, or "auto" (Sec. 2.6, :mod:`.lead`). A fixed
+            lead that dwells raises a :class:`LeadJointError`.
         order: 2 for the paper's scheme (second-order command, third-order coordination only at
             singular configurations), 3 for third-order commands with jerk everywhere.
         kp, kv: feedback gains [1/s²], [1/s].
@@ -95,7 +102,9 @@ class Tracker:
         branch: sign of λ̇ at a singularity (Eqs. 32-33): +1, -1, or "auto" (keep the sign of
             the measured lead velocity, +1 from rest).
         start_tolerance: largest position error accepted at the first step [m].
-        temporal_point: the control point whose trajectory times the lead (Eqs. 20-22).
+        temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
+            "auto": the fastest one along its path (a point on the screw axis never leads).
+        switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
     """
 
     def __init__(
@@ -109,7 +118,8 @@ class Tracker:
         limits: Limits | None = None,
         branch: int | str = "auto",
         start_tolerance: float = 1e-6,
-        temporal_point: int = 0,
+        temporal_point: int | str = "auto",
+        switch_ratio: float = 2.0,
     ):
         if task.num_points != robot.num_points:
             raise TaskError(
@@ -127,7 +137,9 @@ class Tracker:
             if not np.isfinite(gain) or gain < 0:
                 raise TaskError(f"gain {name} must be finite and >= 0, got {gain!r}", gain)
         self.robot, self.task = robot, task
-        self.lead = resolve_lead(robot, lead)
+        self.auto_lead = lead == "auto"
+        self.lead = None if self.auto_lead else resolve_lead(robot, lead)
+        self.selector = LeadSelector(switch_ratio)
         self.order, self.kp, self.kv = order, float(kp), float(kv)
         self.limits = limits or Limits()
         self.velocity_limit = np.broadcast_to(np.asarray(self.limits.velocity, float), robot.nv)
@@ -140,58 +152,99 @@ class Tracker:
         self._started = False
 
     def reset(self) -> None:
-        """Forget the run: the next step checks the start pose again."""
+        """Forget the run: the next step checks the start pose again (and picks the lead)."""
         self._started = False
+        if self.auto_lead:
+            self.lead = None
 
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq."""
-        robot, task = self.robot, self.task
+        robot = self.robot
         q = robot.check_configuration(q)
         dq = robot.check_velocity(dq)
-        desired = task.time_derivatives(t, 3)  # (K, 4, 3): P, Ṗ, P̈, P⃛
+        desired = self.task.time_derivatives(t, 3)  # (K, 4, 3): P, Ṗ, P̈, P⃛
         state = robot.state(q)
         errors = state.positions - desired[:, 0]
         if not self._started:
-            worst = float(np.max(np.linalg.norm(errors, axis=1)))
-            if worst > self.start_tolerance:
-                raise TaskError(
-                    f"start pose is {worst:.3g} m off the desired path at t = {t} (tolerance "
-                    f"{self.start_tolerance:g} m): move the robot onto the path first",
-                    worst,
-                )
-            self._started = True
+            self._check_start(t, errors)
         error_rates = state.jacobians @ dq - desired[:, 1]
         corrected = desired.copy()
-        corrected[:, 2] -= self.kv * error_rates + self.kp * errors
+        corrected[:, 2] -= self.kv * error_rates + self.kp * errors  # P̈* (Sec. 4)
         geometries = self._geometries(t, corrected)
-        coordination = coordinate(robot, state, geometries, self.lead, self.order)
-        if coordination.singular and coordination.order < 3:
-            coordination = coordinate(robot, state, geometries, self.lead, 3)
-        point = corrected[self.temporal_point, 1:]
-        curve = coordination.curve[:, self.temporal_point]
-        if coordination.singular:
-            rates = singular_lead_rates(curve[:3], point[:3], self._branch(dq))[: self.order]
+        coordination, singularity = self._coordinate(t, state, geometries)
+        point = self._temporal_point(coordination)
+        targets = corrected[point, 1:]
+        curve = coordination.curve[:, point]
+        if singularity is Singularity.ORDINARY:
+            rates = singular_lead_rates(curve[:3], targets[:3], self._branch(dq))[: self.order]
         else:
-            rates = lead_rates(curve[: self.order], point[: self.order])
+            rates = lead_rates(curve[: self.order], targets[: self.order])
         rates, scale, saturated = self._limit(coordination.n, rates)
-        joint = joint_derivatives(coordination.n[: self.order], rates)
+        ratios = coordination.n[: self.order]
+        if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
+            ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), robot.nv))])
+        joint = joint_derivatives(ratios, rates)
         if not np.all(np.isfinite(joint)):
             raise SingularityError(
                 f"non-finite joint command at t = {t} (speed ratios {coordination.n[0]}): the "
                 "leading joint may dwell or the singularity is not ordinary"
             )
         info = StepInfo(
-            self.lead,
-            robot.joint_names[self.lead],
-            coordination.singular,
+            coordination.lead,
+            robot.joint_names[coordination.lead],
+            singularity.value,
+            singularity is not Singularity.NONSINGULAR,
             errors,
             error_rates,
             coordination,
             rates,
             saturated,
             scale,
+            point,
         )
         return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+
+    def _check_start(self, t: float, errors: np.ndarray) -> None:
+        worst = float(np.max(np.linalg.norm(errors, axis=1)))
+        if worst > self.start_tolerance:
+            raise TaskError(
+                f"start pose is {worst:.3g} m off the desired path at t = {t} (tolerance "
+                f"{self.start_tolerance:g} m): move the robot onto the path first",
+                worst,
+            )
+        self._started = True
+
+    def _coordinate(self, t, state, geometries) -> tuple[Coordination, Singularity]:
+        """Speed ratios with the current lead (switching it in auto mode) and the class."""
+        robot = self.robot
+        if self.lead is None:
+            self.lead = initial_lead(state, geometries)
+        coordination = coordinate(robot, state, geometries, self.lead, self.order)
+        if self.auto_lead:
+            better = self.selector.propose(coordination)
+            if better is not None:
+                self.lead = better
+                coordination = coordinate(robot, state, geometries, better, self.order)
+        singularity = Singularity.NONSINGULAR
+        if coordination.singular or coordination.deficient:
+            singularity = classify(robot, state, geometries)
+        if singularity is Singularity.ORDINARY and coordination.order < 3:
+            coordination = coordinate(robot, state, geometries, self.lead, 3)  # Eq. 33 needs u_3
+        elif singularity is Singularity.NON_ORDINARY:
+            coordination = coordinate_nonordinary(robot, state, geometries[0], self.lead)
+        elif not self.auto_lead:
+            check_dwell(coordination, robot.joint_names, t)
+        return coordination, singularity
+
+    def _temporal_point(self, coordination: Coordination) -> int:
+        """The point that times the lead: the given one, or the fastest (first within 1%)."""
+        if self.temporal_point != "auto":
+            return self.temporal_point
+        if coordination.singular:
+            speed = np.linalg.norm(coordination.curve[1], axis=1)  # |r_λλ|
+        else:
+            speed = np.abs(coordination.u[0])
+        return int(np.argmax(speed >= 0.99 * speed.max()))
 
     def _geometries(self, t: float, corrected: np.ndarray) -> list[PathGeometry]:
         """Local geometry per point: from (Ṗ, P̈*, P⃛) while moving, from the path at rest.

@@ -1,0 +1,138 @@
+"""Singularity classes and the non-ordinary case for one point (paper Sec. 2.5, 3, App. C).
+
+A configuration is *nonsingular* when the point Jacobian J' has full rank (6 for three points,
+3 for one, or nv if smaller), *ordinary* when the rank drops and the desired tangents P' are
+not in col J' (Eq. 37: rank [J' P'] = rank J' + 1), and *non-ordinary* when P' ∈ col J'
+(App. C). P' is any rigid-body-consistent stack of tangents; here it is found as the null space
+of [J' | -T_1 ⊕ ... ⊕ -T_K]: a null vector with u ≠ 0 is a joint motion that produces the
+desired tangents.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+
+import numpy as np
+
+from .coordination import Coordination, resolve_lead
+from .exceptions import LeadJointError, SingularityError
+from .geometry import PathGeometry
+from .robot import KinematicState, Robot
+
+__all__ = ["Singularity", "classify", "coordinate_nonordinary"]
+
+RANK_TOLERANCE = 1e-8
+
+
+class Singularity(str, enum.Enum):
+    """Class of a configuration with respect to a desired motion."""
+
+    NONSINGULAR = "nonsingular"
+    ORDINARY = "ordinary"
+    NON_ORDINARY = "non-ordinary"
+
+
+def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    _, values, right_t = np.linalg.svd(matrix)
+    rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], 1e-300)))
+    return rank, values, right_t
+
+
+def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:
+    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C)."""
+    state = q if isinstance(q, KinematicState) else robot.state(q)
+    k_points = robot.num_points
+    jac = state.jacobians.reshape(3 * k_points, robot.nv)
+    full = min(robot.nv, 3 if k_points == 1 else 6)
+    rank_j, _, _ = _rank(jac)
+    if rank_j >= full:
+        return Singularity.NONSINGULAR
+    tangents = np.zeros((3 * k_points, k_points))
+    for i, geometry in enumerate(geometries):
+        tangents[3 * i : 3 * i + 3, i] = -geometry.T
+    augmented = np.hstack([jac, tangents])
+    rank_a, _, right_t = _rank(augmented)
+    null = right_t[rank_a:]  # rows span the null space of [J' | -T]
+    scale = np.linalg.norm(jac, axis=0).max()
+    produces_tangent = np.abs(null[:, robot.nv :]).max(initial=0.0) > 1e-6 * max(1.0, scale)
+    return Singularity.NON_ORDINARY if produces_tangent else Singularity.ORDINARY
+
+
+def coordinate_nonordinary(
+    robot: Robot, q, geometry: PathGeometry, lead: int | str
+) -> Coordination:
+    """First- and second-order ratios at a non-ordinary singularity of a 3-DOF arm (App. C).
+
+    Eq. C1, [T]× J n̄_1 = 0, leaves a line of first-order ratios n̄_1(ξ) = n̄_p + ξ d, with
+    u_1(ξ) = T·J n̄_1(ξ) (Eq. C2). The second-order equation (Eq. 12, p = 2) projected on the
+    normal e of col J reads e·Φ_1(ξ) = κ (e·N) u_1(ξ)² (the e-component of Eq. C3); Φ_1 is
+    quadratic in ξ, so ξ solves a quadratic. Of its real roots we keep those with u_1 > 0
+    (App. C: the end effector progresses along the path) and, among them, the smallest joint
+    rates. The second-order ratios keep one free parameter (App. C): the minimum-norm one is
+    returned. ``singular`` is False in the result, since u_1 ≠ 0.
+    """
+    if robot.num_points != 1 or robot.nv != 3:
+        raise SingularityError(
+            "App. C is implemented for one point on a 3-DOF arm; at a non-ordinary singularity "
+            f"of this robot (nv = {robot.nv}, {robot.num_points} points) tracking cannot proceed"
+        )
+    lead = resolve_lead(robot, lead)
+    state = q if isinstance(q, KinematicState) else robot.state(q)
+    jac = state.jacobians[0]
+    tangent, normal, kappa = geometry.T, geometry.N, geometry.kappa
+    others = [j for j in range(3) if j != lead]
+    cross = np.cross(tangent, jac.T).T  # [T]× J, rank 1 at a non-ordinary singularity
+    a_part = cross[:, others]
+    particular = np.zeros(3)
+    particular[lead] = 1.0
+    particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
+    if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
+        raise LeadJointError(
+            f"joint {robot.joint_names[lead]!r} dwells at this non-ordinary singularity "
+            "(Eq. C1 has no solution with it leading); use another leading joint",
+            robot.joint_names[lead],
+            [robot.joint_names[j] for j in others],
+        )
+    _, _, right_t = np.linalg.svd(a_part)
+    direction = np.zeros(3)
+    direction[others] = right_t[-1]
+    column_normal = np.linalg.svd(jac)[0][:, -1]  # e ⊥ col J
+    zero = np.zeros(3)
+
+    def phi(v):
+        return state.curve_derivative([v, zero])[0]
+
+    a0, a2 = phi(particular), phi(direction)
+    a1 = phi(particular + direction) - a0 - a2
+    u_p, u_d = tangent @ jac @ particular, tangent @ jac @ direction
+    c = kappa * (column_normal @ normal)
+    coefficients = [
+        column_normal @ a2 - c * u_d**2,
+        column_normal @ a1 - 2 * c * u_p * u_d,
+        column_normal @ a0 - c * u_p**2,
+    ]
+    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < 1e-9 * (1 + abs(r))]
+    candidates = [r for r in roots if u_p + r * u_d > 0]
+    if not candidates:
+        raise SingularityError(
+            f"no real first-order solution with u_1 > 0 at the non-ordinary singularity "
+            f"(quadratic coefficients {np.round(coefficients, 6).tolist()})",
+            coefficients,
+        )
+    xi = min(candidates, key=lambda r: np.linalg.norm(particular + r * direction))
+    n1 = particular + xi * direction
+    u1 = float(tangent @ jac @ n1)
+    phi1 = phi(n1)
+    stacked = np.column_stack([jac[:, others], -tangent])
+    rhs = kappa * u1**2 * normal - phi1
+    x = np.linalg.pinv(stacked) @ rhs
+    n2 = np.zeros(3)
+    n2[others] = x[:2]
+    n = np.array([n1, n2])
+    u = np.array([[u1], [x[2]]])
+    curve = np.array([[jac @ n1], [phi1 + jac @ n2]])
+    residual = np.array(
+        [np.linalg.norm(np.cross(tangent, jac @ n1)), np.linalg.norm(stacked @ x - rhs)]
+    )
+    return Coordination(n, u, u.copy(), curve, False, residual, lead, stacked)
