@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from .exceptions import SpeedRatioError
+from .exceptions import LeadDwellWarning, SpeedRatioError
 
 __all__ = ["main"]
 
@@ -34,6 +35,12 @@ def _add_run_options(parser: argparse.ArgumentParser, rate: float, kp: float, kv
         choices=("auto", 1, -1),
         default="auto",
         help="sign of the lead velocity at a singularity (Eq. 32)",
+    )
+    parser.add_argument(
+        "--on-dwell",
+        choices=("warn", "raise"),
+        default="warn",
+        help="a fixed lead that dwells: warn, or fail (Sec. 2.6)",
     )
     parser.add_argument("--out", type=Path, help="write plots, run.npz and replay.html here")
     parser.add_argument("--html", type=Path, help="write the standalone browser replay here")
@@ -74,6 +81,10 @@ def _report(run, args) -> None:
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"{name:<{width}}  {value}")
+    for switch in summary["lead_switches"]:
+        print(f"lead switch at t = {switch['t']:.3f} s: {switch['from']} -> {switch['to']}")
+    for t in summary["lead_dwells"]:
+        print(f"the fixed lead {summary['lead_joint']} dwells at t = {t:.3f} s (Sec. 2.6)")
     for path in summary.get("files", []):
         print(f"wrote {path}")
 
@@ -84,7 +95,12 @@ def _lamina(args) -> None:
 
     example = paper_example()
     tracker = example.tracker(
-        lead=args.lead, order=args.order, kp=args.kp, kv=args.kv, branch=args.branch
+        lead=args.lead,
+        order=args.order,
+        kp=args.kp,
+        kv=args.kv,
+        branch=args.branch,
+        on_dwell=args.on_dwell,
     )
     run = simulate(tracker, example.q0, example.duration, rate=args.rate, hold=args.hold)
     _report(run, args)
@@ -105,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     lamina = commands.add_parser("lamina", help="the paper's 6R lamina-following run (Sec. 4)")
     _add_run_options(lamina, rate=90.0, kp=250.0, kv=70.0)
-    lamina.add_argument("--lead", default="theta2", help="leading joint name")
+    lamina.add_argument("--lead", default="theta2", help='leading joint name, or "auto"')
     lamina.set_defaults(handler=_lamina)
     view = commands.add_parser("view", help="replay a saved run in the browser (meshcat)")
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
@@ -114,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     view.set_defaults(handler=_view)
     args = parser.parse_args(argv)
     try:
-        args.handler(args)
+        with warnings.catch_warnings():  # the summary reports dwells itself
+            warnings.simplefilter("ignore", LeadDwellWarning)
+            args.handler(args)
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2

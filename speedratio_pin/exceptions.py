@@ -42,6 +42,10 @@ class LeadJointError(SpeedRatioError):
     """A leading joint that is out of range, unknown, or dwelling (Sec. 2.6)."""
 
 
+class LeadDwellWarning(UserWarning):
+    """A fixed leading joint passed through a dwell (its velocity reversed, Sec. 2.6)."""
+
+
 class OrderError(SpeedRatioError):
     """A coordination order below 1 or above the highest supported order."""
 

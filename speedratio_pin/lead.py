@@ -10,12 +10,13 @@ that produces the desired tangents: the null vector of [J' | -T_1 ⊕ ... ⊕ -T
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
 from .coordination import Coordination
-from .exceptions import LeadJointError
+from .exceptions import LeadDwellWarning, LeadJointError
 from .geometry import PathGeometry
 from .robot import KinematicState
 
@@ -37,19 +38,34 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
     return int(np.argmax(np.abs(motion)))
 
 
-def check_dwell(coordination: Coordination, joint_names: list[str], t: float) -> None:
-    """Raise a :class:`LeadJointError` when a fixed lead dwells (ratios above DWELL_RATIO)."""
+def check_dwell(
+    coordination: Coordination,
+    joint_names: list[str],
+    t: float,
+    rate: float,
+    previous_rate: float | None,
+    on_dwell: str,
+) -> bool:
+    """Detect a dwell of a fixed lead; warn or raise as ``on_dwell`` says ("warn"/"raise").
+
+    The lead dwells when its velocity λ̇ reverses between two steps, or when its largest
+    first-order speed ratio passes :data:`DWELL_RATIO` (Sec. 2.6). Returns True at a dwell.
+    """
     ratios = np.abs(coordination.n[0])
-    if ratios.max() > DWELL_RATIO or not np.all(np.isfinite(ratios)):
-        lead = joint_names[coordination.lead]
-        fastest = joint_names[int(np.argmax(ratios))]
-        raise LeadJointError(
-            f"leading joint {lead!r} dwells at t = {t:.4g} s: its speed ratios reach "
-            f"{ratios.max():.3g} (limit {DWELL_RATIO:g}, Sec. 2.6); use lead='auto' or a joint "
-            f"that keeps moving, e.g. {fastest!r}",
-            lead,
-            joint_names,
-        )
+    reversed_ = previous_rate is not None and rate * previous_rate < 0.0
+    if not (reversed_ or ratios.max() > DWELL_RATIO):
+        return False
+    lead = joint_names[coordination.lead]
+    fastest = joint_names[int(np.argmax(ratios))]
+    why = "its velocity reverses" if reversed_ else f"its speed ratios reach {ratios.max():.3g}"
+    message = (
+        f"leading joint {lead!r} dwells at t = {t:.4g} s: {why} (Sec. 2.6); use lead='auto' "
+        f"or a joint that keeps moving, e.g. {fastest!r}"
+    )
+    if on_dwell == "raise":
+        raise LeadJointError(message, lead, joint_names)
+    warnings.warn(message, LeadDwellWarning, stacklevel=3)
+    return True
 
 
 class LeadSelector:

@@ -32,7 +32,8 @@ class Run:
             desired point positions [m]; errors: (M, K) |r_i - P_i| [m].
         sample_dq, sample_ddq: (M, nv) joint velocity and acceleration along the plant [rad/s,
             rad/s²].
-        lead: (N,) leading joint index; singular, saturated: (N,) flags; step_time: (N,) [s].
+        lead: (N,) leading joint index; singular, saturated, dwell: (N,) flags (dwell: a fixed
+            lead passed through a dwell, Sec. 2.6); step_time: (N,) [s].
         joint_names: joint names; meta: run settings (rate, hold, order, kp, kv, robot, ...).
     """
 
@@ -49,6 +50,7 @@ class Run:
     lead: np.ndarray
     singular: np.ndarray
     saturated: np.ndarray
+    dwell: np.ndarray
     step_time: np.ndarray
     joint_names: list[str]
     meta: dict = field(default_factory=dict)
@@ -63,6 +65,18 @@ class Run:
         """max_i |r_i - P_i| at the last sample [m]."""
         return float(self.errors[-1].max())
 
+    def lead_switches(self) -> list[dict]:
+        """Each change of the leading joint: time [s], previous and new joint names."""
+        steps = np.flatnonzero(np.diff(self.lead)) + 1
+        return [
+            {
+                "t": float(self.times[k]),
+                "from": self.joint_names[int(self.lead[k - 1])],
+                "to": self.joint_names[int(self.lead[k])],
+            }
+            for k in steps
+        ]
+
     def summary(self) -> dict:
         """The figures the CLI reports, as plain Python values."""
         return {
@@ -75,6 +89,8 @@ class Run:
             "saturated_steps": int(self.saturated.sum()),
             "final_joint_angles_deg": np.rad2deg(self.q[-1]).tolist(),
             "lead_joint": self.joint_names[int(self.lead[-1])],
+            "lead_switches": self.lead_switches(),
+            "lead_dwells": [float(t) for t in self.times[:-1][self.dwell]],
             "steps": len(self.lead),
             "step_time_median_us": float(np.median(self.step_time) * 1e6),
         }
@@ -148,6 +164,7 @@ def simulate(
     lead = np.zeros(steps, dtype=int)
     singular = np.zeros(steps, dtype=bool)
     saturated = np.zeros(steps, dtype=bool)
+    dwell = np.zeros(steps, dtype=bool)
     step_time = np.zeros(steps)
     taus = h * np.arange(1, substeps + 1) / substeps
     samples = [(times[0], q, dq, np.zeros(nv))]
@@ -158,7 +175,7 @@ def simulate(
         jerk = command.dddq if (hold == 3 and command.dddq is not None) else np.zeros(nv)
         commands[k] = command.dq, command.ddq, jerk
         lead[k], singular[k] = command.info.lead, command.info.singular
-        saturated[k] = command.info.saturated
+        saturated[k], dwell[k] = command.info.saturated, command.info.dwell
         for tau in taus:
             displacement = command.dq * tau + command.ddq * tau**2 / 2 + jerk * tau**3 / 6
             velocity = command.dq + command.ddq * tau + jerk * tau**2 / 2
@@ -205,6 +222,7 @@ def simulate(
         lead=lead,
         singular=singular,
         saturated=saturated,
+        dwell=dwell,
         step_time=step_time,
         joint_names=list(robot.joint_names),
         meta=meta,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .coordination import Coordination, coordinate, resolve_lead
-from .exceptions import LimitsError, SingularityError, TaskError
+from .exceptions import LeadJointError, LimitsError, SingularityError, TaskError
 from .geometry import PathGeometry
 from .lead import LeadSelector, check_dwell, initial_lead
 from .robot import Robot
@@ -56,6 +56,7 @@ class StepInfo:
         lead_rates: λ̇, λ̈ (, λ⃛) after limits.
         saturated: True when a joint limit scaled the command; velocity_scale the λ̇ factor.
         temporal_point: index of the control point that timed the lead.
+        dwell: True when a fixed lead passed through a dwell at this step (Sec. 2.6).
     """
 
     lead: int
@@ -69,6 +70,7 @@ class StepInfo:
     saturated: bool
     velocity_scale: float
     temporal_point: int
+    dwell: bool = False
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,8 @@ class Tracker:
         temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
             "auto": the fastest one along its path (a point on the screw axis never leads).
         switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
+        on_dwell: what a dwell of a fixed lead does: "warn" (a :class:`LeadDwellWarning`, and
+            ``info.dwell``) or "raise" (a :class:`LeadJointError`).
     """
 
     def __init__(
@@ -120,6 +124,7 @@ class Tracker:
         start_tolerance: float = 1e-6,
         temporal_point: int | str = "auto",
         switch_ratio: float = 2.0,
+        on_dwell: str = "warn",
     ):
         if task.num_points != robot.num_points:
             raise TaskError(
@@ -140,6 +145,10 @@ class Tracker:
         self.auto_lead = lead == "auto"
         self.lead = None if self.auto_lead else resolve_lead(robot, lead)
         self.selector = LeadSelector(switch_ratio)
+        if on_dwell not in ("warn", "raise"):
+            raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
+        self.on_dwell = on_dwell
+        self._last_rate: float | None = None
         self.order, self.kp, self.kv = order, float(kp), float(kv)
         self.limits = limits or Limits()
         self.velocity_limit = np.broadcast_to(np.asarray(self.limits.velocity, float), robot.nv)
@@ -154,6 +163,7 @@ class Tracker:
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
         self._started = False
+        self._last_rate = None
         if self.auto_lead:
             self.lead = None
 
@@ -179,6 +189,12 @@ class Tracker:
             rates = singular_lead_rates(curve[:3], targets[:3], self._branch(dq))[: self.order]
         else:
             rates = lead_rates(curve[: self.order], targets[: self.order])
+        dwell = False
+        if not self.auto_lead and singularity is Singularity.NONSINGULAR:
+            dwell = check_dwell(
+                coordination, robot.joint_names, t, rates[0], self._last_rate, self.on_dwell
+            )
+        self._last_rate = float(rates[0])
         rates, scale, saturated = self._limit(coordination.n, rates)
         ratios = coordination.n[: self.order]
         if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
@@ -201,6 +217,7 @@ class Tracker:
             saturated,
             scale,
             point,
+            dwell,
         )
         return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
 
@@ -232,8 +249,6 @@ class Tracker:
             coordination = coordinate(robot, state, geometries, self.lead, 3)  # Eq. 33 needs u_3
         elif singularity is Singularity.NON_ORDINARY:
             coordination = coordinate_nonordinary(robot, state, geometries[0], self.lead)
-        elif not self.auto_lead:
-            check_dwell(coordination, robot.joint_names, t)
         return coordination, singularity
 
     def _temporal_point(self, coordination: Coordination) -> int:
