@@ -19,7 +19,7 @@ from .robot import Robot
 from .task import PolynomialTiming, Task
 from .tracker import Limits, Tracker
 
-__all__ = ["PaperExample", "paper_example", "LAMINA_OFFSETS", "THETA0_DEG"]
+__all__ = ["Scenario", "PaperExample", "paper_example", "LAMINA_OFFSETS", "THETA0_DEG"]
 
 THETA0_DEG = (0.0, 20.0, 0.0, 40.0, 20.0, -60.0)
 #: Lamina control points relative to the wrist, world axes [length units].
@@ -30,8 +30,8 @@ DURATION = 3.5
 
 
 @dataclass(frozen=True)
-class PaperExample:
-    """Everything needed to rerun Sec. 4: robot, task, start pose, gains, rate, limits."""
+class Scenario:
+    """A ready tracking problem: robot, task, start pose, lead, gains, rate, limits."""
 
     robot: Robot
     task: Task
@@ -42,6 +42,7 @@ class PaperExample:
     rate: float
     duration: float
     limits: Limits
+    name: str = ""
 
     def tracker(self, **overrides) -> Tracker:
         """A :class:`Tracker` with the paper's settings; keyword arguments override them."""
@@ -50,7 +51,11 @@ class PaperExample:
         return Tracker(self.robot, self.task, **settings)
 
 
-def paper_example() -> PaperExample:
+#: The paper's example is a :class:`Scenario`.
+PaperExample = Scenario
+
+
+def paper_example() -> Scenario:
     """The paper's 6R lamina-following example (Sec. 4) at 90 Hz, k_p = 250, k_v = 70."""
     q0 = np.deg2rad(THETA0_DEG)
     wrist = Robot.from_example("sixr", points=[[0.0, 0.0, 0.0]])
@@ -62,7 +67,8 @@ def paper_example() -> PaperExample:
     center = pose.translation - RADIUS * np.array([np.cos(q_start), np.sin(q_start), 0.0])
     timing = PolynomialTiming(TIMING, 0.0, DURATION)
     task = Task(Circle(center, RADIUS), timing, LAMINA_OFFSETS)
-    return PaperExample(
+    return Scenario(
+        name="lamina",
         robot=robot,
         task=task,
         q0=q0,

@@ -173,7 +173,9 @@ class Robot:
             path: URDF file.
             tip: tip link (or frame) name; default: the last frame of the model.
             points: (K, 3) control points in the tip frame [m]; default: see :class:`Robot`.
-            locked: values of locked joints by name (default: neutral position).
+            locked: joints to hold fixed, by name, with their values [rad or m]. Joints off the
+                chain to ``tip`` are always locked (at these values, else at neutral); a chain
+                joint named here is locked too (e.g. to remove the redundancy of a 7-DOF arm).
         """
         path = Path(path)
         if not path.is_file():
@@ -199,7 +201,7 @@ class Robot:
         for name, value in locked.items():
             joint = full.joints[full.getJointId(name)]
             reference[joint.idx_q : joint.idx_q + joint.nq] = value
-        to_lock = [j for j in range(1, full.njoints) if j not in chain]
+        to_lock = [j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked]
         model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
         return cls(model, tip, points, urdf_path=path)
 

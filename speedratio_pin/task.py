@@ -16,6 +16,7 @@ import numpy as np
 from . import series
 from .exceptions import TaskError, TimeDomainError
 from .geometry import PathGeometry
+from .poses import WaypointPath
 
 __all__ = ["Curve", "Orientation", "ConstantOrientation", "PolynomialTiming", "Task"]
 
@@ -66,6 +67,28 @@ class PolynomialTiming:
             or self.t_end <= self.t_start
         ):
             raise TaskError(f"timing domain [{self.t_start}, {self.t_end}] is empty or not finite")
+
+    @classmethod
+    def rest_to_rest(
+        cls, duration: float, start: float = 0.0, end: float = 1.0, degree: int = 5
+    ) -> PolynomialTiming:
+        """σ(t) from ``start`` to ``end`` in ``duration`` [s], at rest at both ends.
+
+        ``degree=5``: start + Δ(10τ³ - 15τ⁴ + 6τ⁵), τ = t/duration, with zero velocity and
+        acceleration at both ends. ``degree=3``: start + Δ(3τ² - 2τ³), zero velocity but a
+        non-zero acceleration at the ends, like the paper's cubic; a motion that starts at a
+        singularity needs it, since Eq. 32 takes the lead's velocity from that acceleration.
+        """
+        if not (np.isfinite(duration) and duration > 0):
+            raise TaskError(f"duration must be positive and finite, got {duration!r}", duration)
+        if degree not in (3, 5):
+            raise TaskError(f"degree must be 3 or 5, got {degree!r}", degree, [3, 5])
+        d, T = end - start, float(duration)
+        if degree == 3:
+            coefficients = (start, 0.0, 3 * d / T**2, -2 * d / T**3)
+        else:
+            coefficients = (start, 0.0, 0.0, 10 * d / T**3, -15 * d / T**4, 6 * d / T**5)
+        return cls(coefficients, 0.0, T)
 
     @property
     def duration(self) -> float:
@@ -119,6 +142,19 @@ class Task:
         """A single-point task for 3-DOF arms: the point follows ``curve`` itself."""
         return cls(curve, timing, np.zeros((1, 3)))
 
+    @classmethod
+    def from_waypoints(cls, poses, duration: float, offsets) -> Task:
+        """A rest-to-rest task through waypoint poses (:class:`~.poses.WaypointPath`).
+
+        Args:
+            poses: ``pin.SE3`` body poses, the first being the start pose.
+            duration: motion time [s] (quintic rest-to-rest timing).
+            offsets: (K, 3) control points in the body frame [m].
+        """
+        path = WaypointPath(poses)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, path.sigma_end)
+        return cls(path.position, timing, offsets, path.orientation)
+
     @property
     def num_points(self) -> int:
         """Number K of control points."""
@@ -142,7 +178,7 @@ class Task:
             out[:, 0] += self.offsets @ self.orientation.rotation.T
             return out
         rotation = self.orientation.derivatives(sigma, m)
-        return position[None] + np.einsum("kab,ib->ikb", rotation, self.offsets)
+        return position[None] + np.einsum("kab,ib->ika", rotation, self.offsets)
 
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
         """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
