@@ -87,12 +87,8 @@ def singular_start(name: str) -> Scenario:
     points_world = robot.points @ pose.rotation.T + pose.translation
     speed = max(np.linalg.norm(lost[:3] + np.cross(lost[3:], p)) for p in points_world)
     for sign in (1.0, -1.0):  # one direction leaves the reachable side of the singularity
-        scenario = _scenario(
-            robot,
-            q0,
-            ScrewMotion(sign * DISPLACEMENT / speed * lost, pose),
-            f"{name}-singular-start",
-        )
+        screw = ScrewMotion(sign * displacement / speed * lost, pose)
+        scenario = _scenario(robot, q0, screw, f"{name}-singular-start", duration)
         try:
             scenario.tracker().step(0.0, q0, np.zeros(robot.nv))
         except SpeedRatioError:
