@@ -106,6 +106,24 @@ def _lamina(args) -> None:
     _report(run, args)
 
 
+def _track(args) -> None:
+    from .simulate import simulate
+    from .taskfile import load_task_file
+
+    scenario = load_task_file(args.task, robot=args.robot)
+    overrides = {k: getattr(args, k) for k in ("rate", "kp", "kv") if getattr(args, k) is not None}
+    tracker = scenario.tracker(
+        lead=args.lead or scenario.lead,
+        order=args.order,
+        branch=args.branch,
+        on_dwell=args.on_dwell,
+        **{k: v for k, v in overrides.items() if k != "rate"},
+    )
+    rate = overrides.get("rate", scenario.rate)
+    run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
+    _report(run, args)
+
+
 def _view(args) -> None:
     from .viewer import export_html, serve
 
@@ -123,6 +141,12 @@ def main(argv: list[str] | None = None) -> int:
     _add_run_options(lamina, rate=90.0, kp=250.0, kv=70.0)
     lamina.add_argument("--lead", default="theta2", help='leading joint name, or "auto"')
     lamina.set_defaults(handler=_lamina)
+    track = commands.add_parser("track", help="track a task file on any URDF arm")
+    track.add_argument("--robot", help="example robot name or URDF path (overrides the file)")
+    track.add_argument("--task", type=Path, required=True, help="TOML task file")
+    _add_run_options(track, rate=None, kp=None, kv=None)
+    track.add_argument("--lead", help='leading joint name or "auto" (overrides the file)')
+    track.set_defaults(handler=_track)
     view = commands.add_parser("view", help="replay a saved run in the browser (meshcat)")
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
     view.add_argument("--open", action="store_true", help="open a browser tab")
