@@ -12,6 +12,7 @@ order: it is factored once per call and solved by pseudoinverse for p = 1..order
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -21,11 +22,11 @@ from .exceptions import GeometryError, LeadJointError, OrderError
 from .geometry import PathGeometry, known_terms
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
 
-__all__ = ["Coordination", "coordinate", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
+__all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
 
 #: Highest coordination order available (Pinocchio gives derivative terms up to order 3).
 MAX_ORDER = MAX_CURVE_ORDER
-#: |u_1| / (largest Jacobian column norm) below which a configuration is singular (Sec. 2.5).
+#: |u_1| / |∂r/∂λ| (per point) below which a configuration is singular (Sec. 2.5).
 SINGULAR_TOLERANCE = 1e-8
 #: Singular values below this fraction of the largest are truncated in the pseudoinverse.
 RANK_TOLERANCE = 1e-10
@@ -121,40 +122,75 @@ def coordinate(
                 f"geometry {i} has {geometry.order} path derivatives; order {order} needs {order}"
             )
     state = q if isinstance(q, KinematicState) else robot.state(q)
-    nv, k_points = robot.nv, robot.num_points
-    jac = state.jacobians
-    others = _OTHERS.get((nv, lead))
-    if others is None:
-        others = _OTHERS[(nv, lead)] = np.array([j for j in range(nv) if j != lead], dtype=int)
     arcs = np.array([g.arc_derivatives[:order] for g in geometries])  # (K, order, 3)
+    return solve(state, arcs, lead, order)
+
+
+def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coordination:
+    """:func:`coordinate` on arrays, without input checks (the tracker's hot path).
+
+    Args:
+        state: kinematics at the current configuration.
+        arcs: (K, >= order, 3) arc-length derivatives d^jR_i/ds^j of the point paths.
+        lead: leading joint index.
+        order: highest order p.
+    """
+    jac = state.jacobians
+    k_points, _, nv = jac.shape
+    solver = _StackedSolver(jac, arcs[:, 0], lead)
     tangents = arcs[:, 0]
-    solver = _StackedSolver(jac, tangents, others)
+    pinv = solver.pinv
     n = np.zeros((order, nv))
     n[0, lead] = 1.0
     s = np.zeros((order, k_points))
     phi = np.empty((order, k_points, 3))
     rhs = np.empty((order, 3 * k_points))
-    x = np.empty((order, solver.matrix.shape[1]))
-    zero = np.zeros(nv)
+    x = np.empty((order, pinv.shape[0]))
+    others, split = solver.others, nv - 1
+    phi[0] = jac[:, :, lead]
+    rhs[0] = -phi[0].reshape(-1)  # Ψ_0 = -Φ_0 (Eq. 14)
     for p in range(1, order + 1):
-        phi[p - 1] = jac[:, :, lead] if p == 1 else state.curve_derivative([*n[: p - 1], zero])
-        known = known_terms(arcs, s, p)
-        known_t = np.sum(known * tangents, axis=1)
-        rhs[p - 1] = (known - known_t[:, None] * tangents - phi[p - 1]).reshape(-1)  # Eq. 13
-        x[p - 1] = solver.pinv @ rhs[p - 1]
-        n[p - 1, others] = x[p - 1, : nv - 1]
-        s[p - 1] = x[p - 1, nv - 1 :] - known_t
-    u = x[:, nv - 1 :]
-    residual = np.linalg.norm(x @ solver.matrix.T - rhs, axis=1)
+        if p > 1:
+            phi[p - 1] = state.curve_derivative([*n[: p - 1], _zeros(nv)])
+            known = known_terms(arcs, s, p)
+            known_t = (known * tangents) @ _ONES3
+            rhs[p - 1] = (known - known_t[:, None] * tangents - phi[p - 1]).reshape(-1)  # Eq. 13
+        else:
+            known_t = 0.0
+        x[p - 1] = pinv @ rhs[p - 1]
+        n[p - 1, others] = x[p - 1, :split]
+        s[p - 1] = x[p - 1, split:] - known_t
+    u = x[:, split:]
+    misfit = x @ solver.matrix.T - rhs
+    residual = np.sqrt((misfit * misfit).sum(axis=1))
     increments = n.copy()
     increments[0, lead] = 0.0
-    curve = phi + np.moveaxis(jac @ increments.T, 2, 0)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
-    column_scale = np.sqrt(np.max(np.sum(jac * jac, axis=1)))
-    singular = bool(np.max(np.abs(u[0])) <= SINGULAR_TOLERANCE * max(column_scale, 1e-300))
+    curve = phi + (jac @ increments.T).transpose(2, 0, 1)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
+    scale = math.sqrt(float(rhs[0] @ rhs[0]) / k_points)  # |Φ_0| = |∂r/∂λ| per point
+    singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, 1e-300)
     return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix, solver.deficient)
 
 
+_ONES3 = np.ones(3)
 _OTHERS: dict[tuple[int, int], np.ndarray] = {}
+_ZEROS: dict[int, np.ndarray] = {}
+_SLOTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _tangent_slots(k_points: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the -T_i entries of 𝕁 (Eq. 39), cached."""
+    key = (k_points, nv)
+    if key not in _SLOTS:
+        rows = np.arange(3 * k_points)
+        _SLOTS[key] = rows, nv - 1 + rows // 3
+    return _SLOTS[key]
+
+
+def _zeros(size: int) -> np.ndarray:
+    if size not in _ZEROS:
+        _ZEROS[size] = np.zeros(size)
+        _ZEROS[size].setflags(write=False)
+    return _ZEROS[size]
 
 
 class _StackedSolver:
@@ -168,24 +204,34 @@ class _StackedSolver:
     which happens near a non-ordinary singularity (Sec. 2.6, App. C).
     """
 
-    def __init__(self, jac: np.ndarray, tangents: np.ndarray, others: np.ndarray):
+    def __init__(self, jac: np.ndarray, tangents: np.ndarray, lead: int):
         k_points, _, nv = jac.shape
-        cols = len(others) + k_points
+        others = _OTHERS.get((nv, lead))
+        if others is None:
+            others = _OTHERS[(nv, lead)] = np.array([j for j in range(nv) if j != lead])
+        self.others = others
+        cols = nv - 1 + k_points
+        flat = jac.reshape(3 * k_points, nv)
         matrix = np.zeros((3 * k_points, cols))
-        matrix[:, : len(others)] = jac[:, :, others].reshape(3 * k_points, len(others))
-        rows = np.arange(3 * k_points)
-        matrix[rows, len(others) + rows // 3] = -tangents.reshape(-1)
+        matrix[:, : nv - 1] = flat[:, others]
+        rows, columns = _tangent_slots(k_points, nv)
+        matrix[rows, columns] = -tangents.reshape(-1)
         self.matrix = matrix
-        stationary = int(np.sum(np.sum(tangents * tangents, axis=1) == 0.0))
+        stationary = 0
+        if np.count_nonzero(tangents) < tangents.size:  # maybe a point on the screw axis
+            stationary = int(np.count_nonzero(~tangents.any(axis=1)))
         expected = cols - max(0, nv - (3 if k_points == 1 else 6)) - stationary
         pinv = None
         if expected == cols and matrix.shape[0] >= cols:
+            normal = matrix.T @ matrix
             try:
-                pinv = np.linalg.inv(matrix.T @ matrix) @ matrix.T
+                inverse = np.linalg.inv(normal)
             except np.linalg.LinAlgError:
-                pinv = None
-            if pinv is not None and np.abs(pinv @ matrix - np.eye(cols)).max() > 1e-8:
-                pinv = None  # ill-conditioned normal equations: use the SVD
+                inverse = None
+            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²: below 1e8,
+            # the normal equations lose at most 8 digits; above, the SVD is used
+            if inverse is not None and normal.trace() * inverse.trace() < 1e8:
+                pinv = inverse @ matrix.T
         rank = cols
         if pinv is None:
             left, values, right_t = np.linalg.svd(matrix, full_matrices=False)

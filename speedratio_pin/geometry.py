@@ -17,7 +17,15 @@ import numpy as np
 from . import series
 from .exceptions import GeometryError
 
-__all__ = ["PathGeometry", "arc_length_derivatives", "known_terms", "Line", "Circle", "Helix"]
+__all__ = [
+    "PathGeometry",
+    "arc_length_derivatives",
+    "regular_arc_derivatives",
+    "known_terms",
+    "Line",
+    "Circle",
+    "Helix",
+]
 
 _FLAT = 1e-12  # curvature [1/m] below which the path counts as straight
 
@@ -174,19 +182,30 @@ def arc_length_derivatives(
     if m > 3:
         flat = derivs.reshape(-1, m + 1, 3)
         return np.array([_arc_series(d) for d in flat]).reshape(derivs.shape[:-2] + (m, 3))
+    return regular_arc_derivatives(derivs)
+
+
+def regular_arc_derivatives(derivs: np.ndarray) -> np.ndarray:
+    """The closed forms of :func:`arc_length_derivatives` for m <= 3, without input checks.
+
+    For the hot path: ``derivs`` (..., m+1, 3) must be finite with non-zero R'.
+    """
+    m = derivs.shape[-2] - 1
+    a = derivs[..., 1, :]
+    aa = ((a * a) @ _ONES)[..., None]
     speed = np.sqrt(aa)
     out = np.empty(derivs.shape[:-2] + (m, 3))
     out[..., 0, :] = a / speed
     if m >= 2:
         b = derivs[..., 2, :]
-        ab = ((a * b) @ _ONES)[..., None]
-        d1 = ab / speed  # dσ/dq
-        out[..., 1, :] = b / aa - a * (d1 / (aa * speed))
+        d1 = ((a * b) @ _ONES)[..., None] / speed  # dσ/dq
+        out[..., 1, :] = (b - a * (d1 / speed)) / aa
     if m >= 3:
         c = derivs[..., 3, :]
-        bb_ac = ((b * b + a * c) @ _ONES)[..., None]
-        d2 = (bb_ac - d1 * d1) / speed  # d²σ/dq²
-        out[..., 2, :] = (c - (3 * b * d1 + a * d2) / speed + 3 * a * d1**2 / aa) / (aa * speed)
+        d2 = (((b * b + a * c) @ _ONES)[..., None] - d1 * d1) / speed  # d²σ/dq²
+        out[..., 2, :] = (c - (3 * b * d1 + a * d2 - 3 * a * (d1 * d1 / speed)) / speed) / (
+            aa * speed
+        )
     return out
 
 
@@ -250,15 +269,23 @@ class Helix:
         self.pitch = float(pitch)
         self.u, self.v, self.w = _plane_axes(axis)
         self._plane = self.radius * np.array([self.u, self.v])
+        u, v = self._plane
+        self._cos_rows = np.array([u, v, -u, -v])  # d^k/dq^k (cos q u + sin q v), k = 0..3
+        self._sin_rows = np.array([v, -u, -v, u])
 
     def derivatives(self, q: float, m: int) -> np.ndarray:
         """(m+1, 3) rows d^kR/dq^k at q."""
-        c, s = math.cos(q), math.sin(q)
-        cycle = ((c, s), (-s, c), (-c, -s), (s, -c))  # d^k/dq^k (cos q, sin q)
-        out = np.array([cycle[k % 4] for k in range(m + 1)]) @ self._plane
-        out[0] += self.center + self.pitch * q * self.w
-        if m >= 1:
-            out[1] += self.pitch * self.w
+        if m > 3:
+            c, s = math.cos(q), math.sin(q)
+            cycle = ((c, s), (-s, c), (-c, -s), (s, -c))  # d^k/dq^k (cos q, sin q)
+            out = np.array([cycle[k % 4] for k in range(m + 1)]) @ self._plane
+        else:
+            out = math.cos(q) * self._cos_rows[: m + 1] + math.sin(q) * self._sin_rows[: m + 1]
+        out[0] += self.center
+        if self.pitch:
+            out[0] += self.pitch * q * self.w
+            if m >= 1:
+                out[1] += self.pitch * self.w
         return out
 
 

@@ -10,6 +10,7 @@ curve θ(λ) with known derivatives θ', θ'', θ''' (Eq. 9 and App. A).
 from __future__ import annotations
 
 import importlib.metadata
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -119,6 +120,7 @@ class Robot:
             self.frame_ids.append(model.addFrame(frame, False))
         self.point_joint = tip_frame.parentJoint
         self.point_placements = [model.frames[f].placement for f in self.frame_ids]
+        self.points_joint = np.array([p.translation for p in self.point_placements])
         self.nq, self.nv = model.nq, model.nv
         self.joint_names = [
             model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0
@@ -235,19 +237,18 @@ class Robot:
     def positions(self, q) -> np.ndarray:
         """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
         pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
-        return np.array(
-            [(self.data.oMi[self.point_joint] * p).translation for p in self.point_placements]
-        )
+        joint = self.data.oMi[self.point_joint]
+        return self.points_joint @ joint.rotation.T + joint.translation
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
 
 
 def _check_vector(x, size: int, name: str) -> np.ndarray:
-    arr = np.asarray(x, dtype=float).reshape(-1) if np.ndim(x) <= 1 else np.asarray(x)
+    arr = np.asarray(x, dtype=float)
     if arr.shape != (size,):
         raise StateError(f"{name} must have shape ({size},), got {np.shape(x)}", np.shape(x))
-    if not np.all(np.isfinite(arr)):
+    if not math.isfinite(arr @ arr) and not np.all(np.isfinite(arr)):
         raise StateError(f"{name} has non-finite entries: {arr.tolist()}", arr)
     return arr
 
@@ -270,8 +271,9 @@ class KinematicState:
         model, data = robot.model, robot.data
         pin.computeJointJacobians(model, data, self.q)
         pin.updateFramePlacements(model, data)
+        joint = data.oMi[robot.point_joint]
         #: (K, 3) world positions r_i of the control points [m].
-        self.positions = np.array([data.oMf[f].translation for f in robot.frame_ids])
+        self.positions = robot.points_joint @ joint.rotation.T + joint.translation
         #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
         self.jacobians = np.array(
             [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
@@ -299,12 +301,15 @@ class KinematicState:
             )
         if order == 3:
             pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
+            jerk = bool(jet[2].any())
             out = np.empty((robot.num_points, 3))
             for i, placement in enumerate(robot.point_placements):
                 _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
                     model, data, robot.point_joint, placement, _LWA
                 )
-                out[i] = a_dq @ jet[0] + a_dv @ jet[1] + a_da @ jet[2]
+                out[i] = a_dq @ jet[0] + a_dv @ jet[1]
+                if jerk:
+                    out[i] += a_da @ jet[2]
             return out
         raise OrderError(
             f"curve derivatives of order {order} are not available",

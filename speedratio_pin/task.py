@@ -67,6 +67,12 @@ class PolynomialTiming:
             or self.t_end <= self.t_start
         ):
             raise TaskError(f"timing domain [{self.t_start}, {self.t_end}] is empty or not finite")
+        coefficients, table = [float(c) for c in self.coefficients], []
+        while coefficients:  # highest power first, for Horner
+            table.append(tuple(reversed(coefficients)))
+            coefficients = [i * c for i, c in enumerate(coefficients)][1:]
+        table.append((0.0,))
+        object.__setattr__(self, "_derivative_coefficients", tuple(table))
 
     @classmethod
     def rest_to_rest(
@@ -103,13 +109,11 @@ class PolynomialTiming:
                 f"time t = {t!r} is outside the timing domain [{self.t_start}, {self.t_end}] s", t
             )
         out = np.empty(m + 1)
-        coefficients = list(self.coefficients)
         for k in range(m + 1):
             value = 0.0
-            for c in reversed(coefficients):  # Horner
-                value = value * t + c
+            for c in self._derivative_coefficients[min(k, len(self._derivative_coefficients) - 1)]:
+                value = value * t + c  # Horner
             out[k] = value
-            coefficients = [i * c for i, c in enumerate(coefficients)][1:] or [0.0]
         return out
 
     @property
@@ -117,6 +121,25 @@ class PolynomialTiming:
         """+1 when σ increases over the motion, -1 when it decreases."""
         s = np.polynomial.Polynomial(self.coefficients)
         return 1 if s(self.t_end) >= s(self.t_start) else -1
+
+
+def _chain_matrix(sigma: np.ndarray) -> np.ndarray:
+    """F with d^k P/dt^k = Σ_j F[k, j] d^j P/dσ^j: F[k, j] = B_{k,j}(σ̇, σ̈, ...) (App. B)."""
+    m = len(sigma) - 1
+    if m > 3:
+        chain = series.bell(np.asarray(sigma[1:], dtype=float), m)
+        chain[0, 0] = 1.0
+        return chain
+    chain = np.zeros((m + 1, m + 1))
+    chain[0, 0] = 1.0
+    if m >= 1:
+        s1 = sigma[1]
+        chain[1, 1] = s1
+    if m >= 2:
+        chain[2, 1], chain[2, 2] = sigma[2], s1 * s1
+    if m >= 3:
+        chain[3, 1], chain[3, 2], chain[3, 3] = sigma[3], 3 * s1 * sigma[2], s1**3
+    return chain
 
 
 class Task:
@@ -136,6 +159,8 @@ class Task:
         if self.offsets.shape[1] != 3:
             raise TaskError(f"offsets must have shape (K, 3), got {self.offsets.shape}")
         self.orientation = orientation or ConstantOrientation()
+        if isinstance(self.orientation, ConstantOrientation):
+            self._world_offsets = self.offsets @ self.orientation.rotation.T
 
     @classmethod
     def point(cls, curve: Curve, timing: PolynomialTiming) -> Task:
@@ -183,23 +208,13 @@ class Task:
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
         """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
         sigma = self.timing.derivatives(t, m)
-        path = self.path_derivatives(sigma[0], m)
-        out = np.empty_like(path)
-        out[:, 0] = path[:, 0]
-        if m > 3:
-            composed = series.compose(np.moveaxis(path[:, 1:], 1, 0), sigma[1:])
-            out[:, 1:] = np.moveaxis(composed, 0, 1)
+        chain = _chain_matrix(sigma)
+        if isinstance(self.orientation, ConstantOrientation):  # one curve, shifted per point
+            out = np.empty((self.num_points, m + 1, 3))
+            out[:] = chain @ self.curve.derivatives(sigma[0], m)
+            out[:, 0] += self._world_offsets
             return out
-        s1 = sigma[1] if m >= 1 else 0.0  # Faà di Bruno, orders 1..3
-        if m >= 1:
-            out[:, 1] = path[:, 1] * s1
-        if m >= 2:
-            out[:, 2] = path[:, 2] * s1**2 + path[:, 1] * sigma[2]
-        if m >= 3:
-            out[:, 3] = (
-                path[:, 3] * s1**3 + path[:, 2] * (3 * s1 * sigma[2]) + path[:, 1] * sigma[3]
-            )
-        return out
+        return chain @ self.path_derivatives(sigma[0], m)
 
     def positions(self, t: float) -> np.ndarray:
         """(K, 3) desired control-point positions at time t [m]."""

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coordination import Coordination, coordinate, resolve_lead
+from .coordination import Coordination, resolve_lead, solve
 from .exceptions import LeadJointError, LimitsError, SingularityError, TaskError
-from .geometry import PathGeometry
+from .geometry import PathGeometry, regular_arc_derivatives
 from .lead import LeadSelector, check_dwell, initial_lead
 from .robot import Robot
 from .singular import Singularity, classify, coordinate_nonordinary
@@ -22,6 +22,8 @@ from .task import Task
 from .temporal import joint_derivatives, lead_rates, singular_lead_rates
 
 __all__ = ["Limits", "StepInfo", "Command", "Tracker"]
+
+_ONES3 = np.ones(3)
 
 
 @dataclass(frozen=True)
@@ -155,6 +157,8 @@ class Tracker:
         self.acceleration_limit = np.broadcast_to(
             np.asarray(self.limits.acceleration, float), robot.nv
         )
+        self._velocity_limited = bool(np.isfinite(self.velocity_limit).any())
+        self._acceleration_limited = bool(np.isfinite(self.acceleration_limit).any())
         self.branch = branch
         self.start_tolerance = start_tolerance
         self.temporal_point = temporal_point
@@ -180,8 +184,8 @@ class Tracker:
         error_rates = state.jacobians @ dq - desired[:, 1]
         corrected = desired.copy()
         corrected[:, 2] -= self.kv * error_rates + self.kp * errors  # P̈* (Sec. 4)
-        geometries = self._geometries(t, corrected)
-        coordination, singularity = self._coordinate(t, state, geometries)
+        arcs = self._arcs(t, corrected)
+        coordination, singularity = self._coordinate(t, state, arcs, corrected)
         point = self._temporal_point(coordination)
         targets = corrected[point, 1:]
         curve = coordination.curve[:, point]
@@ -231,25 +235,32 @@ class Tracker:
             )
         self._started = True
 
-    def _coordinate(self, t, state, geometries) -> tuple[Coordination, Singularity]:
+    def _coordinate(self, t, state, arcs, corrected) -> tuple[Coordination, Singularity]:
         """Speed ratios with the current lead (switching it in auto mode) and the class."""
         robot = self.robot
+        geometries = None
         if self.lead is None:
+            geometries = self._as_geometries(arcs, corrected)
             self.lead = initial_lead(state, geometries)
-        coordination = coordinate(robot, state, geometries, self.lead, self.order)
+        coordination = solve(state, arcs, self.lead, self.order)
         if self.auto_lead:
             better = self.selector.propose(coordination)
             if better is not None:
                 self.lead = better
-                coordination = coordinate(robot, state, geometries, better, self.order)
+                coordination = solve(state, arcs, better, self.order)
         singularity = Singularity.NONSINGULAR
         if coordination.singular or coordination.deficient:
+            geometries = geometries or self._as_geometries(arcs, corrected)
             singularity = classify(robot, state, geometries)
         if singularity is Singularity.ORDINARY and coordination.order < 3:
-            coordination = coordinate(robot, state, geometries, self.lead, 3)  # Eq. 33 needs u_3
+            coordination = solve(state, arcs, self.lead, 3)  # Eq. 33 needs u_3
         elif singularity is Singularity.NON_ORDINARY:
             coordination = coordinate_nonordinary(robot, state, geometries[0], self.lead)
         return coordination, singularity
+
+    @staticmethod
+    def _as_geometries(arcs: np.ndarray, corrected: np.ndarray) -> list[PathGeometry]:
+        return [PathGeometry(p[0], a) for p, a in zip(corrected, arcs)]
 
     def _temporal_point(self, coordination: Coordination) -> int:
         """The point that times the lead: the given one, or the fastest (first within 1%)."""
@@ -261,21 +272,25 @@ class Tracker:
             speed = np.abs(coordination.u[0])
         return int(np.argmax(speed >= 0.99 * speed.max()))
 
-    def _geometries(self, t: float, corrected: np.ndarray) -> list[PathGeometry]:
-        """Local geometry per point: from (Ṗ, P̈*, P⃛) while moving, from the path at rest.
+    def _arcs(self, t: float, corrected: np.ndarray) -> np.ndarray:
+        """(K, 3, 3) arc-length derivatives of each point's local path.
+
+        From (Ṗ, P̈*, P⃛) while the point moves, else from the path (at rest, or for a point on
+        the screw axis).
 
         Keeping the tangent of the desired motion and taking the curvature from the corrected
         acceleration P̈* is how the paper's feedback reaches the geometry (Sec. 4).
         """
-        speed_sq = np.sum(corrected[:, 1] ** 2, axis=1)
-        moving = speed_sq > 1e-18 * np.maximum(1.0, np.sum(corrected[:, 2] ** 2, axis=1))
+        velocity = corrected[:, 1]
+        speed_sq = (velocity * velocity) @ _ONES3
+        accel = corrected[:, 2]
+        moving = speed_sq > 1e-18 * (1.0 + (accel * accel) @ _ONES3)
         if moving.all():
-            return PathGeometry.batch(corrected)
-        path = self.task.path_geometries(t, 3)
-        if not moving.any():
-            return path
-        timed = PathGeometry.batch(corrected)
-        return [timed[i] if moving[i] else path[i] for i in range(len(path))]
+            return regular_arc_derivatives(corrected)
+        path = np.array([g.arc_derivatives for g in self.task.path_geometries(t, 3)])
+        if moving.any():
+            path[moving] = regular_arc_derivatives(corrected[moving])
+        return path
 
     def _branch(self, dq: np.ndarray) -> int:
         if self.branch != "auto":
@@ -283,20 +298,29 @@ class Tracker:
         return -1 if dq[self.lead] < 0 else 1
 
     def _limit(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """Scale λ̇ and clip λ̈ so that |q̇| and |q̈| respect the limits (keeps the path)."""
-        rates = rates.copy()
-        ratios = np.abs(n[0] * rates[0])
-        scale = float(min(1.0, np.min(self.velocity_limit / np.maximum(ratios, 1e-300))))
-        saturated = scale < 1.0
-        rates[0] *= scale
-        # q̈ = n λ̈ + n^(2) λ̇²: intersect the per-joint intervals for λ̈
-        base = n[1] * rates[0] ** 2
-        low, high = -np.inf, np.inf
-        for ni, bi, ai in zip(n[0], base, self.acceleration_limit):
-            if abs(ni) > 1e-12:
-                a, b = sorted(((-ai - bi) / ni, (ai - bi) / ni))
-                low, high = max(low, a), min(high, b)
-        if len(rates) > 1 and low <= high and not (low <= rates[1] <= high):
-            rates[1] = min(max(rates[1], low), high)
-            saturated = True
+        """Scale λ̇ and clip λ̈ so that |q̇| and |q̈| respect the limits (keeps the path).
+
+        Time scaling keeps the geometry: q̇ = n λ̇ is scaled as a whole, and λ̈ is clipped to the
+        interval where every |n_j λ̈ + n_j^(2) λ̇²| is within its limit (Eq. 24).
+        """
+        scale, saturated = 1.0, False
+        if self._velocity_limited:
+            speeds = np.abs(n[0]) * abs(rates[0])
+            if (speeds > self.velocity_limit).any():
+                rates = rates.copy()
+                scale = float((self.velocity_limit / speeds).min())
+                rates[0] *= scale
+                saturated = True
+        if self._acceleration_limited and len(rates) > 1:
+            base = n[1] * rates[0] ** 2
+            if (np.abs(n[0] * rates[1] + base) > self.acceleration_limit).any():
+                moving = np.abs(n[0]) > 1e-12
+                ends = (np.array([-1.0, 1.0])[:, None] * self.acceleration_limit - base)[
+                    :, moving
+                ] / n[0][moving]
+                low, high = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
+                if low <= high:
+                    rates = rates.copy()
+                    rates[1] = min(max(rates[1], low), high)
+                saturated = True
         return rates, scale, saturated
