@@ -100,6 +100,7 @@ def _fake_run(urdf: Path | str, joints, tip: str, steps: int = 11) -> Run:
         lead=z(steps - 1, int),
         singular=z(steps - 1, bool),
         saturated=z(steps - 1, bool),
+        dwell=z(steps - 1, bool),
         step_time=z(steps - 1),
         joint_names=list(joints),
         meta={"urdf": str(urdf), "tip": tip, "points": [[0.0, 0.0, 0.0]]},
