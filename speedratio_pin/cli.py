@@ -12,6 +12,8 @@ from .exceptions import LeadDwellWarning, SpeedRatioError
 
 __all__ = ["main"]
 
+SCENARIOS = [f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end")]
+
 
 def _branch(text: str):
     return text if text == "auto" else int(text)
@@ -124,6 +126,25 @@ def _track(args) -> None:
     _report(run, args)
 
 
+def _scenario(args) -> None:
+    from .scenarios import singular_end, singular_start
+    from .simulate import simulate
+
+    robot, _, which = args.name.partition("-singular-")
+    scenario = (singular_start if which == "start" else singular_end)(robot)
+    overrides = {k: getattr(args, k) for k in ("kp", "kv") if getattr(args, k) is not None}
+    tracker = scenario.tracker(
+        lead=args.lead or scenario.lead,
+        order=args.order,
+        branch=args.branch,
+        on_dwell=args.on_dwell,
+        **overrides,
+    )
+    rate = args.rate or scenario.rate
+    run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
+    _report(run, args)
+
+
 def _view(args) -> None:
     from .viewer import export_html, serve
 
@@ -147,6 +168,11 @@ def main(argv: list[str] | None = None) -> int:
     _add_run_options(track, rate=None, kp=None, kv=None)
     track.add_argument("--lead", help='leading joint name or "auto" (overrides the file)')
     track.set_defaults(handler=_track)
+    scenario = commands.add_parser("scenario", help="UR5 / Panda singular start and end tasks")
+    scenario.add_argument("name", choices=SCENARIOS)
+    _add_run_options(scenario, rate=None, kp=None, kv=None)
+    scenario.add_argument("--lead", help='leading joint name or "auto" (default)')
+    scenario.set_defaults(handler=_scenario)
     view = commands.add_parser("view", help="replay a saved run in the browser (meshcat)")
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
     view.add_argument("--open", action="store_true", help="open a browser tab")

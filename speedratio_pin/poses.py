@@ -93,11 +93,12 @@ class WaypointPath:
         self.logs = np.array(
             [pin.log3(a.T @ b) for a, b in zip(self.rotations[:-1], self.rotations[1:])]
         )
-        for i, tangent in enumerate(self.tangents):
-            if np.linalg.norm(tangent) < 1e-9:
+        chords = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        for i, (chord, tangent) in enumerate(zip(np.append(chords, 1.0), self.tangents)):
+            if chord < 1e-9 or np.linalg.norm(tangent) < 1e-9:
                 raise TaskError(
-                    f"waypoint {i}: neighbouring waypoints coincide in position, so the path "
-                    "stalls there (zero tangent); space the waypoints out",
+                    f"waypoint {i}: it coincides in position with a neighbour, so the path "
+                    "stalls or loops there; space the waypoints out",
                     i,
                 )
         self.position = _Positions(self)

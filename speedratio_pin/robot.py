@@ -202,6 +202,8 @@ class Robot:
         reference = pin.neutral(full)
         for name, value in locked.items():
             joint = full.joints[full.getJointId(name)]
+            if joint.nq == 2 and joint.nv == 1 and np.ndim(value) == 0:  # continuous: angle
+                value = [np.cos(value), np.sin(value)]
             reference[joint.idx_q : joint.idx_q + joint.nq] = value
         to_lock = [j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked]
         model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full

@@ -157,6 +157,8 @@ def simulate(
     q = robot.check_configuration(q0)
     dq = np.zeros(robot.nv) if dq0 is None else robot.check_velocity(dq0, "dq0")
     tracker.reset()
+    if tracker.period is None:
+        tracker.period = h
     nv, k_points = robot.nv, robot.num_points
     times = task.t_start + h * np.arange(steps + 1)
     qs, dqs = [q], [dq]

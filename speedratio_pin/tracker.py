@@ -109,6 +109,8 @@ class Tracker:
         temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
             "auto": the fastest one along its path (a point on the screw axis never leads).
         switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
+        period: feedback period [s], if known: the limits then also bound the joint velocity
+            reached at the end of the period (``simulate`` sets it when unset).
         on_dwell: what a dwell of a fixed lead does: "warn" (a :class:`LeadDwellWarning`, and
             ``info.dwell``) or "raise" (a :class:`LeadJointError`).
     """
@@ -127,6 +129,7 @@ class Tracker:
         temporal_point: int | str = "auto",
         switch_ratio: float = 2.0,
         on_dwell: str = "warn",
+        period: float | None = None,
     ):
         if task.num_points != robot.num_points:
             raise TaskError(
@@ -150,6 +153,9 @@ class Tracker:
         if on_dwell not in ("warn", "raise"):
             raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
         self.on_dwell = on_dwell
+        if period is not None and not (np.isfinite(period) and period > 0):
+            raise LimitsError(f"period must be positive, got {period!r}", period)
+        self.period = period
         self._last_rate: float | None = None
         self.order, self.kp, self.kv = order, float(kp), float(kv)
         self.limits = limits or Limits()
@@ -298,10 +304,11 @@ class Tracker:
         return -1 if dq[self.lead] < 0 else 1
 
     def _limit(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """Scale λ̇ and clip λ̈ so that |q̇| and |q̈| respect the limits (keeps the path).
+        """Scale λ̇ and clip λ̈ so that the joints respect their limits (keeps the path).
 
         Time scaling keeps the geometry: q̇ = n λ̇ is scaled as a whole, and λ̈ is clipped to the
-        interval where every |n_j λ̈ + n_j^(2) λ̇²| is within its limit (Eq. 24).
+        interval where every |q̈_j| = |n_j λ̈ + n_j^(2) λ̇²| (Eq. 24) is within its limit and,
+        when ``period`` is known, so is the velocity |q̇_j + q̈_j period| it reaches.
         """
         scale, saturated = 1.0, False
         if self._velocity_limited:
@@ -311,16 +318,20 @@ class Tracker:
                 scale = float((self.velocity_limit / speeds).min())
                 rates[0] *= scale
                 saturated = True
-        if self._acceleration_limited and len(rates) > 1:
-            base = n[1] * rates[0] ** 2
-            if (np.abs(n[0] * rates[1] + base) > self.acceleration_limit).any():
-                moving = np.abs(n[0]) > 1e-12
-                ends = (np.array([-1.0, 1.0])[:, None] * self.acceleration_limit - base)[
-                    :, moving
-                ] / n[0][moving]
-                low, high = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
-                if low <= high:
-                    rates = rates.copy()
-                    rates[1] = min(max(rates[1], low), high)
-                saturated = True
+        if len(rates) < 2 or not (self._acceleration_limited or self._velocity_limited):
+            return rates, scale, saturated
+        velocity, base = n[0] * rates[0], n[1] * rates[0] ** 2
+        low, high = -self.acceleration_limit, self.acceleration_limit  # bounds on q̈
+        if self.period and self._velocity_limited:
+            low = np.maximum(low, (-self.velocity_limit - velocity) / self.period)
+            high = np.minimum(high, (self.velocity_limit - velocity) / self.period)
+        accel = n[0] * rates[1] + base
+        if ((accel < low) | (accel > high)).any():
+            moving = np.abs(n[0]) > 1e-12
+            ends = np.array([low - base, high - base])[:, moving] / n[0][moving]
+            lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
+            if lo <= hi:
+                rates = rates.copy()
+                rates[1] = min(max(rates[1], lo), hi)
+            saturated = True
         return rates, scale, saturated
