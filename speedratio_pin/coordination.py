@@ -159,6 +159,9 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
             known_t = 0.0
         x[p - 1] = pinv @ rhs[p - 1]
         n[p - 1, others] = x[p - 1, :split]
+        if p == 1 and solver.redundant:
+            x[0] = _without_self_motion(jac, n[0], x[0], lead, others)
+            n[0, others] = x[0, :split]
         s[p - 1] = x[p - 1, split:] - known_t
     u = x[:, split:]
     misfit = x @ solver.matrix.T - rhs
@@ -175,6 +178,29 @@ _ONES3 = np.ones(3)
 _OTHERS: dict[tuple[int, int], np.ndarray] = {}
 _ZEROS: dict[int, np.ndarray] = {}
 _SLOTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _without_self_motion(jac, n1, x1, lead, others) -> np.ndarray:
+    """First-order ratios of a redundant arm from its minimum-norm joint motion.
+
+    Fixing n_lead = 1 and minimizing the other ratios leaves in n̄_1 whatever self-motion the
+    lead's own column brings. The joint motion that produces the desired tangents with the least
+    norm is n̄_1 minus its component in null J' (self-motion keeps every point still, so the
+    tangents stay matched); rescaling its lead entry to 1 gives the ratios (and u_1, scaled
+    alike). Left as is at a singular J', whose null space then holds the Eq. 28 motion too.
+    """
+    k_points, _, nv = jac.shape
+    full = 3 if k_points == 1 else 6
+    _, values, right_t = np.linalg.svd(jac.reshape(3 * k_points, nv))
+    if values[full - 1] <= 1e-8 * values[0]:
+        return x1
+    self_motion = right_t[full:]
+    motion = n1 - self_motion.T @ (self_motion @ n1)
+    if abs(motion[lead]) <= 1e-9 * np.abs(motion).max():
+        return x1  # the lead dwells in the minimum-norm motion; the selector will switch
+    out = x1 / motion[lead]
+    out[: nv - 1] = motion[others] / motion[lead]
+    return out
 
 
 def _tangent_slots(k_points: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -235,7 +261,10 @@ class _StackedSolver:
         rank = cols
         if pinv is None:
             left, values, right_t = np.linalg.svd(matrix, full_matrices=False)
-            rank = int(np.sum(values > RANK_TOLERANCE * values[0]))
+            # keep at most the rank that redundancy and stationary points leave: a tiny extra
+            # singular value only comes from tangents that no rigid motion fits exactly
+            rank = min(int(np.sum(values > RANK_TOLERANCE * values[0])), expected)
             pinv = (right_t[:rank].T / values[:rank]) @ left[:, :rank].T
         self.pinv = pinv
         self.deficient = rank < expected
+        self.redundant = nv > (3 if k_points == 1 else 6)

@@ -334,4 +334,30 @@ class Tracker:
                 rates = rates.copy()
                 rates[1] = min(max(rates[1], lo), hi)
             saturated = True
+        if len(rates) == 3 and self.period and len(n) >= 3:
+            rates, jerk_saturated = self._limit_jerk(n, rates)
+            saturated = saturated or jerk_saturated
         return rates, scale, saturated
+
+    def _limit_jerk(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Clip λ⃛ so that, over the next period, q̈ + q⃛ τ and q̇ + q̈ τ + q⃛ τ²/2 stay in limits.
+
+        Near a singularity Eq. 22 divides by a small |r_λ|², so a third-order hold needs this.
+        """
+        h = self.period
+        velocity = n[0] * rates[0]
+        accel = n[0] * rates[1] + n[1] * rates[0] ** 2
+        rest = 3 * n[1] * rates[0] * rates[1] + n[2] * rates[0] ** 3  # q⃛ = n λ⃛ + rest
+        low = (-self.acceleration_limit - accel) / h
+        high = (self.acceleration_limit - accel) / h
+        low = np.maximum(low, 2 * (-self.velocity_limit - velocity - accel * h) / h**2)
+        high = np.minimum(high, 2 * (self.velocity_limit - velocity - accel * h) / h**2)
+        jerk = n[0] * rates[2] + rest
+        if not ((jerk < low) | (jerk > high)).any():
+            return rates, False
+        rates = rates.copy()
+        moving = np.abs(n[0]) > 1e-12
+        ends = np.array([low - rest, high - rest])[:, moving] / n[0][moving]
+        lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
+        rates[2] = min(max(rates[2], lo), hi) if lo <= hi else 0.0
+        return rates, True

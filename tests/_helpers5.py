@@ -1,0 +1,196 @@
+"""Helpers shared by the pose, singularity, lead, URDF, scenario and random-task tests.
+
+Everything here is an independent oracle: hand-written URDFs, analytic curves, finite
+differences and distances to curves, built without the package's own derivative code.
+"""
+
+from __future__ import annotations
+
+from math import cos, sin
+
+import numpy as np
+import pinocchio as pin
+
+#: A 6-DOF arm with a continuous base joint (nq = 2, nv = 1) and two side branches off the
+#: chain to ``hand``: a prismatic gripper finger on the hand and a camera tilt on link 1.
+TOY_URDF = """<?xml version="1.0"?>
+<robot name="toy6">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
+  <link name="l5"/><link name="hand"/><link name="finger"/><link name="cam"/>
+  <joint name="shoulder_pan" type="continuous"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 {s_z}"/><axis xyz="0 0 1"/></joint>
+  <joint name="shoulder_lift" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 {l_y} {l_z}"/><axis xyz="0 1 0"/>
+    <limit lower="-2.0" upper="2.1" effort="1" velocity="3"/></joint>
+  <joint name="elbow" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 {e_y} {e_z}"/><axis xyz="0 1 0"/>
+    <limit lower="-2.5" upper="2.4" effort="1" velocity="3"/></joint>
+  <joint name="wrist1" type="revolute"><parent link="l3"/><child link="l4"/>
+    <origin xyz="0 0 {w1_z}"/><axis xyz="0 1 0"/>
+    <limit lower="-3.0" upper="3.0" effort="1" velocity="3"/></joint>
+  <joint name="wrist2" type="revolute"><parent link="l4"/><child link="l5"/>
+    <origin xyz="0 {w2_y} 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.9" upper="2.9" effort="1" velocity="3"/></joint>
+  <joint name="wrist3" type="revolute"><parent link="l5"/><child link="hand"/>
+    <origin xyz="0 0 {w3_z}"/><axis xyz="0 1 0"/>
+    <limit lower="-3.1" upper="3.1" effort="1" velocity="3"/></joint>
+  <joint name="finger_joint" type="prismatic"><parent link="hand"/><child link="finger"/>
+    <origin xyz="0.02 0.05 0"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+  <joint name="cam_tilt" type="revolute"><parent link="l1"/><child link="cam"/>
+    <origin xyz="0.1 0 0.05"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+TOY_OFFSETS = {
+    "s_z": 0.3,
+    "l_y": 0.12,
+    "l_z": 0.1,
+    "e_y": -0.1,
+    "e_z": 0.45,
+    "w1_z": 0.4,
+    "w2_y": 0.09,
+    "w3_z": 0.09,
+}
+#: Revolute limits written above, by joint name [rad].
+TOY_LIMITS = {
+    "shoulder_lift": (-2.0, 2.1),
+    "elbow": (-2.5, 2.4),
+    "wrist1": (-3.0, 3.0),
+    "wrist2": (-2.9, 2.9),
+    "wrist3": (-3.1, 3.1),
+}
+TOY_CHAIN = ["shoulder_pan", "shoulder_lift", "elbow", "wrist1", "wrist2", "wrist3"]
+
+
+def toy_urdf_text(scale: float = 1.0) -> str:
+    """The toy URDF with every link offset multiplied by ``scale``."""
+    return TOY_URDF.format(**{k: v * scale for k, v in TOY_OFFSETS.items()})
+
+
+def toy_reach(scale: float = 1.0) -> float:
+    """Sum of the distances between consecutive joint origins of the chain at q = 0 [m]."""
+    o = {k: v * scale for k, v in TOY_OFFSETS.items()}
+    steps = [
+        (0, 0, o["s_z"]),
+        (0, o["l_y"], o["l_z"]),
+        (0, o["e_y"], o["e_z"]),
+        (0, 0, o["w1_z"]),
+        (0, o["w2_y"], 0),
+        (0, 0, o["w3_z"]),
+    ]
+    return float(sum(np.linalg.norm(s) for s in steps))
+
+
+def angles_to_q(robot, angles) -> np.ndarray:
+    """A configuration of ``robot`` from one angle per joint (continuous joints: cos, sin)."""
+    return pin.integrate(robot.model, pin.neutral(robot.model), np.asarray(angles, float))
+
+
+def tip_pose(robot, q) -> pin.SE3:
+    """World pose of the robot's tip frame at q (Pinocchio, on a fresh Data)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return pin.SE3(data.oMf[robot.model.getFrameId(robot.tip)])
+
+
+def twist_about(omega, through, pitch: float = 0.0, translation=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """World twist (v at the world origin, ω) of a screw about an axis through ``through``."""
+    omega = np.asarray(omega, float)
+    v = -np.cross(omega, np.asarray(through, float)) + pitch * omega + np.asarray(translation)
+    return np.concatenate([v, omega])
+
+
+def central_derivatives(f, x: float, h: float = 1e-3, h3: float = 5e-3) -> list[np.ndarray]:
+    """O(h^4) central stencils for the first three derivatives of f at x.
+
+    The third derivative uses the larger step ``h3``: round-off grows like eps / h^3.
+    """
+    d1 = (-f(x + 2 * h) + 8 * f(x + h) - 8 * f(x - h) + f(x - 2 * h)) / (12 * h)
+    d2 = (-f(x + 2 * h) + 16 * f(x + h) - 30 * f(x) + 16 * f(x - h) - f(x - 2 * h)) / (12 * h**2)
+    d3 = (
+        -f(x + 3 * h3)
+        + 8 * f(x + 2 * h3)
+        - 13 * f(x + h3)
+        + 13 * f(x - h3)
+        - 8 * f(x - 2 * h3)
+        + f(x - 3 * h3)
+    ) / (8 * h3**3)
+    return [d1, d2, d3]
+
+
+class Arc:
+    """Unit-speed circle through ``start`` with tangent T and principal normal N there.
+
+    R(σ) = start + ρ N + ρ (-cos(σ/ρ) N + sin(σ/ρ) T): radius ρ, centre start + ρ N,
+    plane normal B = T × N. Implements the package's Curve protocol analytically.
+    """
+
+    def __init__(self, start, tangent, normal, radius: float):
+        self.start = np.asarray(start, float)
+        self.tangent = np.asarray(tangent, float)
+        self.normal = np.asarray(normal, float)
+        self.radius = float(radius)
+        self.center = self.start + self.radius * self.normal
+        self.binormal = np.cross(self.tangent, self.normal)
+
+    def derivatives(self, sigma: float, m: int) -> np.ndarray:
+        rho, x = self.radius, sigma / self.radius
+        out = [self.center + rho * (-cos(x) * self.normal + sin(x) * self.tangent)]
+        for k in range(1, m + 1):
+            d_cos = (cos(x), -sin(x), -cos(x), sin(x))[k % 4]
+            d_sin = (sin(x), cos(x), -sin(x), -cos(x))[k % 4]
+            out.append(rho ** (1 - k) * (-d_cos * self.normal + d_sin * self.tangent))
+        return np.array(out)
+
+    def distance(self, point) -> float:
+        """Euclidean distance from ``point`` to the circle."""
+        d = np.asarray(point, float) - self.center
+        height = d @ self.binormal
+        in_plane = np.linalg.norm(d - height * self.binormal)
+        return float(np.hypot(height, in_plane - self.radius))
+
+
+def halving_ratios(error, steps) -> np.ndarray:
+    """e(h) / e(h/2) over successive ``steps``."""
+    errors = np.array([error(h) for h in steps])
+    return errors[:-1] / errors[1:]
+
+
+def well_conditioned(robot, rng, draw, tolerance: float = 0.05):
+    """A configuration from ``draw(rng)`` whose stacked point Jacobian is well conditioned."""
+    rank = min(robot.nv, 6 if robot.num_points == 3 else 3)
+    for _ in range(1000):
+        q = draw(rng)
+        jac = robot.state(q).jacobians.reshape(-1, robot.nv)
+        values = np.linalg.svd(jac, compute_uv=False)
+        if values[rank - 1] > tolerance * values[0]:
+            return q
+    raise RuntimeError("no well-conditioned configuration found")  # pragma: no cover
+
+
+def fastest_joint(robot, q, velocities) -> int:
+    """The joint that moves most for the point velocities (K, 3): a non-dwelling lead."""
+    jac = robot.state(q).jacobians.reshape(-1, robot.nv)
+    rates = np.linalg.lstsq(jac, np.asarray(velocities).reshape(-1), rcond=None)[0]
+    return int(np.argmax(np.abs(rates)))
+
+
+RUN_ARRAYS = (
+    "times",
+    "q",
+    "dq",
+    "commands",
+    "sample_times",
+    "positions",
+    "desired",
+    "errors",
+    "sample_dq",
+    "sample_ddq",
+    "step_time",
+)
+
+
+def run_is_finite(run) -> bool:
+    """True when every numeric array of a Run is finite."""
+    return all(np.all(np.isfinite(np.asarray(getattr(run, k), float))) for k in RUN_ARRAYS)

@@ -1,0 +1,84 @@
+"""Singular start and end scenarios on the UR5 and the Panda (scenarios.py), at 100 Hz."""
+
+import numpy as np
+import pytest
+from _helpers5 import run_is_finite
+
+from speedratio_pin import ModelError, simulate
+from speedratio_pin.scenarios import SINGULAR_CONFIGURATIONS, singular_end, singular_start
+
+CASES = [("ur5", "start"), ("ur5", "end"), ("panda", "start"), ("panda", "end")]
+#: Slack on the limits for floating-point round-off only.
+ROUND_OFF = 1e-9
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cache = {}
+
+    def get(name, which):
+        if (name, which) not in cache:
+            scenario = (singular_start if which == "start" else singular_end)(name)
+            assert scenario.rate == 100.0
+            run = simulate(scenario.tracker(), scenario.q0, scenario.duration, rate=100)
+            cache[name, which] = scenario, run
+        return cache[name, which]
+
+    return get
+
+
+def _smallest_singular_value(robot, q):
+    values = np.linalg.svd(robot.state(q).jacobians.reshape(9, robot.nv), compute_uv=False)
+    return values[5] / values[0]
+
+
+@pytest.mark.parametrize(("name", "which"), CASES)
+def test_scenario_tracks_accurately_and_finitely(runs, name, which):
+    scenario, run = runs(name, which)
+    assert run_is_finite(run)
+    summary = run.summary()
+    assert summary["max_position_error"] <= 1e-4
+    assert summary["singular_at_start"] is (which == "start")
+    robot = scenario.robot
+    singular_q = SINGULAR_CONFIGURATIONS[name]
+    if which == "start":
+        np.testing.assert_array_equal(scenario.q0, singular_q)
+        assert _smallest_singular_value(robot, scenario.q0) < 1e-8
+        np.testing.assert_allclose(run.dq[0], 0.0)
+    else:  # the end scenario comes back to the singular pose
+        assert _smallest_singular_value(robot, scenario.q0) > 1e-3
+        assert _smallest_singular_value(robot, run.q[-1]) < 1e-2
+    # the task moves the points: this is not a trivial run
+    travel = np.linalg.norm(run.desired[-1] - run.desired[0], axis=1).max()
+    assert travel > 0.02
+
+
+@pytest.mark.parametrize(("name", "which"), CASES)
+def test_scenario_commands_respect_the_limits(runs, name, which):
+    scenario, run = runs(name, which)
+    velocity = np.broadcast_to(np.asarray(scenario.limits.velocity, float), scenario.robot.nv)
+    acceleration = np.broadcast_to(
+        np.asarray(scenario.limits.acceleration, float), scenario.robot.nv
+    )
+    assert np.all(np.abs(run.commands[:, 0]) <= velocity * (1 + ROUND_OFF))
+    assert np.all(np.abs(run.commands[:, 1]) <= acceleration * (1 + ROUND_OFF))
+    # with a second-order hold the acceleration is constant over each interval
+    assert np.all(np.abs(run.sample_ddq) <= acceleration * (1 + ROUND_OFF))
+
+
+@pytest.mark.parametrize(("name", "which"), CASES)
+def test_joint_velocity_stays_within_the_limit_between_feedback_instants(runs, name, which):
+    """Sampled along the plant, not only at the feedback instants."""
+    scenario, run = runs(name, which)
+    if name == "panda":  # the Panda runs reach the limits, so the check is not vacuous
+        assert run.saturated.any()
+    velocity = np.broadcast_to(np.asarray(scenario.limits.velocity, float), scenario.robot.nv)
+    assert np.all(np.abs(run.sample_dq) <= velocity * (1 + ROUND_OFF)), (
+        np.abs(run.sample_dq) / velocity
+    ).max()
+
+
+def test_unknown_scenario_robot_lists_the_choices():
+    with pytest.raises(ModelError, match="valid choices") as info:
+        singular_start("xarm7")
+    assert sorted(info.value.choices) == ["panda", "ur5"]
