@@ -1,0 +1,119 @@
+"""Markdown tables of a benchmark report: accuracy per scene, step cost, growth."""
+
+from __future__ import annotations
+
+__all__ = ["markdown", "median"]
+
+
+def median(entry: dict, name: str) -> float | None:
+    """Median cost of ``name`` on one timing entry [µs], or None."""
+    stat = entry["stats"].get(name)
+    return None if stat is None else stat["median_us"]
+
+
+def _fmt(x, spec: str = ".2e") -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return format(x, spec) if isinstance(x, float) else str(x)
+
+
+def _table(headers: list[str], rows: list[list]) -> str:
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def accuracy_table(evaluation: dict) -> str:
+    """One scene's best-tuned result per method."""
+    rows = []
+    for family, s in evaluation["best"].items():
+        params = ", ".join(
+            f"{k}={v:.3g}" for k, v in s["params"].items() if isinstance(v, float) and k != "eps"
+        )
+        rows.append(
+            [
+                family,
+                s["hold"],
+                params or "-",
+                _fmt(s["max_position_error"]),
+                _fmt(s["max_path_error"]),
+                _fmt(s["final_position_error"]),
+                _fmt(s["max_joint_velocity"], ".3f"),
+                _fmt(s["max_joint_acceleration"], ".2f"),
+                f"{s['max_velocity_over_limit']:.2f}, {s['max_acceleration_over_limit']:.2f}",
+                f"{s['max_velocity_jump']:.3f} ({s['max_jump_over_h']:.1f})",
+                _fmt(s["reached"]) + ("" if not s["failure"] else f": {s['failure']}"),
+            ]
+        )
+    headers = ["method", "hold", "best setting", "max pos err", "max path err", "final err"]
+    headers += ["max abs q̇", "max abs q̈", "of limit (q̇, q̈)", "max Δq̇ at feedback (÷h)"]
+    headers += ["reached"]
+    return _table(headers, rows)
+
+
+def timing_table(entry: dict) -> str:
+    """Per-step cost on one scene, with ours order 3 relative to each."""
+    o3 = median(entry, "ours_order3")
+    rows = [
+        [name, f"{s['median_us']:.1f}", f"{s['p95_us']:.1f}", f"{o3 / s['median_us']:.2f}"]
+        for name, s in entry["stats"].items()
+    ]
+    return _table(["function", "median µs", "p95 µs", "ours order 3 ÷ this"], rows)
+
+
+def growth_table(tim: dict) -> str:
+    """Median cost vs number of joints and coordination order [µs]."""
+    names = ["kinematic_state", "coordinate_order1", "coordinate_order2", "coordinate_order3"]
+    names += ["ours_order2", "ours_order3", "floor", "dls_rate"]
+    rows = [
+        [f"{e['robot']} ({e['nv']} joints, {e['points']} pts)"]
+        + [_fmt(median(e, n), ".1f") for n in names]
+        for e in sorted(tim.values(), key=lambda e: e["nv"])
+    ]
+    return _table(["robot"] + names, rows)
+
+
+def _span(values: list[float]) -> str:
+    low, high = min(values), max(values)
+    return f"{low:g}" if low == high else f"{low:g}–{high:g}"
+
+
+def _conditions(evaluation: dict) -> str:
+    """One line: rate, gains and the limits every method ran under."""
+    limits = evaluation["limits"]
+    return (
+        f"{evaluation['rate']:g} Hz, k_p {evaluation['kp']:g}, k_v {evaluation['kv']:g}; "
+        f"every method limited to |q̇| ≤ {_span(limits['velocity'])} rad/s, "
+        f"|q̈| ≤ {_span(limits['acceleration'])} rad/s²."
+    )
+
+
+def markdown(report: dict) -> str:
+    """Readable tables for the terminal and for README.md."""
+    parts = []
+    for name, evaluation in report["accuracy"].items():
+        parts.append(f"### Accuracy: {name} ({evaluation['description']})")
+        parts.append(_conditions(evaluation))
+        parts.append(accuracy_table(evaluation))
+        notes = evaluation["notes"] + [
+            f"{family}: {w}" for family, s in evaluation["best"].items() for w in s["warnings"]
+        ]
+        if notes:
+            parts.append("\n".join(f"- {n}" for n in notes))
+    for name, entry in report["timing"].items():
+        parts.append(
+            f"### Step cost: {name} ({entry['nv']} joints, {entry['states']} states × "
+            f"{entry['repeats']} repeats, interleaved)"
+        )
+        parts.append(timing_table(entry))
+        if entry["notes"]:
+            parts.append("\n".join(f"- {n}" for n in entry["notes"]))
+    parts.append("### Growth (median µs)")
+    parts.append(growth_table(report["timing"]))
+    context = report["headline"].get("paper_context")
+    lines = [f"- {context}"] if context else []
+    lines.append(f"- wall time {report['wall_time_s']:.1f} s, command `{report['command']}`")
+    parts.append("\n".join(lines))
+    return "\n\n".join(parts)

@@ -1,0 +1,185 @@
+"""End-to-end benchmark of speedratio_pin: accuracy against peers, per-step cost, growth.
+
+Usage::
+
+    python benchmarks/run.py            # full run, Markdown tables, PNGs in benchmarks/results/
+    python benchmarks/run.py --json     # one JSON object on stdout
+    python benchmarks/run.py --quick    # fewer repeats and sweep points (< 60 s on 2 cores)
+
+Progress goes to stderr, so ``--json`` output can be piped. See benchmarks/README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import accuracy
+import numpy as np
+import pinocchio as pin
+import scenes
+import timing
+from progress import Progress
+from report import markdown, median
+
+HERE = Path(__file__).resolve().parent
+
+
+def settings(quick: bool) -> dict:
+    """Timing effort: every n-th replayed state, repeats over them, warm-up calls."""
+    if quick:
+        return {"every": 3, "repeats": 4, "warmup": 50}
+    return {"every": 1, "repeats": 10, "warmup": 200}
+
+
+def time_scene(scene: scenes.Scene, cfg: dict, tick) -> dict:
+    """Interleaved per-step timing of every function on one scene (start state excluded)."""
+    inputs = timing.states(scene, cfg["every"])[1:]
+    functions, notes = timing.step_functions(scene)
+    functions.update(timing.coordinate_functions(scene, inputs))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        stats = timing.interleaved(functions, inputs, cfg["repeats"], cfg["warmup"], tick)
+    return {
+        "scene": scene.name,
+        "robot": scene.robot.urdf_path.stem if scene.robot.urdf_path else "",
+        "nv": scene.robot.nv,
+        "points": scene.robot.num_points,
+        "states": len(inputs),
+        "repeats": cfg["repeats"],
+        "stats": stats,
+        "notes": notes,
+    }
+
+
+def _ratio(a, b):
+    return None if a is None or b is None else a / b
+
+
+def headline(acc: dict, tim: dict) -> dict:
+    """The flat figures asked for first: step cost (lamina, Panda), accuracy per scene."""
+    out: dict = {}
+    for prefix, name in (("", "lamina"), ("panda_", "panda_line")):
+        if name not in tim:
+            continue
+        entry = tim[name]
+        o2, o3 = median(entry, "ours_order2"), median(entry, "ours_order3")
+        dls, floor = median(entry, "dls_rate"), median(entry, "floor")
+        out |= {
+            f"{prefix}step_us_order2": o2,
+            f"{prefix}step_us_order3": o3,
+            f"{prefix}dls_step_us": dls,
+            f"{prefix}pink_step_us": median(entry, "pink"),
+            f"{prefix}floor_us": floor,
+            f"{prefix}floor_order2_us": median(entry, "floor_order2"),
+            f"{prefix}ratio_order3_to_dls": _ratio(o3, dls),
+            f"{prefix}ratio_order2_to_dls": _ratio(o2, dls),
+            f"{prefix}ratio_order3_to_floor": _ratio(o3, floor),
+            f"{prefix}ratio_order2_to_floor": _ratio(o2, floor),
+        }
+    for name, evaluation in acc.items():
+        out |= accuracy_keys(name, evaluation["best"])
+    if out.get("step_us_order2"):
+        factor = timing.PAPER_STEP_S / (out["step_us_order2"] * 1e-6)
+        out["paper_step_s"] = timing.PAPER_STEP_S
+        out["paper_over_ours_order2"] = factor
+        out["paper_context"] = (
+            f"ours (order 2) is {factor:.0f}x faster than the paper's 0.01 s per step "
+            "(MATLAB 2009a, different hardware)"
+        )
+    return out
+
+
+def accuracy_keys(name: str, best: dict) -> dict:
+    """Flat figures of one accuracy scene: ours against the best-tuned DLS (and pink)."""
+    ours, ours3, dls = best["ours order 2"], best["ours order 3"], best["DLS rate"]
+    pink = best.get("pink", {})
+    return {
+        f"{name}_max_error_ours": ours["max_position_error"],
+        f"{name}_max_error_ours_order3": ours3["max_position_error"],
+        f"{name}_max_error_dls_best": dls["max_position_error"],
+        f"{name}_max_error_pink_best": pink.get("max_position_error"),
+        f"{name}_error_ratio_dls_best_to_ours": _ratio(
+            dls["max_position_error"], ours["max_position_error"]
+        ),
+        f"{name}_max_path_error_ours": ours["max_path_error"],
+        f"{name}_max_path_error_dls_best": dls["max_path_error"],
+        f"{name}_max_joint_velocity_ours": ours["max_joint_velocity"],
+        f"{name}_max_joint_velocity_dls_best": dls["max_joint_velocity"],
+        f"{name}_reached_ours": ours["reached"],
+        f"{name}_reached_ours_order3": ours3["reached"],
+        f"{name}_dls_best_params": dls["params"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and sweep points")
+    parser.add_argument("--out", type=Path, help="PNG/JSON folder (default results/[quick/])")
+    parser.add_argument("--scenes", nargs="*", help="accuracy scenes (default: all registered)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--list", action="store_true", help="list registered scenes and exit")
+    args = parser.parse_args(argv)
+    if args.list:
+        for name, entry in scenes.SCENES.items():
+            kinds = [k for k in ("accuracy", "timing") if getattr(entry, k)]
+            print(f"{name:<22} {', '.join(kinds):<18} {entry.builder.__doc__.splitlines()[0]}")
+        return 0
+    start = time.perf_counter()
+    out_dir = args.out or HERE / "results" / ("quick" if args.quick else "")
+    cfg = settings(args.quick)
+    accuracy_names = args.scenes or scenes.names("accuracy")
+    timing_names = scenes.names("timing")
+    built = {n: scenes.build(n) for n in dict.fromkeys(accuracy_names + timing_names)}
+    total = sum(accuracy.count(built[n], args.quick) for n in accuracy_names)
+    total += cfg["repeats"] * len(timing_names)
+    bar = Progress(total, "bench", enabled=not args.no_progress)
+    acc, tim, plots = {}, {}, {}
+    for name in accuracy_names:
+        bar.set(f"accuracy {name}")
+        acc[name] = accuracy.evaluate(built[name], args.quick, bar.tick)
+        plots[name] = str(accuracy.plot(built[name], acc[name], out_dir).relative_to(HERE))
+    for name in timing_names:
+        bar.set(f"timing {name}")
+        tim[name] = time_scene(built[name], cfg, bar.tick)
+    bar.close()
+    for evaluation in acc.values():
+        evaluation.pop("_results")
+    report = {
+        "headline": headline(acc, tim),
+        "accuracy": acc,
+        "timing": tim,
+        "plots": plots,
+        "settings": {"quick": args.quick, **cfg, "sweeps": _grids(args.quick)},
+        "machine": {
+            "python": platform.python_version(),
+            "pinocchio": pin.__version__,
+            "numpy": np.__version__,
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
+        },
+        "wall_time_s": time.perf_counter() - start,
+        "command": "python benchmarks/run.py" + "".join(f" {a}" for a in (argv or sys.argv[1:])),
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "latest.json").write_text(json.dumps(report, indent=2, default=float))
+    if args.json:
+        print(json.dumps({**report["headline"], **report}, indent=2, default=float))
+    else:
+        print(markdown(report))
+    return 0
+
+
+def _grids(quick: bool) -> dict:
+    return {k: v.tolist() for k, v in accuracy.sweep_grids(quick).items()}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

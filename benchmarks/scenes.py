@@ -1,0 +1,161 @@
+"""Registry of benchmark scenes: a :class:`speedratio_pin.example.Scenario` plus report fields.
+
+Every method in :mod:`methods` runs on the same :class:`Scene` with the same plant
+(:mod:`plant`), rate and limits, so their numbers compare. The accuracy scenes are the package's
+own tasks: the paper's lamina (``paper_example()``) and the UR5 and Panda singular start and end
+tasks (``speedratio_pin.scenarios``). Add a scene by decorating a builder::
+
+    @scene("ur5_singular_start", accuracy=True)
+    def ur5_singular_start() -> Scene:
+        return Scene.from_scenario(scenarios.singular_start("ur5"), description="...")
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pinocchio as pin
+
+from speedratio_pin import (
+    ConstantOrientation,
+    Limits,
+    Line,
+    PolynomialTiming,
+    Robot,
+    Task,
+    paper_example,
+    scenarios,
+)
+from speedratio_pin.example import Scenario
+
+__all__ = ["Scene", "SCENES", "scene", "build", "names"]
+
+
+@dataclass(frozen=True)
+class Scene(Scenario):
+    """A Scenario (robot, task, q0, lead, kp, kv, rate, duration, limits, name) to benchmark.
+
+    Attributes:
+        description: one line for tables and plot titles.
+        reach_tolerance: a run "reaches the end" when its final position error is below this [m].
+    """
+
+    description: str = ""
+    reach_tolerance: float = 1e-3
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **extra) -> Scene:
+        """The scene of ``scenario``; ``extra`` sets the Scene fields or overrides its own."""
+        settings = {f.name: getattr(scenario, f.name) for f in fields(Scenario)}
+        return cls(**(settings | extra))
+
+
+@dataclass(frozen=True)
+class _Entry:
+    builder: Callable[[], Scene]
+    accuracy: bool
+    timing: bool
+
+
+#: name -> builder and the benchmark parts the scene takes part in.
+SCENES: dict[str, _Entry] = {}
+
+
+def scene(name: str, accuracy: bool = False, timing: bool = False):
+    """Decorator: register a scene builder under ``name``."""
+
+    def register(builder: Callable[[], Scene]) -> Callable[[], Scene]:
+        SCENES[name] = _Entry(builder, accuracy, timing)
+        return builder
+
+    return register
+
+
+def names(kind: str) -> list[str]:
+    """Registered scene names taking part in ``kind`` ("accuracy" or "timing")."""
+    return [n for n, e in SCENES.items() if getattr(e, kind)]
+
+
+def build(name: str) -> Scene:
+    """Build the scene registered under ``name``."""
+    if name not in SCENES:
+        raise KeyError(f"unknown scene {name!r}; registered: {sorted(SCENES)}")
+    return SCENES[name].builder()
+
+
+@scene("lamina", accuracy=True, timing=True)
+def lamina() -> Scene:
+    """The paper's Sec. 4 run: sixr, singular start, circle with a lamina, 90 Hz."""
+    description = "sixr lamina on a circle, singular start (paper Sec. 4)"
+    return Scene.from_scenario(paper_example(), description=description)
+
+
+#: Robots of ``speedratio_pin.scenarios`` and how the tables name their singular pose.
+SINGULAR_POSES = {"ur5": "UR5 elbow straight", "panda": "Panda joint 3 locked (6 DOF)"}
+MOTIONS = {
+    False: "from rest at the singular pose, along the screw lost there",
+    True: "that screw backwards, to rest at the singular pose",
+}
+
+
+def _register_singular(robot: str, end: bool) -> None:
+    """Register ``scenarios.singular_end(robot)`` (``end``) or ``singular_start(robot)``."""
+    make = scenarios.singular_end if end else scenarios.singular_start
+    name = f"{robot}_{make.__name__}"  # e.g. ur5_singular_start
+    description = f"{SINGULAR_POSES[robot]}: {MOTIONS[end]}"
+
+    def build_scene() -> Scene:
+        return Scene.from_scenario(make(robot), name=name, description=description)
+
+    build_scene.__doc__ = f"{description} (scenarios.{make.__name__})"
+    scene(name, accuracy=True)(build_scene)
+
+
+for _robot in SINGULAR_POSES:
+    for _end in (False, True):
+        _register_singular(_robot, _end)
+
+
+#: Settings of the timing-only line scenes: the paper's gains, rate and limits.
+LINE_SETTINGS = {
+    "kp": 250.0,
+    "kv": 70.0,
+    "rate": 90.0,
+    "limits": Limits(velocity=15.0, acceleration=15.0),
+}
+
+
+def _line(name: str, description: str, robot: Robot, q0, direction, lead: str) -> Scene:
+    """The robot's points moving 0.2 m along ``direction`` in 2 s (quintic), fixed orientation."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, np.asarray(q0, float))
+    pose = data.oMf[robot.model.getFrameId(robot.tip)]
+    unit = np.asarray(direction, float) / np.linalg.norm(direction)
+    timing = PolynomialTiming.rest_to_rest(2.0, 0.0, 0.2)
+    task = Task(
+        Line(pose.translation, unit), timing, robot.points, ConstantOrientation(pose.rotation)
+    )
+    return Scene(
+        robot=robot, task=task, q0=np.asarray(q0, float), lead=lead, duration=2.0,
+        name=name, description=description, **LINE_SETTINGS,
+    )  # fmt: skip
+
+
+@scene("panda_line", timing=True)
+def panda_line() -> Scene:
+    """Panda (7 joints) from its ready pose, default 3 points on a 0.2 m line in 2 s."""
+    q0 = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)  # "ready", nonsingular
+    description = "Panda ready pose, straight line, quintic (timing only)"
+    robot = Robot.from_example("panda")
+    return _line("panda_line", description, robot, q0, (0.3, 0.5, -0.4), "panda_joint1")
+
+
+@scene("spatial3r_line", timing=True)
+def spatial3r_line() -> Scene:
+    """Spatial 3R with one point (3 joints) on a short line, for the growth table."""
+    q0 = np.deg2rad([10.0, 30.0, -60.0])
+    description = "spatial 3R, one point, straight line (growth only)"
+    robot = Robot.from_example("spatial3r", points=[[0.0, 0.0, 0.0]])
+    return _line("spatial3r_line", description, robot, q0, (0.2, 0.4, -0.3), "theta1")
