@@ -18,10 +18,11 @@ from .exceptions import (
     UnknownFrameError,
 )
 from .geometry import Circle, Helix, Line, PathGeometry
+from .limits import Limits
 from .robot import KinematicState, Robot
 from .simulate import Run, simulate
 from .task import ConstantOrientation, PolynomialTiming, Task
-from .tracker import Command, Limits, StepInfo, Tracker
+from .tracker import Command, StepInfo, Tracker
 
 __all__ = [
     "Command",

@@ -15,9 +15,10 @@ import numpy as np
 import pinocchio as pin
 
 from .geometry import Circle
+from .limits import Limits
 from .robot import Robot
 from .task import PolynomialTiming, Task
-from .tracker import Limits, Tracker
+from .tracker import Tracker
 
 __all__ = ["Scenario", "PaperExample", "paper_example", "LAMINA_OFFSETS", "THETA0_DEG"]
 

@@ -24,10 +24,10 @@ import pinocchio as pin
 
 from .example import Scenario
 from .exceptions import ModelError, SpeedRatioError
+from .limits import Limits
 from .poses import ScrewMotion
 from .robot import Robot
 from .task import PolynomialTiming, Task
-from .tracker import Limits
 
 __all__ = ["SINGULAR_CONFIGURATIONS", "singular_start", "singular_end"]
 

@@ -33,10 +33,10 @@ import pinocchio as pin
 from .example import Scenario
 from .exceptions import TaskError
 from .geometry import Line
+from .limits import Limits
 from .poses import ScrewMotion
 from .robot import EXAMPLE_ROBOTS, Robot
 from .task import ConstantOrientation, PolynomialTiming, Task
-from .tracker import Limits
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -8,6 +8,7 @@ motion, curvature from P̈*) → speed ratios (Eq. 39) → leading-joint rates (
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,33 +17,15 @@ from .coordination import Coordination, resolve_lead, solve
 from .exceptions import LeadJointError, LimitsError, SingularityError, TaskError
 from .geometry import PathGeometry, regular_arc_derivatives
 from .lead import LeadSelector, check_dwell, initial_lead
+from .limits import JointLimiter, Limits
 from .robot import Robot
 from .singular import Singularity, classify, coordinate_nonordinary
 from .task import Task
 from .temporal import joint_derivatives, lead_rates, singular_lead_rates
 
-__all__ = ["Limits", "StepInfo", "Command", "Tracker"]
+__all__ = ["StepInfo", "Command", "Tracker"]
 
 _ONES3 = np.ones(3)
-
-
-@dataclass(frozen=True)
-class Limits:
-    """Joint rate limits, one value for all joints or one per joint.
-
-    Attributes:
-        velocity: (nv,) or scalar [rad/s].
-        acceleration: (nv,) or scalar [rad/s²].
-    """
-
-    velocity: np.ndarray | float = np.inf
-    acceleration: np.ndarray | float = np.inf
-
-    def __post_init__(self):
-        for name in ("velocity", "acceleration"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if np.any(np.isnan(value)) or np.any(value <= 0):
-                raise LimitsError(f"{name} limit must be positive, got {value.tolist()}", value)
 
 
 @dataclass(frozen=True)
@@ -153,22 +136,26 @@ class Tracker:
         if on_dwell not in ("warn", "raise"):
             raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
         self.on_dwell = on_dwell
-        if period is not None and not (np.isfinite(period) and period > 0):
-            raise LimitsError(f"period must be positive, got {period!r}", period)
-        self.period = period
         self._last_rate: float | None = None
         self.order, self.kp, self.kv = order, float(kp), float(kv)
         self.limits = limits or Limits()
-        self.velocity_limit = np.broadcast_to(np.asarray(self.limits.velocity, float), robot.nv)
-        self.acceleration_limit = np.broadcast_to(
-            np.asarray(self.limits.acceleration, float), robot.nv
-        )
-        self._velocity_limited = bool(np.isfinite(self.velocity_limit).any())
-        self._acceleration_limited = bool(np.isfinite(self.acceleration_limit).any())
+        self.limiter = JointLimiter(self.limits, robot.nv)
+        self.period = period
         self.branch = branch
         self.start_tolerance = start_tolerance
         self.temporal_point = temporal_point
         self._started = False
+
+    @property
+    def period(self) -> float | None:
+        """Feedback period [s] the limits look ahead over (None: only the instant)."""
+        return self.limiter.period
+
+    @period.setter
+    def period(self, value: float | None) -> None:
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise LimitsError(f"period must be positive, got {value!r}", value)
+        self.limiter.period = value
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
@@ -205,12 +192,12 @@ class Tracker:
                 coordination, robot.joint_names, t, rates[0], self._last_rate, self.on_dwell
             )
         self._last_rate = float(rates[0])
-        rates, scale, saturated = self._limit(coordination.n, rates)
+        rates, scale, saturated = self.limiter.apply(coordination.n, rates)
         ratios = coordination.n[: self.order]
         if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
             ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), robot.nv))])
         joint = joint_derivatives(ratios, rates)
-        if not np.all(np.isfinite(joint)):
+        if not math.isfinite(joint.sum()):
             raise SingularityError(
                 f"non-finite joint command at t = {t} (speed ratios {coordination.n[0]}): the "
                 "leading joint may dwell or the singularity is not ordinary"
@@ -302,62 +289,3 @@ class Tracker:
         if self.branch != "auto":
             return int(self.branch)
         return -1 if dq[self.lead] < 0 else 1
-
-    def _limit(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """Scale λ̇ and clip λ̈ so that the joints respect their limits (keeps the path).
-
-        Time scaling keeps the geometry: q̇ = n λ̇ is scaled as a whole, and λ̈ is clipped to the
-        interval where every |q̈_j| = |n_j λ̈ + n_j^(2) λ̇²| (Eq. 24) is within its limit and,
-        when ``period`` is known, so is the velocity |q̇_j + q̈_j period| it reaches.
-        """
-        scale, saturated = 1.0, False
-        if self._velocity_limited:
-            speeds = np.abs(n[0]) * abs(rates[0])
-            if (speeds > self.velocity_limit).any():
-                rates = rates.copy()
-                scale = float((self.velocity_limit / speeds).min())
-                rates[0] *= scale
-                saturated = True
-        if len(rates) < 2 or not (self._acceleration_limited or self._velocity_limited):
-            return rates, scale, saturated
-        velocity, base = n[0] * rates[0], n[1] * rates[0] ** 2
-        low, high = -self.acceleration_limit, self.acceleration_limit  # bounds on q̈
-        if self.period and self._velocity_limited:
-            low = np.maximum(low, (-self.velocity_limit - velocity) / self.period)
-            high = np.minimum(high, (self.velocity_limit - velocity) / self.period)
-        accel = n[0] * rates[1] + base
-        if ((accel < low) | (accel > high)).any():
-            moving = np.abs(n[0]) > 1e-12
-            ends = np.array([low - base, high - base])[:, moving] / n[0][moving]
-            lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
-            if lo <= hi:
-                rates = rates.copy()
-                rates[1] = min(max(rates[1], lo), hi)
-            saturated = True
-        if len(rates) == 3 and self.period and len(n) >= 3:
-            rates, jerk_saturated = self._limit_jerk(n, rates)
-            saturated = saturated or jerk_saturated
-        return rates, scale, saturated
-
-    def _limit_jerk(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Clip λ⃛ so that, over the next period, q̈ + q⃛ τ and q̇ + q̈ τ + q⃛ τ²/2 stay in limits.
-
-        Near a singularity Eq. 22 divides by a small |r_λ|², so a third-order hold needs this.
-        """
-        h = self.period
-        velocity = n[0] * rates[0]
-        accel = n[0] * rates[1] + n[1] * rates[0] ** 2
-        rest = 3 * n[1] * rates[0] * rates[1] + n[2] * rates[0] ** 3  # q⃛ = n λ⃛ + rest
-        low = (-self.acceleration_limit - accel) / h
-        high = (self.acceleration_limit - accel) / h
-        low = np.maximum(low, 2 * (-self.velocity_limit - velocity - accel * h) / h**2)
-        high = np.minimum(high, 2 * (self.velocity_limit - velocity - accel * h) / h**2)
-        jerk = n[0] * rates[2] + rest
-        if not ((jerk < low) | (jerk > high)).any():
-            return rates, False
-        rates = rates.copy()
-        moving = np.abs(n[0]) > 1e-12
-        ends = np.array([low - rest, high - rest])[:, moving] / n[0][moving]
-        lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
-        rates[2] = min(max(rates[2], lo), hi) if lo <= hi else 0.0
-        return rates, True
