@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,8 +32,7 @@ SINGULAR_TOLERANCE = 1e-8
 RANK_TOLERANCE = 1e-10
 
 
-@dataclass(frozen=True)
-class Coordination:
+class Coordination(NamedTuple):
     """Speed ratios and arc-length derivatives at one configuration.
 
     Attributes:

@@ -10,7 +10,7 @@ from math import comb
 
 import numpy as np
 
-__all__ = ["bell", "compose", "mul", "derivative", "sqrt", "reciprocal"]
+__all__ = ["bell", "chain_matrix", "compose", "mul", "derivative", "sqrt", "reciprocal"]
 
 
 def bell(x: np.ndarray, p: int) -> np.ndarray:
@@ -29,6 +29,30 @@ def bell(x: np.ndarray, p: int) -> np.ndarray:
     return b
 
 
+def chain_matrix(inner) -> np.ndarray:
+    """Faà di Bruno's formula as a matrix: F[n, k] = B_{n,k}(g', g'', ...), F[0, 0] = 1.
+
+    With f^(k) the derivatives of the outer function at g(0), d^n f(g)/dt^n = Σ_k F[n, k]
+    f^(k) (App. B, Eq. B1). ``inner`` holds g', ..., g^(m); the result is (m+1, m+1), lower
+    triangular. Closed forms for m <= 3 (the hot path), Bell polynomials above.
+    """
+    m = len(inner)
+    if m > 3:
+        chain = bell(np.asarray(inner, dtype=float), m)
+        chain[0, 0] = 1.0
+        return chain
+    chain = np.zeros((m + 1, m + 1))
+    chain[0, 0] = 1.0
+    if m >= 1:
+        g1 = inner[0]
+        chain[1, 1] = g1
+    if m >= 2:
+        chain[2, 1], chain[2, 2] = inner[1], g1 * g1
+    if m >= 3:
+        chain[3, 1], chain[3, 2], chain[3, 3] = inner[2], 3 * g1 * inner[1], g1**3
+    return chain
+
+
 def compose(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
     """Derivatives of f(g(t)) at t = 0, orders 1..p (Faà di Bruno, Eqs. 23-25 and B1).
 
@@ -39,11 +63,7 @@ def compose(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
     Returns:
         (p, ...) array whose row n-1 is d^n f(g)/dt^n.
     """
-    p = len(inner)
-    b = bell(np.asarray(inner, dtype=float), p)
-    return np.array(
-        [np.tensordot(b[n, 1 : n + 1], outer[:n], axes=(0, 0)) for n in range(1, p + 1)]
-    )
+    return np.tensordot(chain_matrix(inner)[1:, 1:], outer, axes=(1, 0))
 
 
 def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

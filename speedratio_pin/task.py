@@ -123,25 +123,6 @@ class PolynomialTiming:
         return 1 if s(self.t_end) >= s(self.t_start) else -1
 
 
-def _chain_matrix(sigma: np.ndarray) -> np.ndarray:
-    """F with d^k P/dt^k = Σ_j F[k, j] d^j P/dσ^j: F[k, j] = B_{k,j}(σ̇, σ̈, ...) (App. B)."""
-    m = len(sigma) - 1
-    if m > 3:
-        chain = series.bell(np.asarray(sigma[1:], dtype=float), m)
-        chain[0, 0] = 1.0
-        return chain
-    chain = np.zeros((m + 1, m + 1))
-    chain[0, 0] = 1.0
-    if m >= 1:
-        s1 = sigma[1]
-        chain[1, 1] = s1
-    if m >= 2:
-        chain[2, 1], chain[2, 2] = sigma[2], s1 * s1
-    if m >= 3:
-        chain[3, 1], chain[3, 2], chain[3, 3] = sigma[3], 3 * s1 * sigma[2], s1**3
-    return chain
-
-
 class Task:
     """Control points riding on a rigid-body path, with a timing law.
 
@@ -208,7 +189,7 @@ class Task:
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
         """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
         sigma = self.timing.derivatives(t, m)
-        chain = _chain_matrix(sigma)
+        chain = series.chain_matrix(sigma[1:])  # Faà di Bruno through σ(t)
         if isinstance(self.orientation, ConstantOrientation):  # one curve, shifted per point
             out = np.empty((self.num_points, m + 1, 3))
             out[:] = chain @ self.curve.derivatives(sigma[0], m)

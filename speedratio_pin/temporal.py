@@ -96,16 +96,7 @@ def joint_derivatives(n: np.ndarray, rates: np.ndarray) -> np.ndarray:
     Returns:
         (P, nv): q̇, q̈, q⃛, ...
     """
-    order = len(rates)
-    if order > 3:
-        return series.compose(n, rates)
-    out = np.empty((order, n.shape[1]))
-    out[0] = n[0] * rates[0]  # Eq. 23
-    if order >= 2:
-        out[1] = n[0] * rates[1] + n[1] * rates[0] ** 2  # Eq. 24
-    if order == 3:
-        out[2] = n[0] * rates[2] + 3 * n[1] * (rates[0] * rates[1]) + n[2] * rates[0] ** 3  # Eq. 25
-    return out
+    return series.chain_matrix(rates)[1:, 1:] @ n
 
 
 def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:

@@ -9,7 +9,7 @@ motion, curvature from P̈*) → speed ratios (Eq. 39) → leading-joint rates (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,8 +28,7 @@ __all__ = ["StepInfo", "Command", "Tracker"]
 _ONES3 = np.ones(3)
 
 
-@dataclass(frozen=True)
-class StepInfo:
+class StepInfo(NamedTuple):
     """What one step saw and decided.
 
     Attributes:
@@ -58,8 +57,7 @@ class StepInfo:
     dwell: bool = False
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """Joint command for the interval until the next feedback instant.
 
     Attributes:
