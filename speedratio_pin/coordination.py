@@ -159,7 +159,7 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         x[p - 1] = pinv @ rhs[p - 1]
         n[p - 1, others] = x[p - 1, :split]
         if p == 1 and solver.redundant:
-            x[0] = _without_self_motion(jac, n[0], x[0], lead, others)
+            x[0] = _without_self_motion(jac, n[0], x[0], lead, others, solver.null)
             n[0, others] = x[0, :split]
         s[p - 1] = x[p - 1, split:] - known_t
     u = x[:, split:]
@@ -179,21 +179,33 @@ _ZEROS: dict[int, np.ndarray] = {}
 _SLOTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _without_self_motion(jac, n1, x1, lead, others) -> np.ndarray:
+def _without_self_motion(jac, n1, x1, lead, others, null) -> np.ndarray:
     """First-order ratios of a redundant arm from its minimum-norm joint motion.
 
-    Fixing n_lead = 1 and minimizing the other ratios leaves in n̄_1 whatever self-motion the
-    lead's own column brings. The joint motion that produces the desired tangents with the least
-    norm is n̄_1 minus its component in null J' (self-motion keeps every point still, so the
-    tangents stay matched); rescaling its lead entry to 1 gives the ratios (and u_1, scaled
-    alike). Left as is at a singular J', whose null space then holds the Eq. 28 motion too.
+    Fixing n_lead = 1 and taking the minimum-norm x of Eq. 39 trades joint motion against the
+    u's: null 𝕁 holds the motion made without the lead. The joint motion that produces the
+    desired tangents with least norm is n̄_1 minus its self-motion component (self-motion
+    keeps every point still, so the tangents stay matched); rescaling its lead entry to 1
+    gives the ratios (and u_1, scaled alike). With one redundant joint the self-motion is the
+    combination of n̄_1 and the null vector of 𝕁 whose u's cancel. Left as is at a singular
+    J', whose null space then also holds the Eq. 28 motion.
     """
     k_points, _, nv = jac.shape
-    full = 3 if k_points == 1 else 6
-    _, values, right_t = np.linalg.svd(jac.reshape(3 * k_points, nv))
-    if values[full - 1] <= 1e-8 * values[0]:
-        return x1
-    self_motion = right_t[full:]
+    if len(null) == 1:
+        n_null = np.zeros(nv)
+        n_null[others] = null[0, : nv - 1]
+        u_p, u_null = x1[nv - 1 :], null[0, nv - 1 :]
+        along = u_p if u_p @ u_p >= u_null @ u_null else u_null  # the common direction of u
+        self_motion = ((u_null @ along) * n1 - (u_p @ along) * n_null)[None]
+        self_motion /= max(np.linalg.norm(self_motion), 1e-300)
+    else:
+        full = 3 if k_points == 1 else 6
+        _, values, right_t = np.linalg.svd(jac.reshape(3 * k_points, nv))
+        if values[full - 1] <= 1e-8 * values[0]:
+            return x1
+        self_motion = right_t[full:]
+    if np.abs(jac @ self_motion.T).max() > 1e-8 * max(1.0, np.abs(jac).max()):
+        return x1  # not a self-motion (singular J'): keep the minimum-norm x
     motion = n1 - self_motion.T @ (self_motion @ n1)
     if abs(motion[lead]) <= 1e-9 * np.abs(motion).max():
         return x1  # the lead dwells in the minimum-norm motion; the selector will switch
@@ -258,12 +270,14 @@ class _StackedSolver:
             if inverse is not None and normal.trace() * inverse.trace() < 1e8:
                 pinv = inverse @ matrix.T
         rank = cols
+        self.null = np.zeros((0, cols))
         if pinv is None:
             left, values, right_t = np.linalg.svd(matrix, full_matrices=False)
             # keep at most the rank that redundancy and stationary points leave: a tiny extra
             # singular value only comes from tangents that no rigid motion fits exactly
             rank = min(int(np.sum(values > RANK_TOLERANCE * values[0])), expected)
             pinv = (right_t[:rank].T / values[:rank]) @ left[:, :rank].T
+            self.null = right_t[rank:]
         self.pinv = pinv
         self.deficient = rank < expected
         self.redundant = nv > (3 if k_points == 1 else 6)
