@@ -90,6 +90,9 @@ class Tracker:
         temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
             "auto": the fastest one along its path (a point on the screw axis never leads).
         switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
+        max_joint_rate: a commanded |q̇| above this [rad/s] raises a :class:`SingularityError`:
+            the desired motion passes through or near a singularity at a speed no joint rate
+            can follow (the paper's tracking needs the path speed to vanish there).
         period: feedback period [s], if known: the limits then also bound the joint velocity
             reached at the end of the period (``simulate`` sets it when unset).
         on_dwell: what a dwell of a fixed lead does: "warn" (a :class:`LeadDwellWarning`, and
@@ -111,6 +114,7 @@ class Tracker:
         switch_ratio: float = 2.0,
         on_dwell: str = "warn",
         period: float | None = None,
+        max_joint_rate: float = 100.0,
     ):
         if task.num_points != robot.num_points:
             raise TaskError(
@@ -135,6 +139,7 @@ class Tracker:
             raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
         self.on_dwell = on_dwell
         self._last_rate: float | None = None
+        self.max_joint_rate = float(max_joint_rate)
         self.order, self.kp, self.kv = order, float(kp), float(kv)
         self.limits = limits or Limits()
         self.limiter = JointLimiter(self.limits, robot.nv)
@@ -199,6 +204,14 @@ class Tracker:
             raise SingularityError(
                 f"non-finite joint command at t = {t} (speed ratios {coordination.n[0]}): the "
                 "leading joint may dwell or the singularity is not ordinary"
+            )
+        fastest = float(np.abs(joint[0]).max())
+        if fastest > self.max_joint_rate:
+            raise SingularityError(
+                f"joint rate {fastest:.3g} rad/s at t = {t:.4g} s exceeds max_joint_rate "
+                f"({self.max_joint_rate:g}): the desired path passes through or near a "
+                "singularity at non-zero speed; slow the timing there, or set joint limits",
+                fastest,
             )
         info = StepInfo(
             coordination.lead,

@@ -219,3 +219,9 @@ def test_corrupt_run_file(tmp_path):
         srp.Run.load(bad)
     with pytest.raises(srp.RunFileError, match="not found"):
         srp.Run.load(tmp_path / "missing.npz")
+
+
+def test_absurd_joint_rates_raise_a_typed_error(example):
+    tracker = example.tracker(max_joint_rate=0.1)  # the singular start needs ~0.6 rad/s
+    with pytest.raises(srp.SingularityError, match="max_joint_rate"):
+        tracker.step(0.0, example.q0, np.zeros(6))
