@@ -5,6 +5,7 @@ from .example import PaperExample, paper_example
 from .exceptions import (
     ControlPointError,
     GeometryError,
+    LeadDwellWarning,
     LeadJointError,
     LimitsError,
     ModelError,
@@ -16,6 +17,7 @@ from .exceptions import (
     TaskError,
     TimeDomainError,
     UnknownFrameError,
+    ViewerError,
 )
 from .geometry import Circle, Helix, Line, PathGeometry
 from .limits import Limits
@@ -41,6 +43,7 @@ __all__ = [
     "ControlPointError",
     "Coordination",
     "GeometryError",
+    "LeadDwellWarning",
     "Helix",
     "KinematicState",
     "LeadJointError",
@@ -57,5 +60,6 @@ __all__ = [
     "TaskError",
     "TimeDomainError",
     "UnknownFrameError",
+    "ViewerError",
     "coordinate",
 ]

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from .geometry import Circle
 from .limits import Limits
@@ -59,11 +58,9 @@ PaperExample = Scenario
 def paper_example() -> Scenario:
     """The paper's 6R lamina-following example (Sec. 4) at 90 Hz, k_p = 250, k_v = 70."""
     q0 = np.deg2rad(THETA0_DEG)
-    wrist = Robot.from_example("sixr", points=[[0.0, 0.0, 0.0]])
-    data = wrist.model.createData()
-    pin.framesForwardKinematics(wrist.model, data, q0)
-    pose = data.oMf[wrist.model.getFrameId("wrist")]
-    robot = Robot.from_example("sixr", points=LAMINA_OFFSETS @ pose.rotation)  # R0ᵀ·offset
+    robot = Robot.from_example("sixr", points=[[0.0, 0.0, 0.0]])
+    pose = robot.tip_pose(q0)
+    robot = robot.with_points(LAMINA_OFFSETS @ pose.rotation)  # R0ᵀ·offset, tip frame
     q_start = TIMING[0]
     center = pose.translation - RADIUS * np.array([np.cos(q_start), np.sin(q_start), 0.0])
     timing = PolynomialTiming(TIMING, 0.0, DURATION)

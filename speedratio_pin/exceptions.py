@@ -70,5 +70,9 @@ class SingularityError(SpeedRatioError):
     """A configuration the tracker cannot handle, e.g. a non-ordinary singularity (App. C)."""
 
 
+class ViewerError(SpeedRatioError):
+    """The meshcat server could not be started or stopped."""
+
+
 class RunFileError(SpeedRatioError):
     """A run log file that is missing or corrupt."""

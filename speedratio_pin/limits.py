@@ -32,9 +32,23 @@ class Limits:
 
     def __post_init__(self):
         for name in ("velocity", "acceleration"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if np.any(np.isnan(value)) or np.any(value <= 0):
+            try:
+                value = np.asarray(getattr(self, name), dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise LimitsError(
+                    f"{name} limit must be numbers, got {getattr(self, name)!r}"
+                ) from exc
+            if value.ndim > 1 or np.any(np.isnan(value)) or np.any(value <= 0):
                 raise LimitsError(f"{name} limit must be positive, got {value.tolist()}", value)
+            object.__setattr__(self, name, value)
+
+
+def _per_joint(value: np.ndarray, nv: int, name: str) -> np.ndarray:
+    if value.ndim == 1 and value.shape != (nv,):
+        raise LimitsError(
+            f"{name} limits have {value.shape[0]} values for {nv} joints", value.shape, [1, nv]
+        )
+    return np.broadcast_to(value, nv)
 
 
 def _clip(rate: float, n1: np.ndarray, rest: np.ndarray, low, high) -> tuple[float, bool]:
@@ -61,8 +75,10 @@ class JointLimiter:
     """
 
     def __init__(self, limits: Limits, nv: int, period: float | None = None):
-        self.velocity = np.broadcast_to(np.asarray(limits.velocity, float), nv)
-        self.acceleration = np.broadcast_to(np.asarray(limits.acceleration, float), nv)
+        self.velocity, self.acceleration = (
+            _per_joint(limits.velocity, nv, "velocity"),
+            _per_joint(limits.acceleration, nv, "acceleration"),
+        )
         self.limited = bool(
             np.isfinite(self.velocity).any() or np.isfinite(self.acceleration).any()
         )

@@ -71,11 +71,6 @@ def example_robot_path(name: str) -> Path:
     return _example_robot_data_dir() / relative
 
 
-def _package_dirs(urdf_path: Path) -> list[str]:
-    """Folders that resolve ``package://`` URIs: the parents of the URDF up to the root."""
-    return [str(p) for p in urdf_path.resolve().parents]
-
-
 class Robot:
     """A serial chain from the base to ``tip`` with K control points fixed to the tip link.
 
@@ -105,6 +100,15 @@ class Robot:
         chain = set(model.supports[tip_frame.parentJoint])
         if any(j not in chain for j in range(1, model.njoints)):
             raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
+        if model.nv == 0:
+            raise ModelError(f"no movable joint between the base and {tip!r}", tip)
+        if any(f.name.startswith("speedratio_point") for f in model.frames):
+            raise ModelError(
+                "model already has speedratio_point frames (a Robot's model); use "
+                "robot.with_points(...) for other control points"
+            )
+        self._chain_model = pin.Model(model)
+        model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
         self.model = model
         self.points = self._check_points(points, model, tip_frame)
         self.frame_ids = []
@@ -236,6 +240,16 @@ class Robot:
         """``q ⊕ v`` on the configuration manifold (continuous joints have nq = 2, nv = 1)."""
         return pin.integrate(self.model, q, v)
 
+    def with_points(self, points) -> Robot:
+        """The same arm with other control points (tip frame) [m]."""
+        return Robot(self._chain_model, self.tip, points, self.urdf_path)
+
+    def tip_pose(self, q) -> pin.SE3:
+        """World pose of the tip frame at ``q``."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.check_configuration(q))
+        return pin.SE3(data.oMf[self.model.getFrameId(self.tip)])
+
     def positions(self, q) -> np.ndarray:
         """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
         pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
@@ -272,7 +286,6 @@ class KinematicState:
         self.q.setflags(write=False)
         model, data = robot.model, robot.data
         pin.computeJointJacobians(model, data, self.q)
-        pin.updateFramePlacements(model, data)
         joint = data.oMi[robot.point_joint]
         #: (K, 3) world positions r_i of the control points [m].
         self.positions = robot.points_joint @ joint.rotation.T + joint.translation

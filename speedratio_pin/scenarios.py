@@ -42,14 +42,14 @@ MOTION = {"ur5": (0.1, 2.0), "panda": (0.05, 3.0)}
 
 def _tool_pose_and_lost_twist(robot: Robot, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
     """Tool pose and the unit world twist (v at the world origin, ω) outside col J."""
-    model, data = robot.model, robot.model.createData()
-    frame = model.getFrameId(robot.tip)
-    jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
-    pin.updateFramePlacements(model, data)
-    pose = data.oMf[frame]
+    model = robot.model
+    jac = pin.computeFrameJacobian(
+        model, model.createData(), q, model.getFrameId(robot.tip), pin.LOCAL_WORLD_ALIGNED
+    )
+    pose = robot.tip_pose(q)
     lost = np.linalg.svd(jac)[0][:, -1]  # (v at the tool, ω), world axes
     v_origin = lost[:3] - np.cross(lost[3:], pose.translation)
-    return pin.SE3(pose), np.concatenate([v_origin, lost[3:]])
+    return pose, np.concatenate([v_origin, lost[3:]])
 
 
 def _scenario(robot, q0, screw, name, duration) -> Scenario:
@@ -105,9 +105,7 @@ def singular_end(name: str) -> Scenario:
     run = simulate(start.tracker(), start.q0, rate=start.rate)
     robot = start.robot
     q0 = run.q[-1]
-    model, data = robot.model, robot.model.createData()
-    pin.framesForwardKinematics(model, data, q0)
-    pose = pin.SE3(data.oMf[model.getFrameId(robot.tip)])
+    pose = robot.tip_pose(q0)
     screw = start.task.curve.screw
     return _scenario(
         robot, q0, ScrewMotion(-screw.twist, pose), f"{name}-singular-end", start.duration

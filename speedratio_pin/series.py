@@ -1,7 +1,9 @@
 """Truncated Taylor-series arithmetic and Faà di Bruno's formula (paper App. A, App. B).
 
-Series are arrays of *normalized* coefficients c_k = f^(k)(0) / k!, along axis 0, so that
-products are Cauchy products. Vector-valued series carry the vector on the trailing axis.
+``mul``, ``derivative``, ``sqrt`` and ``reciprocal`` work on series stored as *normalized*
+coefficients c_k = f^(k)(0) / k! along axis 0 (products are then Cauchy products);
+``bell``, ``chain_matrix`` and ``compose`` take plain derivatives f^(k)(0). Vector-valued
+arrays carry the vector on the trailing axis.
 """
 
 from __future__ import annotations

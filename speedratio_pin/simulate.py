@@ -27,7 +27,7 @@ class Run:
 
     Attributes:
         times: (N+1,) feedback instants [s]; q: (N+1, nq); dq: (N+1, nv) measured states.
-        commands: (N, 3, nv) commanded q̇, q̈, q⃛ (q⃛ zero below order 3).
+        commands: (N, 3, nv) commanded q̇, q̈, q⃛ (q⃛ zero unless the hold is 3).
         sample_times: (M,) sub-sample times [s]; positions, desired: (M, K, 3) generated and
             desired point positions [m]; errors: (M, K) |r_i - P_i| [m].
         sample_dq, sample_ddq: (M, nv) joint velocity and acceleration along the plant [rad/s,
@@ -149,9 +149,17 @@ def simulate(
     robot, task = tracker.robot, tracker.task
     if hold not in (2, 3):
         raise TaskError(f"hold {hold!r} is not supported", hold, [2, 3])
-    if not (np.isfinite(rate) and rate > 0) or substeps < 1:
-        raise TaskError(f"rate must be positive and substeps >= 1, got {rate!r}, {substeps!r}")
+    if not (np.isfinite(rate) and rate > 0):
+        raise TaskError(f"rate must be a positive number [Hz], got {rate!r}", rate)
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise TaskError(f"substeps must be an integer >= 1, got {substeps!r}", substeps)
     duration = task.timing.duration if duration is None else float(duration)
+    if not (1.0 / rate <= duration <= task.timing.duration * (1 + 1e-9)):
+        raise TaskError(
+            f"duration must lie in [1/rate, {task.timing.duration:g}] s (the task's timing), "
+            f"got {duration!r}",
+            duration,
+        )
     steps = int(round(duration * rate))
     h = 1.0 / rate
     q = robot.check_configuration(q0)

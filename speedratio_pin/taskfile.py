@@ -116,9 +116,7 @@ def load_task_file(path: str | Path, robot: str | None = None) -> Scenario:
         raise TaskError(f"task file {str(path)!r} is not valid TOML: {exc}", str(path)) from exc
     arm = _robot(spec, robot)
     q0 = arm.check_configuration(spec.get("q0", pin.neutral(arm.model)))
-    data = arm.model.createData()
-    pin.framesForwardKinematics(arm.model, data, q0)
-    pose = pin.SE3(data.oMf[arm.model.getFrameId(arm.tip)])
+    pose = arm.tip_pose(q0)
     task = _task(spec.get("path", {}), pose, spec.get("timing", {}), arm.points)
     limits = spec.get("limits", {})
     return Scenario(

@@ -3,7 +3,12 @@
 Per step: kinematics at q → errors e_i, ė_i → corrected accelerations
 P̈*_i = P̈_i - k_v ė_i - k_p e_i → local geometry of each point (tangent kept from the desired
 motion, curvature from P̈*) → speed ratios (Eq. 39) → leading-joint rates (Eqs. 20-22, or
-32-33 at a singularity) → joint command (Eqs. 23-25) → joint limits by time scaling.
+32-33 at a singularity) → limits, by time scaling of those rates → joint command (Eqs. 23-25).
+
+At a singularity Eqs. 32-33 give two branches, λ̇ = ±sqrt(...). Eq. 34 cannot choose between
+them when λ̈ comes from Eq. 33 (both give the same arc length to third order), so the branch
+is a documented rule instead: ``branch="auto"`` keeps the sign of the measured lead velocity,
++1 from rest; ``branch=+1`` or ``-1`` picks one.
 """
 
 from __future__ import annotations
@@ -14,7 +19,14 @@ from typing import NamedTuple
 import numpy as np
 
 from .coordination import Coordination, resolve_lead, solve
-from .exceptions import LeadJointError, LimitsError, SingularityError, TaskError
+from .exceptions import (
+    ControlPointError,
+    LeadJointError,
+    LimitsError,
+    OrderError,
+    SingularityError,
+    TaskError,
+)
 from .geometry import PathGeometry, regular_arc_derivatives
 from .lead import LeadSelector, check_dwell, initial_lead
 from .limits import JointLimiter, Limits
@@ -26,6 +38,20 @@ from .temporal import joint_derivatives, lead_rates, singular_lead_rates
 __all__ = ["StepInfo", "Command", "Tracker"]
 
 _ONES3 = np.ones(3)
+
+
+def _positive(name, value, error, zero=False, inf=False) -> float:
+    """``value`` as a float > 0 (>= 0 with ``zero``; inf allowed with ``inf``), else ``error``."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if not ((number >= 0 if zero else number > 0) and (inf or math.isfinite(number))):
+        raise error(
+            f"{name} must be a {'non-negative' if zero else 'positive'} number, got {value!r}",
+            value,
+        )
+    return number
 
 
 class StepInfo(NamedTuple):
@@ -79,7 +105,7 @@ class Tracker:
         robot: the robot; its control points must match the task's.
         task: the timed rigid-body task.
         lead: leading joint, by index or name, or "auto" (Sec. 2.6, :mod:`.lead`). A fixed
-            lead that dwells raises a :class:`LeadJointError`.
+            lead that dwells warns or raises, as ``on_dwell`` says.
         order: 2 for the paper's scheme (second-order command, third-order coordination only at
             singular configurations), 3 for third-order commands with jerk everywhere.
         kp, kv: feedback gains [1/s²], [1/s].
@@ -122,15 +148,27 @@ class Tracker:
                 task.num_points,
                 [robot.num_points],
             )
-        if order not in (2, 3):
-            from .exceptions import OrderError
-
+        if (
+            isinstance(order, bool)
+            or not isinstance(order, (int, np.integer))
+            or order not in (2, 3)
+        ):
             raise OrderError(f"tracker order {order!r} is not supported", order, [2, 3])
         if branch not in (1, -1, "auto"):
             raise SingularityError(f"branch {branch!r} is not valid", branch, [1, -1, "auto"])
-        for name, gain in (("kp", kp), ("kv", kv)):
-            if not np.isfinite(gain) or gain < 0:
-                raise TaskError(f"gain {name} must be finite and >= 0, got {gain!r}", gain)
+        points = ["auto", *range(robot.num_points)]
+        if temporal_point != "auto" and (
+            isinstance(temporal_point, bool)
+            or not isinstance(temporal_point, (int, np.integer))
+            or not 0 <= temporal_point < robot.num_points
+        ):
+            raise ControlPointError(f"temporal_point {temporal_point!r} is not valid", None, points)
+        kp, kv = (
+            _positive("kp", kp, TaskError, zero=True),
+            _positive("kv", kv, TaskError, zero=True),
+        )
+        start_tolerance = _positive("start_tolerance", start_tolerance, TaskError, inf=True)
+        max_joint_rate = _positive("max_joint_rate", max_joint_rate, LimitsError, inf=True)
         self.robot, self.task = robot, task
         self.auto_lead = lead == "auto"
         self.lead = None if self.auto_lead else resolve_lead(robot, lead)
@@ -139,8 +177,8 @@ class Tracker:
             raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
         self.on_dwell = on_dwell
         self._last_rate: float | None = None
-        self.max_joint_rate = float(max_joint_rate)
-        self.order, self.kp, self.kv = order, float(kp), float(kv)
+        self.max_joint_rate = max_joint_rate
+        self.order, self.kp, self.kv = order, kp, kv
         self.limits = limits or Limits()
         self.limiter = JointLimiter(self.limits, robot.nv)
         self.period = period
@@ -156,9 +194,11 @@ class Tracker:
 
     @period.setter
     def period(self, value: float | None) -> None:
+        if value is not None:
+            value = _positive("period", value, LimitsError)
         if value is not None and not (np.isfinite(value) and value > 0):
             raise LimitsError(f"period must be positive, got {value!r}", value)
-        self.limiter.period = value
+        self.limiter.period = None if value is None else float(value)
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
@@ -181,7 +221,7 @@ class Tracker:
         corrected = desired.copy()
         corrected[:, 2] -= self.kv * error_rates + self.kp * errors  # P̈* (Sec. 4)
         arcs = self._arcs(t, corrected)
-        coordination, singularity = self._coordinate(t, state, arcs, corrected)
+        coordination, singularity = self._coordinate(state, arcs, corrected)
         point = self._temporal_point(coordination)
         targets = corrected[point, 1:]
         curve = coordination.curve[:, point]
@@ -231,7 +271,7 @@ class Tracker:
 
     def _check_start(self, t: float, errors: np.ndarray) -> None:
         worst = float(np.max(np.linalg.norm(errors, axis=1)))
-        if worst > self.start_tolerance:
+        if not worst <= self.start_tolerance:  # NaN fails too
             raise TaskError(
                 f"start pose is {worst:.3g} m off the desired path at t = {t} (tolerance "
                 f"{self.start_tolerance:g} m): move the robot onto the path first",
@@ -239,7 +279,7 @@ class Tracker:
             )
         self._started = True
 
-    def _coordinate(self, t, state, arcs, corrected) -> tuple[Coordination, Singularity]:
+    def _coordinate(self, state, arcs, corrected) -> tuple[Coordination, Singularity]:
         """Speed ratios with the current lead (switching it in auto mode) and the class."""
         robot = self.robot
         geometries = None
@@ -256,6 +296,8 @@ class Tracker:
         if coordination.singular or coordination.deficient:
             geometries = geometries or self._as_geometries(arcs, corrected)
             singularity = classify(robot, state, geometries)
+            if coordination.singular and singularity is Singularity.NONSINGULAR:
+                singularity = Singularity.ORDINARY  # u_1 = 0 (Sec. 2.5): r_λ vanishes anyway
         if singularity is Singularity.ORDINARY and coordination.order < 3:
             coordination = solve(state, arcs, self.lead, 3)  # Eq. 33 needs u_3
         elif singularity is Singularity.NON_ORDINARY:

@@ -39,7 +39,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
     from meshcat.animation import Animation
     from meshcat.visualizer import ViewerWindow
 
-from .exceptions import ModelError
+from .exceptions import ModelError, ViewerError
 from .robot import _example_robot_data_dir
 from .simulate import Run
 
@@ -121,11 +121,11 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
             try:
                 line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
             except queue.Empty:
-                raise RuntimeError(f"the meshcat server did not start in {timeout} s") from None
+                raise ViewerError(f"the meshcat server did not start in {timeout} s") from None
             if line is None:
                 errors.seek(0)
                 detail = errors.read().decode(errors="replace")[-2000:]
-                raise RuntimeError(f"the meshcat server exited: {detail}")
+                raise ViewerError(f"the meshcat server exited: {detail}")
             if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
                 urls[match[1]] = match[2]
         window = _Window(proc, urls, timeout)
@@ -427,7 +427,7 @@ def serve(
         try:
             while deadline is None or time.monotonic() < deadline:
                 if vis.window.server_proc.poll() is not None:
-                    raise RuntimeError("the meshcat server exited unexpectedly")
+                    raise ViewerError("the meshcat server exited unexpectedly")
                 time.sleep(0.2)
         except KeyboardInterrupt:
             print("stopped", flush=True)
