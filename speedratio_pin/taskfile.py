@@ -48,12 +48,35 @@ __all__ = ["load_task_file", "PATH_TYPES"]
 PATH_TYPES = ("waypoints", "line", "circle", "screw")
 
 
-def _vector(table: dict, key: str, size: int = 3, default=None) -> np.ndarray:
+def _vector(table: dict, key: str, size: int = 3, default=None, nonzero=False) -> np.ndarray:
     value = table.get(key, default)
-    arr = np.asarray(value, dtype=float) if value is not None else None
-    if arr is None or arr.shape != (size,) or not np.all(np.isfinite(arr)):
-        raise TaskError(f"task file: {key!r} must be {size} finite numbers, got {value!r}", value)
+    try:
+        arr = np.asarray(value, dtype=float) if value is not None else None
+    except (TypeError, ValueError):
+        arr = None
+    if (
+        arr is None
+        or arr.shape != (size,)
+        or not np.all(np.isfinite(arr))
+        or (nonzero and not arr.any())
+    ):
+        need = "non-zero " if nonzero else ""
+        raise TaskError(f"task file: {key!r} must be {size} finite {need}numbers, got {value!r}")
     return arr
+
+
+def _number(table: dict, key: str, default=None) -> float:
+    value = table.get(key, default) if isinstance(table, dict) else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise TaskError(f"task file: {key!r} must be a finite number, got {value!r}", value)
+    return float(value)
+
+
+def _table(spec: dict, key: str) -> dict:
+    value = spec.get(key, {})
+    if not isinstance(value, dict):
+        raise TaskError(f"task file: [{key}] must be a table, got {value!r}", value)
+    return value
 
 
 def _robot(spec: dict, robot: str | None) -> Robot:
@@ -70,8 +93,8 @@ def _robot(spec: dict, robot: str | None) -> Robot:
 
 def _task(path: dict, pose: pin.SE3, timing_spec: dict, offsets: np.ndarray) -> Task:
     kind = path.get("type")
-    duration = float(timing_spec.get("duration", 0.0))
-    degree = int(timing_spec.get("degree", 5))
+    duration = _number(timing_spec, "duration")
+    degree = int(_number(timing_spec, "degree", 5))
     if kind == "waypoints":
         poses = [pose] + [
             pin.SE3(
@@ -84,16 +107,16 @@ def _task(path: dict, pose: pin.SE3, timing_spec: dict, offsets: np.ndarray) -> 
             raise TaskError("task file: waypoint tasks use the quintic timing (degree = 5)")
         return Task.from_waypoints(poses, duration, offsets)
     if kind == "line":
-        direction = _vector(path, "direction")
+        direction = _vector(path, "direction", nonzero=True)
         curve = Line(pose.translation, direction / np.linalg.norm(direction))
-        timing = PolynomialTiming.rest_to_rest(duration, 0.0, float(path["length"]), degree)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, _number(path, "length"), degree)
         return Task(curve, timing, offsets, ConstantOrientation(pose.rotation))
     if kind == "circle":
         center = pose.translation + _vector(path, "center")
-        normal = _vector(path, "normal", default=[0, 0, 1])
+        normal = _vector(path, "normal", default=[0, 0, 1], nonzero=True)
         normal = normal / np.linalg.norm(normal)  # σ is then the angle swept [rad]
         screw = ScrewMotion(np.concatenate([-np.cross(normal, center), normal]), pose)
-        timing = PolynomialTiming.rest_to_rest(duration, 0.0, float(path["angle"]), degree)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, _number(path, "angle"), degree)
         return Task(screw.position, timing, offsets, ConstantOrientation(pose.rotation))
     if kind == "screw":
         twist = _vector(path, "twist", size=6)
@@ -117,16 +140,16 @@ def load_task_file(path: str | Path, robot: str | None = None) -> Scenario:
     arm = _robot(spec, robot)
     q0 = arm.check_configuration(spec.get("q0", pin.neutral(arm.model)))
     pose = arm.tip_pose(q0)
-    task = _task(spec.get("path", {}), pose, spec.get("timing", {}), arm.points)
-    limits = spec.get("limits", {})
+    task = _task(_table(spec, "path"), pose, _table(spec, "timing"), arm.points)
+    limits = _table(spec, "limits")
     return Scenario(
         robot=arm,
         task=task,
         q0=q0,
         lead=spec.get("lead", "auto"),
-        kp=float(spec.get("kp", 250.0)),
-        kv=float(spec.get("kv", 70.0)),
-        rate=float(spec.get("rate", 100.0)),
+        kp=_number(spec, "kp", 250.0),
+        kv=_number(spec, "kv", 70.0),
+        rate=_number(spec, "rate", 100.0),
         duration=task.timing.duration,
         limits=Limits(limits.get("velocity", np.inf), limits.get("acceleration", np.inf)),
         name=path.stem,
