@@ -82,6 +82,7 @@ class Robot:
         nv: number of joints (velocity dimension).
         joint_names: joint names in velocity order.
         lower, upper: (nq,) joint position limits from the URDF [rad or m].
+        locked: values of the locked joints by name [rad or m].
     """
 
     def __init__(
@@ -90,12 +91,14 @@ class Robot:
         tip: str,
         points: np.ndarray | Sequence[Sequence[float]] | None = None,
         urdf_path: Path | None = None,
+        locked: Mapping[str, float] | None = None,
     ):
         if not model.existFrame(tip):
             names = [f.name for f in model.frames if f.name != "universe"]
             raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, names)
         self.tip = tip
         self.urdf_path = urdf_path
+        self.locked = dict(locked or {})
         tip_frame = model.frames[model.getFrameId(tip)]
         chain = set(model.supports[tip_frame.parentJoint])
         if any(j not in chain for j in range(1, model.njoints)):
@@ -211,7 +214,15 @@ class Robot:
             reference[joint.idx_q : joint.idx_q + joint.nq] = value
         to_lock = [j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked]
         model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
-        return cls(model, tip, points, urdf_path=path)
+        values = {}
+        for j in to_lock:
+            joint, name = full.joints[j], full.names[j]
+            held = reference[joint.idx_q : joint.idx_q + joint.nq]
+            if joint.nq == 2 and joint.nv == 1:  # continuous: (cos, sin)
+                values[name] = float(np.arctan2(held[1], held[0]))
+            elif joint.nq == 1:
+                values[name] = float(held[0])
+        return cls(model, tip, points, urdf_path=path, locked=values)
 
     @classmethod
     def from_example(cls, name: str, tip: str | None = None, points=None, **kwargs) -> Robot:
@@ -242,7 +253,7 @@ class Robot:
 
     def with_points(self, points) -> Robot:
         """The same arm with other control points (tip frame) [m]."""
-        return Robot(self._chain_model, self.tip, points, self.urdf_path)
+        return Robot(self._chain_model, self.tip, points, self.urdf_path, self.locked)
 
     def tip_pose(self, q) -> pin.SE3:
         """World pose of the tip frame at ``q``."""

@@ -212,6 +212,7 @@ def simulate(
         "kp": tracker.kp,
         "kv": tracker.kv,
         "lead": robot.joint_names[tracker.lead],
+        "locked": dict(robot.locked),
         "substeps": substeps,
         "urdf": str(robot.urdf_path) if robot.urdf_path else "",
         "tip": robot.tip,

@@ -288,9 +288,11 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
     if tip not in urdf.link_map:
         raise ModelError(f"tip {tip!r} is not a link of {str(urdf_path)!r}", tip)
     angles, links, names = _joint_angles(run, urdf), list(urdf.link_map), run.joint_names
+    locked = dict(run.meta.get("locked", {}))
 
     def poses(t: float) -> dict[str, np.ndarray]:
-        cfg = dict.fromkeys(urdf.actuated_joint_names, 0.0)  # locked joints stay at 0
+        cfg = dict.fromkeys(urdf.actuated_joint_names, 0.0)
+        cfg.update({k: v for k, v in locked.items() if k in cfg})  # locked joints as locked
         cfg.update({n: np.interp(t, run.times, angles[:, j]) for j, n in enumerate(names)})
         urdf.update_cfg(cfg)
         return {link: urdf.get_transform(link, urdf.base_link) for link in links}

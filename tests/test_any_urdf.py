@@ -207,3 +207,10 @@ def test_missing_and_broken_urdf_files(tmp_path):
     broken.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")
     with pytest.raises(ModelError):
         Robot.from_urdf(broken)
+
+
+def test_locked_values_are_kept_for_the_viewer():
+    robot = Robot.from_example("panda", locked={"panda_finger_joint1": 0.02})
+    assert robot.locked["panda_finger_joint1"] == 0.02
+    assert robot.locked["panda_finger_joint2"] == 0.0  # off the chain, at neutral
+    assert robot.with_points(robot.points).locked == robot.locked
