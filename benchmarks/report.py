@@ -65,7 +65,7 @@ def timing_table(entry: dict) -> str:
 
 def growth_table(tim: dict) -> str:
     """Median cost vs number of joints and coordination order [µs]."""
-    names = ["kinematic_state", "coordinate_order1", "coordinate_order2", "coordinate_order3"]
+    names = ["kinematic_state"] + [f"coordinate_order{p}" for p in range(1, 6)]
     names += ["ours_order2", "ours_order3", "floor", "dls_rate"]
     rows = [
         [f"{e['robot']} ({e['nv']} joints, {e['points']} pts)"]

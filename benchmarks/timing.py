@@ -121,7 +121,8 @@ def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
     """
     robot, task = scene.robot, scene.task
     lead = srp.coordination.resolve_lead(robot, scene.lead)
-    prepared = {t: (task.path_geometries(t, 3), robot.state(q)) for t, q, _ in inputs}
+    top = min(srp.MAX_ORDER, 5)  # orders above 3 come from the Taylor-mode jets
+    prepared = {t: (task.path_geometries(t, top), robot.state(q)) for t, q, _ in inputs}
 
     def order_fn(order: int):
         def call(t, q, dq):
@@ -130,6 +131,6 @@ def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
 
         return call
 
-    functions = {f"coordinate_order{p}": order_fn(p) for p in (1, 2, 3)}
+    functions = {f"coordinate_order{p}": order_fn(p) for p in range(1, top + 1)}
     functions["kinematic_state"] = lambda t, q, dq: robot.state(q)
     return functions

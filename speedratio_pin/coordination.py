@@ -24,7 +24,7 @@ from .robot import MAX_CURVE_ORDER, KinematicState, Robot
 
 __all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
 
-#: Highest coordination order available (Pinocchio gives derivative terms up to order 3).
+#: Highest coordination order: Pinocchio's derivative terms up to 3, Taylor-mode jets above.
 MAX_ORDER = MAX_CURVE_ORDER
 #: |u_1| / |∂r/∂λ| (per point) below which a configuration is singular (Sec. 2.5).
 SINGULAR_TOLERANCE = 1e-8

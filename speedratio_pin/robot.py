@@ -24,6 +24,7 @@ from .exceptions import (
     StateError,
     UnknownFrameError,
 )
+from .jets import point_jets
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
@@ -42,7 +43,8 @@ EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
 }
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-MAX_CURVE_ORDER = 3
+#: Highest order of :meth:`KinematicState.curve_derivative`: Pinocchio up to 3, jets above.
+MAX_CURVE_ORDER = 6
 
 
 def _example_robot_data_dir() -> Path:
@@ -309,8 +311,9 @@ class KinematicState:
         """d^p r_i/dλ^p, p = len(jet), along a joint curve with θ^(k) = ``jet[k-1]``: (K, 3) [m].
 
         p = 1 is J θ'; p = 2 the classical acceleration at (θ', θ''); p = 3 uses
-        ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3). With the
-        top entry of ``jet`` zero, this is the paper's Φ_{p-1} (Eq. 9).
+        ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3); above, a
+        Taylor-mode propagation through the chain (:mod:`.jets`). With the top entry of ``jet``
+        zero, this is the paper's Φ_{p-1} (Eq. 9).
         """
         order = len(jet)
         robot, data = self.robot, self.robot.data
@@ -337,6 +340,8 @@ class KinematicState:
                 if jerk:
                     out[i] += a_da @ jet[2]
             return out
+        if 3 < order <= MAX_CURVE_ORDER:
+            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
         raise OrderError(
             f"curve derivatives of order {order} are not available",
             order,

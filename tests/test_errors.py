@@ -131,7 +131,7 @@ def test_unknown_lead_name(sixr, lines):
 def test_unsupported_order(sixr, lines, order):
     with pytest.raises(OrderError, match=re.escape(f"order {order!r} is not supported")) as info:
         coordinate(sixr, np.zeros(6), lines, 0, order)
-    assert info.value.choices == [1, 2, 3]
+    assert info.value.choices == list(range(1, MAX_ORDER + 1))
 
 
 def test_zero_tangent():

@@ -4,7 +4,8 @@
 
 Contact order: for random screw motions (sixr, ur5: three points) and random helices
 (spatial3r: the wrist), the generated path θ(λ) = q + Σ n_k λ^k/k! and the desired path at
-s(λ) = Σ s_k λ^k/k! agree to order p+1, so e(h)/e(h/2) → 2^(p+1). Forward kinematics of the
+s(λ) = Σ s_k λ^k/k! agree to order p+1, so e(h)/e(h/2) → 2^(p+1), p = 1..5 (4 and 5 through
+the Taylor-mode jets of speedratio_pin.jets). Forward kinematics of the
 generated path is computed with yourdfpy, not Pinocchio.
 """
 
@@ -20,6 +21,8 @@ import speedratio_pin as srp
 from speedratio_pin.geometry import Helix
 
 STEPS = (0.04, 0.02, 0.01, 0.005, 0.0025)
+STEPS_HIGH = (0.16, 0.08, 0.04, 0.02)  # orders 4, 5: larger steps keep e(h) above round-off
+ORDERS = (1, 2, 3, 4, 5)
 
 
 def yourdfpy_points(urdf: yourdfpy.URDF, robot: srp.Robot, q: np.ndarray) -> np.ndarray:
@@ -44,21 +47,21 @@ def screw_paths(points: np.ndarray, rng) -> list:
     paths = []
     for p in points:
         derivs = np.array(
-            [(np.linalg.matrix_power(hat, k) @ np.append(p, 1))[:3] for k in range(4)]
+            [(np.linalg.matrix_power(hat, k) @ np.append(p, 1))[:3] for k in range(6)]
         )
         paths.append((derivs, lambda s, p=p: at(p, s)))
     return paths
 
 
 def ratios(robot: srp.Robot, urdf, q, paths, lead: int) -> dict[int, np.ndarray]:
-    """e(h)/e(h/2) for p = 1, 2, 3."""
+    """e(h)/e(h/2) for p = 1..5 (orders 4, 5 use the Taylor-mode jets)."""
     geometries = [srp.PathGeometry.from_derivatives(d) for d, _ in paths]
     speeds = [np.linalg.norm(d[1]) for d, _ in paths]  # screws and helices: ds/dσ constant
     out = {}
-    for p in (1, 2, 3):
+    for p in ORDERS:
         c = srp.coordinate(robot, q, geometries, lead, p)
         errors = []
-        for h in STEPS:
+        for h in STEPS if p <= 3 else STEPS_HIGH:
             theta = q + sum(c.n[k] * h ** (k + 1) / math.factorial(k + 1) for k in range(p))
             s = sum(c.s[k] * h ** (k + 1) / math.factorial(k + 1) for k in range(p))
             desired = np.array([f(si / v) for (_, f), si, v in zip(paths, s, speeds)])
@@ -76,6 +79,7 @@ def generic(robot: srp.Robot, q, paths, lead: int) -> bool:
 
 def main() -> None:
     """Print the figures."""
+    print("e(h)/e(h/2); h = 0.04 → 0.0025 for p <= 3, 0.16 → 0.02 for p = 4, 5")
     rng = np.random.default_rng(2011)
     for name, points in (("sixr", None), ("ur5", None), ("spatial3r", [[0.0, 0.0, 0.0]])):
         robot = srp.Robot.from_example(name, points=points)
@@ -89,7 +93,7 @@ def main() -> None:
                 shift = here[0] - helix.derivatives(0.0, 0)[0]
                 paths = [
                     (
-                        helix.derivatives(0.0, 3) + np.vstack([shift, np.zeros((3, 3))]),
+                        helix.derivatives(0.0, 5) + np.vstack([shift, np.zeros((5, 3))]),
                         lambda s, h=helix, d=shift: h.derivatives(s, 0)[0] + d,
                     )
                 ]
@@ -99,7 +103,7 @@ def main() -> None:
                 continue
             found = ratios(robot, urdf, q, paths, lead=case)
             text = "  ".join(f"p={p}: {' '.join(f'{r:.2f}' for r in found[p])}" for p in found)
-            print(f"{name:9s} case {case}  e(h)/e(h/2), h = 0.04 → 0.0025:  {text}")
+            print(f"{name:9s} case {case}: {text}")
             case += 1
     example = srp.paper_example()
     geometries = example.task.path_geometries(0.0)
