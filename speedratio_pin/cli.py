@@ -91,58 +91,40 @@ def _report(run, args) -> None:
         print(f"wrote {path}")
 
 
-def _lamina(args) -> None:
-    from .example import paper_example
+def _run(scenario, args) -> None:
+    """Simulate ``scenario`` with the command line's overrides and report it."""
     from .simulate import simulate
 
-    example = paper_example()
-    tracker = example.tracker(
-        lead=args.lead,
-        order=args.order,
-        kp=args.kp,
-        kv=args.kv,
-        branch=args.branch,
-        on_dwell=args.on_dwell,
-    )
-    run = simulate(tracker, example.q0, example.duration, rate=args.rate, hold=args.hold)
-    _report(run, args)
-
-
-def _track(args) -> None:
-    from .simulate import simulate
-    from .taskfile import load_task_file
-
-    scenario = load_task_file(args.task, robot=args.robot)
-    overrides = {k: getattr(args, k) for k in ("rate", "kp", "kv") if getattr(args, k) is not None}
+    gains = {k: getattr(args, k) for k in ("kp", "kv") if getattr(args, k) is not None}
     tracker = scenario.tracker(
         lead=args.lead or scenario.lead,
         order=args.order,
         branch=args.branch,
         on_dwell=args.on_dwell,
-        **{k: v for k, v in overrides.items() if k != "rate"},
-    )
-    rate = overrides.get("rate", scenario.rate)
-    run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
-    _report(run, args)
-
-
-def _scenario(args) -> None:
-    from .scenarios import singular_end, singular_start
-    from .simulate import simulate
-
-    robot, _, which = args.name.partition("-singular-")
-    scenario = (singular_start if which == "start" else singular_end)(robot)
-    overrides = {k: getattr(args, k) for k in ("kp", "kv") if getattr(args, k) is not None}
-    tracker = scenario.tracker(
-        lead=args.lead or scenario.lead,
-        order=args.order,
-        branch=args.branch,
-        on_dwell=args.on_dwell,
-        **overrides,
+        **gains,
     )
     rate = args.rate or scenario.rate
     run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
     _report(run, args)
+
+
+def _lamina(args) -> None:
+    from .example import paper_example
+
+    _run(paper_example(), args)
+
+
+def _track(args) -> None:
+    from .taskfile import load_task_file
+
+    _run(load_task_file(args.task, robot=args.robot), args)
+
+
+def _scenario(args) -> None:
+    from .scenarios import singular_end, singular_start
+
+    robot, _, which = args.name.partition("-singular-")
+    _run((singular_start if which == "start" else singular_end)(robot), args)
 
 
 def _view(args) -> None:
