@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scenes import Scene
 
+from speedratio_pin.metrics import path_errors
+
 __all__ = ["Result", "run", "path_errors"]
 
 #: Joint speed [rad/s] above which a run counts as blown up.
@@ -135,53 +137,3 @@ def run(method, scene: Scene, substeps: int = 10) -> Result:
         reach_tolerance=scene.reach_tolerance,
         hold=method.hold,
     )
-
-
-_GRIDS: dict[int, tuple] = {}
-
-
-def _grid(task, size: int):
-    """Path samples P_i(σ_j) with dP/dσ and d²P/dσ² on a uniform σ grid (cached per task)."""
-    key = id(task)
-    if key not in _GRIDS or _GRIDS[key][0] is not task:
-        ends = [task.timing.derivatives(t, 0)[0] for t in (task.t_start, task.t_end)]
-        sigma = np.linspace(min(ends), max(ends), size)
-        derivs = np.array([task.path_derivatives(s, 2) for s in sigma])  # (G, K, 3, 3)
-        _GRIDS[key] = (task, sigma, derivs)
-    return _GRIDS[key][1:]
-
-
-def path_errors(task, positions: np.ndarray, size: int = 4000) -> np.ndarray:
-    """(M,) max over points of the distance from r_i to the desired curve P_i(σ) [m].
-
-    Nearest point of a dense σ grid over the traversed part of the path, then Newton on the
-    local second-order Taylor model P + P'δ + P''δ²/2 within one grid step (model error
-    ~ (Δσ)³|P'''|, far below the errors measured here).
-    """
-    sigma, derivs = _grid(task, size)
-    step = sigma[1] - sigma[0]
-    out = np.zeros(len(positions))
-    for i in range(positions.shape[1]):
-        points = positions[:, i]
-        curve = derivs[:, i, 0]
-        nearest = np.empty(len(points), dtype=int)
-        curve_sq = np.sum(curve * curve, axis=1)
-        for lo in range(0, len(points), 1024):  # |p - c|² without the (M, G, 3) array
-            chunk = points[lo : lo + 1024]
-            nearest[lo : lo + 1024] = np.argmin(curve_sq[None] - 2.0 * chunk @ curve.T, axis=1)
-        p0, p1, p2 = (derivs[nearest, i, j] for j in range(3))
-        delta = np.zeros(len(points))
-        for _ in range(6):
-            offset = p0 + p1 * delta[:, None] + 0.5 * p2 * delta[:, None] ** 2 - points
-            tangent = p1 + p2 * delta[:, None]
-            grad = np.sum(offset * tangent, axis=1)
-            hess = np.sum(tangent * tangent + offset * p2, axis=1)
-            delta = np.clip(delta - grad / np.maximum(hess, 1e-300), -step, step)
-        # no extrapolation past the ends of the traversed path
-        at_start, at_end = nearest == 0, nearest == len(sigma) - 1
-        delta = np.where(at_start, np.maximum(delta, 0.0), delta)
-        delta = np.where(at_end, np.minimum(delta, 0.0), delta)
-        model = p0 + p1 * delta[:, None] + 0.5 * p2 * delta[:, None] ** 2
-        distance = np.linalg.norm(model - points, axis=1)
-        out = np.maximum(out, np.minimum(distance, np.linalg.norm(p0 - points, axis=1)))
-    return out

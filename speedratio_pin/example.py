@@ -46,7 +46,10 @@ class Scenario:
 
     def tracker(self, **overrides) -> Tracker:
         """A :class:`Tracker` with the paper's settings; keyword arguments override them."""
-        settings = dict(lead=self.lead, order=2, kp=self.kp, kv=self.kv, limits=self.limits)
+        settings = dict(
+            lead=self.lead, order=2, kp=self.kp, kv=self.kv, limits=self.limits,
+            period=1.0 / self.rate,
+        )
         settings.update(overrides)
         return Tracker(self.robot, self.task, **settings)
 
@@ -75,5 +78,6 @@ def paper_example() -> Scenario:
         kv=70.0,
         rate=90.0,
         duration=DURATION,
-        limits=Limits(velocity=15.0, acceleration=15.0),
+        # the paper's ideal servo leaves the singular rest pose with a velocity jump (Eq. 32)
+        limits=Limits(velocity=15.0, acceleration=15.0, count_jumps=False),
     )

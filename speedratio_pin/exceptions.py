@@ -76,3 +76,11 @@ class ViewerError(SpeedRatioError):
 
 class RunFileError(SpeedRatioError):
     """A run log file that is missing or corrupt."""
+
+
+class GainsError(SpeedRatioError):
+    """Feedback gains that make the discrete error loop unstable at the feedback rate."""
+
+
+class JointRangeError(LimitsError):
+    """The path leaves a joint's position range: the robot is stopped on the path before it."""

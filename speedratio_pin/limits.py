@@ -1,46 +1,84 @@
-"""Joint rate limits applied by time scaling, so that the path is kept (paper Sec. 4).
+"""Joint limits as guarantees, by time scaling of the task (paper Sec. 4, docs/design.md §5).
 
 The joint motion is θ(λ(t)) with q̇ = n λ̇, q̈ = n λ̈ + n^(2) λ̇², q⃛ = n λ⃛ + 3 n^(2) λ̇ λ̈ +
-n^(3) λ̇³ (Eqs. 23-25). Changing only the leading joint's rates λ̇, λ̈, λ⃛ changes the timing,
-never the geometry: λ̇ is scaled until every |q̇_j| fits, then λ̈ and λ⃛ are clipped to the
-interval where every joint's acceleration (and, over one feedback period, the velocity and
-acceleration it reaches) fits.
+n^(3) λ̇³ (Eqs. 23-25). The lead's rates come from the desired motion timed by a task clock
+τ(t) with rate ν = dτ/dt and acceleration α (:mod:`.clock`). Slowing the clock changes the
+timing and never the geometry, so the path is kept. :class:`TimeScaler` finds the fastest clock
+rate ν <= ν_nominal whose command fits every limit (clipping λ̈, λ⃛ within it); the tracker then
+advances the clock by the arc length the limited command covers:
+
+- velocity: |q̇| <= v_max, and braking: a joint at distance d from its range end moves towards
+  it no faster than it can stop within d at a_max (this keeps the position limits);
+- the velocity jump from the measured to the commanded q̇ counts as acceleration, Δq̇/h;
+- acceleration: |q̈| <= a_max, and the velocity (and braking bound) at the end of the period;
+- with order 3: the acceleration and velocity at the end of the period under the jerk.
+
+When no clock rate ν >= 0 fits, no command within the limits follows the path: a
+:class:`LimitsError` says which joint and limit, before anything is commanded.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import LimitsError
+from .exceptions import JointRangeError, LimitsError
 
-__all__ = ["Limits", "JointLimiter"]
+__all__ = ["Limits", "Scaling", "TimeScaler"]
+
+#: Relative slack on every limit (rounding only).
+SLACK = 1e-9
+#: Bisection steps on the clock rate ν when a limit binds.
+BISECTIONS = 20
+#: A joint this close to its range end [rad or m] counts as at the end.
+RANGE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Joint rate limits, one value for all joints or one per joint.
+    """Joint limits, one value for all joints or one per joint (velocity coordinates).
 
     Attributes:
-        velocity: (nv,) or scalar [rad/s].
-        acceleration: (nv,) or scalar [rad/s²].
+        velocity: (nv,) or scalar [rad/s or m/s].
+        acceleration: (nv,) or scalar [rad/s² or m/s²].
+        lower, upper: (nv,) joint position range [rad or m]; None takes the robot's URDF
+            range (continuous joints have none).
+        count_jumps: a jump from the measured to the commanded q̇ counts as Δq̇/h against the
+            acceleration limit (True). False lets the ideal servo of docs/design.md §5 jump, as
+            the paper's robot leaves its singular rest pose.
     """
 
     velocity: np.ndarray | float = np.inf
     acceleration: np.ndarray | float = np.inf
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    count_jumps: bool = True
 
     def __post_init__(self):
         for name in ("velocity", "acceleration"):
-            try:
-                value = np.asarray(getattr(self, name), dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise LimitsError(
-                    f"{name} limit must be numbers, got {getattr(self, name)!r}"
-                ) from exc
-            if value.ndim > 1 or np.any(np.isnan(value)) or np.any(value <= 0):
+            value = _numbers(name, getattr(self, name))
+            if value.ndim > 1 or value.size == 0 or np.any(np.isnan(value)) or np.any(value <= 0):
                 raise LimitsError(f"{name} limit must be positive, got {value.tolist()}", value)
             object.__setattr__(self, name, value)
+        for name in ("lower", "upper"):
+            if getattr(self, name) is not None:
+                value = _numbers(name, getattr(self, name))
+                if value.ndim != 1 or np.any(np.isnan(value)):
+                    raise LimitsError(f"{name} must be a vector of numbers, got {value}", value)
+                object.__setattr__(self, name, value)
+        if not isinstance(self.count_jumps, (bool, np.bool_)):
+            raise LimitsError(f"count_jumps must be True or False, got {self.count_jumps!r}")
+
+
+def _numbers(name: str, value) -> np.ndarray:
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise LimitsError(f"{name} limit must be numbers, got {value!r}", value) from exc
+    return out
 
 
 def _per_joint(value: np.ndarray, nv: int, name: str) -> np.ndarray:
@@ -48,70 +86,253 @@ def _per_joint(value: np.ndarray, nv: int, name: str) -> np.ndarray:
         raise LimitsError(
             f"{name} limits have {value.shape[0]} values for {nv} joints", value.shape, [1, nv]
         )
-    return np.broadcast_to(value, nv)
+    return np.array(np.broadcast_to(value, nv), dtype=float)
 
 
-def _clip(rate: float, n1: np.ndarray, rest: np.ndarray, low, high) -> tuple[float, bool]:
-    """Clip ``rate`` so that low <= n1 · rate + rest <= high for every joint, if possible."""
-    value = n1 * rate + rest
-    if not ((value < low) | (value > high)).any():
-        return rate, False
-    moving = np.abs(n1) > 1e-12
-    ends = np.array([low - rest, high - rest])[:, moving] / n1[moving]
-    lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
-    if lo > hi:  # no rate satisfies every joint: split the violation between the two sides
-        return 0.5 * (lo + hi), True
-    return min(max(rate, lo), hi), True
+class Scaling(NamedTuple):
+    """What the time scaler decided for one step.
+
+    Attributes:
+        rates: (order,) λ̇, λ̈ (, λ⃛) within the limits.
+        clock_rate: ν, the task clock's rate dτ/dt the rates were computed for.
+        clock_acceleration: α, its acceleration [1/s].
+        saturated: True when a limit made the clock slower than nominal or clipped a rate.
+        binding: the limit that bound ("" when none), e.g. "velocity of 'theta3'".
+    """
+
+    rates: np.ndarray
+    clock_rate: float
+    clock_acceleration: float
+    saturated: bool
+    binding: str
 
 
-class JointLimiter:
-    """Applies :class:`Limits` to the leading joint's rates (time scaling).
+class _Bounds(NamedTuple):
+    low: np.ndarray
+    high: np.ndarray
+    kind: np.ndarray  # per joint, which limit gave the tighter high bound (for messages)
+
+
+class TimeScaler:
+    """Applies :class:`Limits` to the lead's rates by slowing the task clock.
 
     Args:
         limits: the limits.
-        nv: number of joints.
-        period: feedback period [s], if known: the velocity and acceleration reached at its end
-            are then bounded too.
+        names: joint names (velocity coordinates), for messages.
+        lower, upper: (nv,) the robot's URDF range, used where ``limits`` give none.
+        period: feedback period [s] (None: only the instant is checked).
     """
 
-    def __init__(self, limits: Limits, nv: int, period: float | None = None):
-        self.velocity, self.acceleration = (
-            _per_joint(limits.velocity, nv, "velocity"),
-            _per_joint(limits.acceleration, nv, "acceleration"),
-        )
-        self.limited = bool(
-            np.isfinite(self.velocity).any() or np.isfinite(self.acceleration).any()
-        )
+    def __init__(self, limits: Limits, names, lower, upper, period: float | None = None):
+        nv = len(names)
+        self.names = list(names)
+        self.velocity = _per_joint(limits.velocity, nv, "velocity")
+        self.acceleration = _per_joint(limits.acceleration, nv, "acceleration")
+        self.lower = _per_joint(limits.lower if limits.lower is not None else lower, nv, "lower")
+        self.upper = _per_joint(limits.upper if limits.upper is not None else upper, nv, "upper")
+        if np.any(self.lower > self.upper):
+            raise LimitsError(f"joint range lower > upper: {self.lower} > {self.upper}")
+        self.count_jumps = bool(limits.count_jumps)
         self.period = period
 
-    def apply(self, n: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """Limited (λ̇, λ̈, ...), the factor applied to λ̇, and whether any limit acted."""
-        if not self.limited:
-            return rates, 1.0, False
-        rates = rates.copy()
-        speeds = np.abs(n[0]) * abs(rates[0])
-        scale = float(min(1.0, (self.velocity / np.maximum(speeds, 1e-300)).min()))
-        rates[0] *= scale
-        saturated = scale < 1.0
+    def velocity_bounds(self, q: np.ndarray, dq: np.ndarray | None = None) -> _Bounds:
+        """Bounds on q̇ at joint positions q; with the measured ``dq``, the jump bound too."""
+        h, a = self.period or 0.0, self.acceleration
+        low, high = -self.velocity.copy(), self.velocity.copy()
+        kind = np.zeros(len(q), dtype=int)
+        room_up, room_down = self.upper - q, q - self.lower
+        if np.isfinite(a).any() or h:
+            brake_up, brake_down = _braking(room_up, a, h), _braking(room_down, a, h)
+            kind[brake_up < high] = 1
+            high = np.minimum(high, brake_up)
+            low = np.maximum(low, -brake_down)
+        if self.count_jumps and h and dq is not None:
+            jump_high, jump_low = dq + a * h, dq - a * h
+            kind[jump_high < high] = 2
+            high, low = np.minimum(high, jump_high), np.maximum(low, jump_low)
+        return _Bounds(low, high, kind)
+
+    def apply(
+        self,
+        n: np.ndarray,
+        rates_at: Callable[[float, float], np.ndarray],
+        clock: tuple[float, float],
+        q: np.ndarray,
+        dq: np.ndarray,
+    ) -> Scaling:
+        """Rates within the limits, and the clock rate and acceleration they stand for.
+
+        Args:
+            n: (order, nv) speed ratios.
+            rates_at: (ν, α) ↦ (order,) λ̇, λ̈, ... for the desired motion timed by the clock.
+            clock: nominal (ν, α).
+            q: (nv,) joint positions [rad or m].
+            dq: (nv,) measured joint velocities.
+        """
+        nu, alpha = clock
+        bounds = self.velocity_bounds(q, dq)
+        first = self._try(n, rates_at(nu, alpha), nu, alpha, q, bounds)
+        if first is not None:
+            return first
+        target = float(rates_at(nu, alpha)[0])
+
+        def slowed(x: float) -> np.ndarray:  # the clock at x ν
+            return rates_at(x * nu, alpha)
+
+        found = self._search(n, slowed, q, bounds, target)
+        if found is None:  # even a stopped clock is too fast: slow the correction down too
+            still = np.array(rates_at(0.0, alpha), dtype=float)
+
+            def damped(x: float) -> np.ndarray:
+                return still * x ** np.arange(1, len(still) + 1)
+
+            found = self._search(n, damped, q, bounds, target)
+            if found is None:
+                raise LimitsError(self._infeasible(n, still, q, bounds), self.names)
+            found = found._replace(clock_rate=0.0)
+        else:
+            found = found._replace(clock_rate=found.clock_rate * nu)
+        self._check_range(n, target, found.clock_rate / max(nu, 1e-300), q)
+        return found._replace(
+            clock_acceleration=alpha, saturated=True, binding=self._tightest(n, found, bounds)
+        )
+
+    def _search(self, n, rates_of, q, bounds: _Bounds, target) -> Scaling | None:
+        """The largest x in [0, 1] whose rates fit (λ̇ affine in x), or None."""
+        at_zero = float(rates_of(0.0)[0])
+        slope = float(rates_of(1.0)[0]) - at_zero
+        interval = _interval(n[0] * slope, n[0] * at_zero, bounds.low, bounds.high)
+        if interval is None or interval[1] < 0.0 or interval[0] > 1.0:
+            return None
+        low, high = max(interval[0], 0.0), min(interval[1], 1.0)
+        found = self._try(n, rates_of(low), low, 0.0, q, bounds, target)
+        if found is None:
+            return None
+        for _ in range(BISECTIONS):
+            middle = 0.5 * (low + high)
+            attempt = self._try(n, rates_of(middle), middle, 0.0, q, bounds, target)
+            if attempt is None:
+                high = middle
+            else:
+                low, found = middle, attempt
+        return found
+
+    def _check_range(self, n, nominal_rate: float, fraction: float, q) -> None:
+        """A :class:`JointRangeError` when the path pushes a joint stopped at its range end."""
+        if fraction > 1e-3:
+            return
+        outward = n[0] * nominal_rate
+        at_upper = (self.upper - q <= RANGE_TOLERANCE) & (outward > 0)
+        at_lower = (q - self.lower <= RANGE_TOLERANCE) & (outward < 0)
+        for j in np.flatnonzero(at_upper | at_lower):
+            end = "upper" if at_upper[j] else "lower"
+            value = self.upper[j] if at_upper[j] else self.lower[j]
+            raise JointRangeError(
+                f"the path leaves the range of joint {self.names[j]!r}: it is stopped on the "
+                f"path at its {end} limit {value:.6g}",
+                self.names[j],
+            )
+
+    def _try(self, n, rates, nu, alpha, q, bounds: _Bounds, target=None) -> Scaling | None:
+        """The command at clock rate ν if some λ̈ (and λ⃛) fits, else None.
+
+        With a ``target`` lead rate (the nominal one, when ν is below nominal), λ̈ heads for
+        it as fast as the limits allow: the lead ramps up along the path, and the clock
+        follows the progress made.
+        """
+        rates = np.array(rates, dtype=float)
+        velocity = n[0] * rates[0]
+        if not _within(velocity, bounds.low, bounds.high):
+            return None
         if len(rates) < 2:
-            return rates, scale, saturated
+            return Scaling(rates, nu, alpha, False, "")
         h = self.period
-        velocity, base = n[0] * rates[0], n[1] * rates[0] ** 2  # q̈ = n λ̈ + base
-        low, high = -self.acceleration, self.acceleration
+        base = n[1] * rates[0] ** 2  # q̈ = n λ̈ + base
+        low, high = -self.acceleration, self.acceleration.copy()
         if h:
-            low = np.maximum(low, (-self.velocity - velocity) / h)
-            high = np.minimum(high, (self.velocity - velocity) / h)
-        rates[1], clipped = _clip(rates[1], n[0], base, low, high)
-        saturated |= clipped
-        if len(rates) == 3 and h and len(n) >= 3:  # q⃛ = n λ⃛ + rest, over one period
+            end = self.velocity_bounds(q + velocity * h)  # at the end of the period
+            low = np.maximum(low, (end.low - velocity) / h)
+            high = np.minimum(high, (end.high - velocity) / h)
+        interval = _interval(n[0], base, low, high)
+        if interval is None:
+            return None
+        wanted = rates[1] if target is None or not h else (target - rates[0]) / h
+        clipped = min(max(wanted, interval[0]), interval[1])
+        saturated = clipped != rates[1]
+        rates[1] = clipped
+        if len(rates) == 3 and h and len(n) >= 3:
             accel = n[0] * rates[1] + base
             rest = 3 * n[1] * rates[0] * rates[1] + n[2] * rates[0] ** 3
-            low = np.maximum(
-                (-self.acceleration - accel) / h, 2 * (-self.velocity - velocity - accel * h) / h**2
+            low = np.maximum((-self.acceleration - accel) / h, 2 * (low - accel) / h)
+            high = np.minimum((self.acceleration - accel) / h, 2 * (high - accel) / h)
+            interval = _interval(n[0], rest, low, high)
+            if interval is None:
+                return None
+            jerk = min(max(rates[2], interval[0]), interval[1])
+            saturated |= jerk != rates[2]
+            rates[2] = jerk
+        return Scaling(rates, nu, alpha, bool(saturated), "")
+
+    def _tightest(self, n, found: Scaling, bounds: _Bounds) -> str:
+        velocity = n[0] * found.rates[0]
+        room = np.minimum(bounds.high - velocity, velocity - bounds.low)
+        room /= np.maximum(self.velocity, 1e-300) if np.isfinite(self.velocity).all() else 1.0
+        j = int(np.argmin(room))
+        what = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)")[bounds.kind[j]]
+        if room[j] > 1e-6:
+            what = "acceleration limit"
+        return f"{what} of {self.names[j]!r}"
+
+    def _infeasible(self, n, rates, q, bounds: _Bounds) -> str:
+        velocity = n[0] * rates[0]
+        over = np.maximum(velocity - bounds.high, bounds.low - velocity)
+        j = int(np.argmax(over))
+        what = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)")[bounds.kind[j]]
+        if over[j] <= 0:
+            return (
+                "no command follows the path within the acceleration limits even with the "
+                "task clock stopped: the path's curvature needs more than the joints give at "
+                "the measured velocity"
             )
-            high = np.minimum(
-                (self.acceleration - accel) / h, 2 * (self.velocity - velocity - accel * h) / h**2
-            )
-            rates[2], clipped = _clip(rates[2], n[0], rest, low, high)
-            saturated |= clipped
-        return rates, scale, saturated
+        return (
+            f"no command follows the path within the limits even with the task clock stopped: "
+            f"joint {self.names[j]!r} at {q[j]:.6g} needs q̇ = {velocity[j]:.4g}, outside "
+            f"[{bounds.low[j]:.4g}, {bounds.high[j]:.4g}] ({what})"
+        )
+
+
+def _braking(room: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
+    """Largest speed towards a range end ``room`` away that can still stop before it.
+
+    Moving one period at v and then braking at a: v h + v²/(2a) <= room.
+    """
+    room = np.maximum(room, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        finite = np.isfinite(accel)
+        stop = np.where(finite, -accel * h + np.sqrt((accel * h) ** 2 + 2 * accel * room), 0)
+        instant = room / h if h else np.full_like(room, np.inf)
+    out = np.where(finite, stop, instant)
+    return np.where(np.isfinite(room), out, np.inf)
+
+
+def _within(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> bool:
+    scale = SLACK * (1.0 + np.abs(value))
+    return bool(np.all(value <= high + scale) and np.all(value >= low - scale))
+
+
+def _interval(slope, offset, low, high) -> tuple[float, float] | None:
+    """The x with low <= slope x + offset <= high for every joint, or None if empty."""
+    scale = SLACK * (1.0 + np.abs(offset) + np.abs(low) + np.abs(high))
+    moving = np.abs(slope) > 1e-12
+    fixed = ~moving
+    if np.any(offset[fixed] > high[fixed] + scale[fixed]) or np.any(
+        offset[fixed] < low[fixed] - scale[fixed]
+    ):
+        return None
+    if not moving.any():
+        return -np.inf, np.inf
+    ends = np.array([low - offset, high - offset])[:, moving] / slope[moving]
+    lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
+    if lo > hi + SLACK * (1.0 + abs(lo) + abs(hi)):
+        return None
+    return lo, max(lo, hi)

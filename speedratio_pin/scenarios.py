@@ -59,7 +59,10 @@ def _scenario(robot, q0, screw, name, duration) -> Scenario:
         robot.points,
         screw.orientation,
     )
-    limits = Limits(velocity=np.asarray(robot.model.velocityLimit), acceleration=15.0)
+    # the paper's ideal servo: the singular start leaves with a velocity jump (Eq. 32)
+    limits = Limits(
+        velocity=np.asarray(robot.model.velocityLimit), acceleration=15.0, count_jumps=False
+    )
     return Scenario(
         robot=robot,
         task=task,

@@ -20,9 +20,13 @@ from .exceptions import LeadJointError, SingularityError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
 
-__all__ = ["Singularity", "classify", "coordinate_nonordinary"]
+__all__ = ["Singularity", "classify", "coordinate_nonordinary", "near_singular"]
 
 RANK_TOLERANCE = 1e-8
+#: Over one period, a first-order arc length below this fraction of the second-order one
+#: makes a configuration singular for the temporal solution (Eqs. 32-33 instead of 20-22).
+FIRST_ORDER_FRACTION = 0.05
+INTERVAL_TEST = False
 
 
 class Singularity(str, enum.Enum):
@@ -37,6 +41,50 @@ def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     _, values, right_t = np.linalg.svd(matrix)
     rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], 1e-300)))
     return rank, values, right_t
+
+
+def near_singular(
+    state: KinematicState,
+    coordination: Coordination,
+    arcs: np.ndarray,
+    corrected: np.ndarray,
+    dq: np.ndarray,
+    tolerance: float,
+    period: float | None,
+) -> bool:
+    """True when the configuration is singular for all practical purposes (Sec. 2.5).
+
+    Exactly at an ordinary singularity u_1 = 0; a configuration a little off it (encoder
+    noise, a start "near" the singular pose) has a tiny u_1, and the nonsingular temporal
+    solution (Eqs. 20-22) then needs λ̈ = s̈/u_1, a Taylor series in t whose radius is far below
+    one period. Both the desired and the measured (``dq``) motion must be at rest along the
+    path and the desired one speeding up (Eq. 32 starts from rest); then either test suffices:
+
+    - noise: |u_1| <= ``tolerance`` · |∂r/∂λ|, about ``tolerance`` radians from the singular
+      pose (u_1 grows like the lever arm times the distance in joint space);
+    - one period: the point is (nearly) at rest and speeding up along its path (leaving it,
+      not arriving: arriving at rest is the regular end of a motion), and the first-order arc
+      length u_1 λ̇ h is below :data:`FIRST_ORDER_FRACTION` of the second-order one
+      u_2 (λ̇ h)² at the lead rate of Eq. 32, λ̇ = sqrt(s̈ / u_2).
+    """
+    if coordination.order < 2 or not period:
+        return False
+    tangents = arcs[:, 0]
+    speed = np.abs(np.einsum("ij,ij->i", corrected[:, 1], tangents))
+    moving = np.abs(np.einsum("ij,ij->i", np.einsum("kab,b->ka", state.jacobians, dq), tangents))
+    accel = np.einsum("ij,ij->i", corrected[:, 2], tangents)  # > 0: speeding up along T
+    i = int(np.argmax(accel))
+    rest = FIRST_ORDER_FRACTION * accel[i] * period
+    if accel[i] <= 0.0 or max(speed[i], moving[i]) > rest:
+        return False  # moving along the path, or arriving at rest: Eqs. 20-22 hold
+    u1, u2 = np.abs(coordination.u[0]), np.abs(coordination.u[1])
+    scale = np.linalg.norm(state.jacobians[:, :, coordination.lead], axis=1)
+    if np.all(u1 <= tolerance * scale):
+        return True
+    if not INTERVAL_TEST:
+        return False
+    rate = np.sqrt(accel[i] / u2[i]) if u2[i] > 0 else 0.0
+    return bool(u1[i] <= FIRST_ORDER_FRACTION * u2[i] * rate * period)
 
 
 def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:

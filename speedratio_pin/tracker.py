@@ -1,9 +1,15 @@
 """The tracker: one feedback step from measured (q, q̇) to a joint command (paper Sec. 4).
 
-Per step: kinematics at q → errors e_i, ė_i → corrected accelerations
-P̈*_i = P̈_i - k_v ė_i - k_p e_i → local geometry of each point (tangent kept from the desired
-motion, curvature from P̈*) → speed ratios (Eq. 39) → leading-joint rates (Eqs. 20-22, or
-32-33 at a singularity) → limits, by time scaling of those rates → joint command (Eqs. 23-25).
+Per step, top to bottom:
+
+1. task clock τ(t) (:mod:`.clock`): the task time followed, behind t while limits slow it;
+2. kinematics at q → errors e_i, ė_i against the desired motion timed by the clock;
+3. feedback (:mod:`.feedback`): corrected Ṗ*, P̈*, P⃛*, the motion the command aims at;
+4. local geometry of each point's corrected motion → speed ratios (Eq. 39);
+5. singularity class, robust to encoder noise (Sec. 2.5, App. C);
+6. leading-joint rates (Eqs. 20-22, or 32-33 at a singularity);
+7. limits by time scaling (:mod:`.limits`): the clock slows, the path is kept;
+8. joint command (Eqs. 23-25).
 
 At a singularity Eqs. 32-33 give two branches, λ̇ = ±sqrt(...). Eq. 34 cannot choose between
 them when λ̈ comes from Eq. 33 (both give the same arc length to third order), so the branch
@@ -18,20 +24,18 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import series
+from .clock import TaskClock
 from .coordination import Coordination, resolve_lead, solve
-from .exceptions import (
-    ControlPointError,
-    LeadJointError,
-    LimitsError,
-    OrderError,
-    SingularityError,
-    TaskError,
-)
+from .exceptions import LimitsError, SingularityError, TaskError
+from .feedback import Feedback, Stability, default_gains
 from .geometry import PathGeometry, regular_arc_derivatives
+from .joints import JointMap
 from .lead import LeadSelector, check_dwell, initial_lead
-from .limits import JointLimiter, Limits
+from .limits import Limits, TimeScaler
 from .robot import Robot
-from .singular import Singularity, classify, coordinate_nonordinary
+from .settings import check_settings, positive
+from .singular import Singularity, classify, coordinate_nonordinary, near_singular
 from .task import Task
 from .temporal import joint_derivatives, lead_rates, singular_lead_rates
 
@@ -40,33 +44,21 @@ __all__ = ["StepInfo", "Command", "Tracker"]
 _ONES3 = np.ones(3)
 
 
-def _positive(name, value, error, zero=False, inf=False) -> float:
-    """``value`` as a float > 0 (>= 0 with ``zero``; inf allowed with ``inf``), else ``error``."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = float("nan")
-    if not ((number >= 0 if zero else number > 0) and (inf or math.isfinite(number))):
-        raise error(
-            f"{name} must be a {'non-negative' if zero else 'positive'} number, got {value!r}",
-            value,
-        )
-    return number
-
-
 class StepInfo(NamedTuple):
     """What one step saw and decided.
 
     Attributes:
-        lead: leading joint index; lead_name its name.
+        lead: leading joint index (velocity coordinate); lead_name its name.
         singularity: "nonsingular", "ordinary" or "non-ordinary" (Sec. 2.5, App. C).
         singular: True at a singular configuration (ordinary or not).
-        errors: (K, 3) position errors e_i = r_i - P_i [m]; error_rates: (K, 3) ė_i [m/s].
+        errors: (K, 3) position errors e_i = r_i - P_i(τ) [m]; error_rates: (K, 3) ė_i [m/s].
         coordination: speed ratios and arc-length derivatives (Eq. 39).
         lead_rates: λ̇, λ̈ (, λ⃛) after limits.
-        saturated: True when a joint limit scaled the command; velocity_scale the λ̇ factor.
+        saturated: True when a limit slowed the task clock or clipped a rate.
         temporal_point: index of the control point that timed the lead.
         dwell: True when a fixed lead passed through a dwell at this step (Sec. 2.6).
+        task_time: τ, the task time followed [s]; delay: t - τ [s].
+        clock_rate: dτ/dt over the coming period; binding: the limit that bound, or "".
     """
 
     lead: int
@@ -78,9 +70,12 @@ class StepInfo(NamedTuple):
     coordination: Coordination
     lead_rates: np.ndarray
     saturated: bool
-    velocity_scale: float
     temporal_point: int
-    dwell: bool = False
+    dwell: bool
+    task_time: float
+    delay: float
+    clock_rate: float
+    binding: str
 
 
 class Command(NamedTuple):
@@ -99,146 +94,231 @@ class Command(NamedTuple):
 
 
 class Tracker:
-    """Speed-ratio trajectory tracker with resolved-acceleration feedback (Sec. 4).
+    """Speed-ratio trajectory tracker with feedback, limits and time scaling (Sec. 4).
 
     Args:
         robot: the robot; its control points must match the task's.
         task: the timed rigid-body task.
         lead: leading joint, by index or name, or "auto" (Sec. 2.6, :mod:`.lead`). A fixed
             lead that dwells warns or raises, as ``on_dwell`` says.
-        order: 2 for the paper's scheme (second-order command, third-order coordination only at
-            singular configurations), 3 for third-order commands with jerk everywhere.
-        kp, kv: feedback gains [1/s²], [1/s].
-        limits: joint velocity and acceleration limits (:class:`Limits`), default none.
+        order: 2 (second-order command, third-order coordination only at singular
+            configurations: the paper's scheme) or 3 (third-order commands with jerk).
+        kp, kv: feedback gains [1/s²], [1/s]; None (default) picks them from the period
+            (:func:`.feedback.default_gains`: critically damped at rate/4).
+        feedback: "reference" (default: the command aims at a reference that converges to
+            the task at the gains' rate) or "paper" (Sec. 4's P̈* only); :mod:`.feedback`.
+        limits: joint velocity, acceleration and position limits (:class:`Limits`; the URDF
+            position range by default). They hold over every period: the task clock slows
+            where the task is faster than they allow (``info.delay``).
         branch: sign of λ̇ at a singularity (Eqs. 32-33): +1, -1, or "auto" (keep the sign of
             the measured lead velocity, +1 from rest).
-        start_tolerance: largest position error accepted at the first step [m].
+        start_tolerance: largest position error accepted at the first step [m] (1 mm: encoder
+            noise of 1e-5 rad on a 1 m arm gives about 1e-5 m).
+        singular_tolerance: a configuration within about this many radians of a singular one
+            takes the singular branch (Sec. 2.5), so encoder noise does not flip the class.
         temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
             "auto": the fastest one along its path (a point on the screw axis never leads).
         switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
-        max_joint_rate: a commanded |q̇| above this [rad/s] raises a :class:`SingularityError`:
-            the desired motion passes through or near a singularity at a speed no joint rate
-            can follow (the paper's tracking needs the path speed to vanish there).
-        period: feedback period [s], if known: the limits then also bound the joint velocity
-            reached at the end of the period (``simulate`` sets it when unset).
-        on_dwell: what a dwell of a fixed lead does: "warn" (a :class:`LeadDwellWarning`, and
-            ``info.dwell``) or "raise" (a :class:`LeadJointError`).
+        on_dwell: a dwell of a fixed lead: "warn" (a :class:`LeadDwellWarning`) or "raise".
+        period: feedback period [s]; ``simulate`` sets it. Needed for the default gains, the
+            gain check and the limits over the period.
+        max_joint_rate: without velocity limits, a commanded |q̇| above this [rad/s] raises a
+            :class:`SingularityError` (the path passes a singularity at speed).
+
+    Raises:
+        TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
+            bad settings, each naming the value and the valid choices.
     """
 
     def __init__(
         self,
         robot: Robot,
         task: Task,
-        lead: int | str = 0,
+        *,
+        lead: int | str = "auto",
         order: int = 2,
-        kp: float = 0.0,
-        kv: float = 0.0,
+        kp: float | None = None,
+        kv: float | None = None,
+        feedback: str = "reference",
         limits: Limits | None = None,
         branch: int | str = "auto",
-        start_tolerance: float = 1e-6,
+        start_tolerance: float = 1e-3,
+        singular_tolerance: float = 1e-6,
         temporal_point: int | str = "auto",
         switch_ratio: float = 2.0,
         on_dwell: str = "warn",
         period: float | None = None,
         max_joint_rate: float = 100.0,
     ):
-        if task.num_points != robot.num_points:
-            raise TaskError(
-                f"task has {task.num_points} control points, robot {robot.num_points}",
-                task.num_points,
-                [robot.num_points],
-            )
-        if (
-            isinstance(order, bool)
-            or not isinstance(order, (int, np.integer))
-            or order not in (2, 3)
-        ):
-            raise OrderError(f"tracker order {order!r} is not supported", order, [2, 3])
-        if branch not in (1, -1, "auto"):
-            raise SingularityError(f"branch {branch!r} is not valid", branch, [1, -1, "auto"])
-        points = ["auto", *range(robot.num_points)]
-        if temporal_point != "auto" and (
-            isinstance(temporal_point, bool)
-            or not isinstance(temporal_point, (int, np.integer))
-            or not 0 <= temporal_point < robot.num_points
-        ):
-            raise ControlPointError(f"temporal_point {temporal_point!r} is not valid", None, points)
-        kp, kv = (
-            _positive("kp", kp, TaskError, zero=True),
-            _positive("kv", kv, TaskError, zero=True),
-        )
-        start_tolerance = _positive("start_tolerance", start_tolerance, TaskError, inf=True)
-        max_joint_rate = _positive("max_joint_rate", max_joint_rate, LimitsError, inf=True)
+        settings = check_settings(robot, task, locals())
         self.robot, self.task = robot, task
-        self.auto_lead = lead == "auto"
-        self.lead = None if self.auto_lead else resolve_lead(robot, lead)
-        self.selector = LeadSelector(switch_ratio)
-        if on_dwell not in ("warn", "raise"):
-            raise LeadJointError(f"on_dwell {on_dwell!r} is not valid", on_dwell, ["warn", "raise"])
-        self.on_dwell = on_dwell
-        self._last_rate: float | None = None
-        self.max_joint_rate = max_joint_rate
-        self.order, self.kp, self.kv = order, kp, kv
-        self.limits = limits or Limits()
-        self.limiter = JointLimiter(self.limits, robot.nv)
-        self.period = period
-        self.branch = branch
-        self.start_tolerance = start_tolerance
+        self.joints = JointMap(robot)
+        self._names = self.joints.names
+        self.order, self.branch, self.on_dwell = order, branch, on_dwell
+        self.start_tolerance = settings["start_tolerance"]
+        self.singular_tolerance = settings["singular_tolerance"]
+        self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = temporal_point
-        self._started = False
+        self.auto_lead = lead == "auto"
+        self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
+        self.selector = LeadSelector(switch_ratio)
+        self._gains = (settings["kp"], settings["kv"])
+        self.feedback = Feedback(feedback, *(g or 0.0 for g in self._gains))
+        self.limits = limits or Limits()
+        joints = self.joints
+        self.scaler = TimeScaler(self.limits, joints.names, joints.lower, joints.upper)
+        self.clock = TaskClock(task.t_start, task.t_end)
+        self._hold = order
+        self._period: float | None = None
+        self.stability: Stability | None = None
+        if period is not None:
+            self.period = period
+        self.reset()
+
+    @property
+    def kp(self) -> float:
+        """Position gain [1/s²]."""
+        return self.feedback.kp
+
+    @property
+    def kv(self) -> float:
+        """Velocity gain [1/s]."""
+        return self.feedback.kv
 
     @property
     def period(self) -> float | None:
-        """Feedback period [s] the limits look ahead over (None: only the instant)."""
-        return self.limiter.period
+        """Feedback period [s]; setting it picks default gains and checks the loop."""
+        return self._period
 
     @period.setter
     def period(self, value: float | None) -> None:
-        if value is not None:
-            value = _positive("period", value, LimitsError)
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise LimitsError(f"period must be positive, got {value!r}", value)
-        self.limiter.period = None if value is None else float(value)
+        self.set_period(value)
+
+    def set_period(self, value: float | None, hold: int | None = None) -> None:
+        """Set the feedback period [s] (and the servo's hold order); check the gains.
+
+        Raises:
+            LimitsError: a period that is not a positive number.
+            GainsError: gains that make the error loop unstable at this period.
+        """
+        if value is None:
+            self._period = self.scaler.period = None
+            return
+        period = positive("period", value, LimitsError)
+        self._hold = hold or self._hold
+        if self._gains[0] is None or self._gains[1] is None:
+            kp, kv = default_gains(period)
+            law = self.feedback.law
+            kp = kp if self._gains[0] is None else self._gains[0]
+            self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
+        self.stability = self.feedback.for_period(period, self._hold)
+        self._period = self.scaler.period = period
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
         self._started = False
-        self._last_rate = None
-        if self.auto_lead:
-            self.lead = None
+        self._last_rate: float | None = None
+        self.lead = self._fixed_lead
+        self.clock.reset()
 
     def step(self, t: float, q, dq) -> Command:
-        """Joint command at time t from the measured configuration q and velocity dq."""
+        """Joint command at time t from the measured configuration q and velocity dq.
+
+        Raises:
+            StateError: q or dq of the wrong shape or not finite.
+            TaskError: the first step is off the path by more than ``start_tolerance``; no
+                period is known for the default gains.
+            TimeDomainError: t before the task's start, or before the last step.
+            LimitsError: no command follows the path within the limits, even with the task
+                clock stopped (:class:`JointRangeError`: the path leaves a joint's range).
+            SingularityError: a singularity the method cannot pass (App. C for three points),
+                or a non-finite command.
+            LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
+        """
         robot = self.robot
-        q = robot.check_configuration(q)
-        dq = robot.check_velocity(dq)
-        desired = self.task.time_derivatives(t, 3)  # (K, 4, 3): P, Ṗ, P̈, P⃛
+        q, dq = robot.check_configuration(q), robot.check_velocity(dq)
+        if self._period is None and None in self._gains:
+            raise TaskError("set the feedback period (period=...) or give kp and kv")
+        clock = self.clock.at(t)
+        base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
+        desired = _timed(base, clock.rate, clock.acceleration)
         state = robot.state(q)
         errors = state.positions - desired[:, 0]
         if not self._started:
             self._check_start(t, errors)
         error_rates = state.jacobians @ dq - desired[:, 1]
-        corrected = desired.copy()
-        corrected[:, 2] -= self.kv * error_rates + self.kp * errors  # P̈* (Sec. 4)
-        arcs = self._arcs(t, corrected)
-        coordination, singularity = self._coordinate(state, arcs, corrected)
-        point = self._temporal_point(coordination)
-        targets = corrected[point, 1:]
+        corrected = self.feedback.correct(desired, errors, error_rates)
+        arcs = self._arcs(clock.time, corrected, desired)
+        coordination, singularity = self._coordinate(state, arcs, corrected, dq)
+        point = self._point = self._temporal_point(coordination)
         curve = coordination.curve[:, point]
-        if singularity is Singularity.ORDINARY:
-            rates = singular_lead_rates(curve[:3], targets[:3], self._branch(dq))[: self.order]
-        else:
-            rates = lead_rates(curve[: self.order], targets[: self.order])
-        dwell = False
-        if not self.auto_lead and singularity is Singularity.NONSINGULAR:
-            dwell = check_dwell(
-                coordination, robot.joint_names, t, rates[0], self._last_rate, self.on_dwell
-            )
-        self._last_rate = float(rates[0])
-        rates, scale, saturated = self.limiter.apply(coordination.n, rates)
+        velocity = state.jacobians[point] @ dq
+
+        def rates_at(rate: float, acceleration: float) -> np.ndarray:
+            timed = _timed(base[point : point + 1], rate, acceleration)
+            own = self.feedback.correct(timed, errors[point : point + 1], velocity - timed[:, 1])
+            try:
+                return self._lead_rates(singularity, curve, own[0, 1:], dq)
+            except SingularityError:
+                if rate < clock.rate:  # a slowed clock at a singular rest pose: hold still
+                    return np.zeros(self.order)
+                raise
+
+        rates = rates_at(clock.rate, clock.acceleration)
+        dwell = self._check_dwell(t, coordination, singularity, rates)
+        scaling = self.scaler.apply(
+            coordination.n, rates_at, clock[1:3], self.joints.positions(q), dq
+        )
+        self._advance_clock(t, clock, scaling, coordination, base[point])
+        joint = self._joint_command(t, coordination, scaling.rates)
+        info = StepInfo(
+            coordination.lead,
+            self._names[coordination.lead],
+            singularity.value,
+            singularity is not Singularity.NONSINGULAR,
+            errors,
+            error_rates,
+            coordination,
+            scaling.rates,
+            scaling.saturated,
+            point,
+            dwell,
+            clock.time,
+            clock.delay,
+            scaling.clock_rate,
+            scaling.binding,
+        )
+        return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+
+    def _advance_clock(self, t, clock, scaling, coordination, base) -> None:
+        """Commit the clock: nominal, or, when a limit bound, by the progress commanded.
+
+        A limited command covers the arc length Δs = Σ s_k Δλ^k / k! of the temporal point
+        over the period (Δλ from the limited lead rates); the clock then advances by the Δτ
+        over which the task covers the same arc length, Δs = |P'| Δτ + (P''·T) Δτ²/2.
+        """
+        h = self._period
+        if not scaling.saturated or not h:
+            self.clock.commit(t, clock, scaling.clock_rate, scaling.clock_acceleration)
+            return
+        rates = scaling.rates
+        step = sum(r * h ** (k + 1) / math.factorial(k + 1) for k, r in enumerate(rates))
+        point = self._point
+        powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(rates))])
+        progress = max(float(coordination.s[: len(rates), point] @ powers), 0.0)
+        speed = float(np.linalg.norm(base[1]))
+        along = base[1] if speed > 1e-12 else base[2]  # from rest, the path leaves along P''
+        tangent = along / max(float(np.linalg.norm(along)), 1e-300)
+        curving = float(base[2] @ tangent)
+        advance = _arc_to_time(progress, speed, curving)
+        rate = min(advance / h, self.clock.max_rate)
+        self.clock.commit(t, clock, rate, 0.0)
+
+    def _joint_command(self, t: float, coordination: Coordination, rates) -> np.ndarray:
+        """q̇, q̈ (, q⃛) from the ratios and the limited lead rates (Eqs. 23-25)."""
         ratios = coordination.n[: self.order]
         if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
-            ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), robot.nv))])
+            ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), self.robot.nv))])
         joint = joint_derivatives(ratios, rates)
         if not math.isfinite(joint.sum()):
             raise SingularityError(
@@ -253,21 +333,23 @@ class Tracker:
                 "singularity at non-zero speed; slow the timing there, or set joint limits",
                 fastest,
             )
-        info = StepInfo(
-            coordination.lead,
-            robot.joint_names[coordination.lead],
-            singularity.value,
-            singularity is not Singularity.NONSINGULAR,
-            errors,
-            error_rates,
-            coordination,
-            rates,
-            saturated,
-            scale,
-            point,
-            dwell,
-        )
-        return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+        return joint
+
+    def _lead_rates(self, singularity, curve, targets, dq) -> np.ndarray:
+        """λ̇, λ̈ (, λ⃛) for the temporal point's corrected motion (Eqs. 20-22 or 32-33)."""
+        if singularity is Singularity.ORDINARY:
+            return singular_lead_rates(curve[:3], targets[:3], self._branch(dq))[: self.order]
+        return lead_rates(curve[: self.order], targets[: self.order])
+
+    def _check_dwell(self, t, coordination, singularity, rates) -> bool:
+        dwell = False
+        if not self.auto_lead and singularity is Singularity.NONSINGULAR:
+            dwell = check_dwell(
+                coordination, self._names, t, rates[0], self._last_rate,
+                self.on_dwell,
+            )
+        self._last_rate = float(rates[0])
+        return dwell
 
     def _check_start(self, t: float, errors: np.ndarray) -> None:
         worst = float(np.max(np.linalg.norm(errors, axis=1)))
@@ -279,9 +361,8 @@ class Tracker:
             )
         self._started = True
 
-    def _coordinate(self, state, arcs, corrected) -> tuple[Coordination, Singularity]:
+    def _coordinate(self, state, arcs, corrected, dq) -> tuple[Coordination, Singularity]:
         """Speed ratios with the current lead (switching it in auto mode) and the class."""
-        robot = self.robot
         geometries = None
         if self.lead is None:
             geometries = self._as_geometries(arcs, corrected)
@@ -292,16 +373,19 @@ class Tracker:
             if better is not None:
                 self.lead = better
                 coordination = solve(state, arcs, better, self.order)
+        singular = coordination.singular or near_singular(
+            state, coordination, arcs, corrected, dq, self.singular_tolerance, self._period
+        )
         singularity = Singularity.NONSINGULAR
-        if coordination.singular or coordination.deficient:
+        if singular or coordination.deficient:
             geometries = geometries or self._as_geometries(arcs, corrected)
-            singularity = classify(robot, state, geometries)
-            if coordination.singular and singularity is Singularity.NONSINGULAR:
-                singularity = Singularity.ORDINARY  # u_1 = 0 (Sec. 2.5): r_λ vanishes anyway
+            singularity = classify(self.robot, state, geometries)
+            if singular and singularity is Singularity.NONSINGULAR:
+                singularity = Singularity.ORDINARY  # u_1 ≈ 0 (Sec. 2.5): r_λ vanishes anyway
         if singularity is Singularity.ORDINARY and coordination.order < 3:
             coordination = solve(state, arcs, self.lead, 3)  # Eq. 33 needs u_3
         elif singularity is Singularity.NON_ORDINARY:
-            coordination = coordinate_nonordinary(robot, state, geometries[0], self.lead)
+            coordination = coordinate_nonordinary(self.robot, state, geometries[0], self.lead)
         return coordination, singularity
 
     @staticmethod
@@ -318,22 +402,19 @@ class Tracker:
             speed = np.abs(coordination.u[0])
         return int(np.argmax(speed >= 0.99 * speed.max()))
 
-    def _arcs(self, t: float, corrected: np.ndarray) -> np.ndarray:
-        """(K, 3, 3) arc-length derivatives of each point's local path.
+    def _arcs(self, tau: float, corrected: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """(K, 3, 3) arc-length derivatives of each point's corrected motion.
 
-        From (Ṗ, P̈*, P⃛) while the point moves, else from the path (at rest, or for a point on
-        the screw axis).
-
-        Keeping the tangent of the desired motion and taking the curvature from the corrected
-        acceleration P̈* is how the paper's feedback reaches the geometry (Sec. 4).
+        From (Ṗ*, P̈*, P⃛*) while the desired point moves, else from the path at τ (at rest,
+        or for a point on the screw axis): a correction alone gives no tangent to follow.
         """
-        velocity = corrected[:, 1]
-        speed_sq = (velocity * velocity) @ _ONES3
-        accel = corrected[:, 2]
+        speed_sq = (desired[:, 1] * desired[:, 1]) @ _ONES3
+        accel = desired[:, 2]
         moving = speed_sq > 1e-18 * (1.0 + (accel * accel) @ _ONES3)
+        moving &= (corrected[:, 1] * corrected[:, 1]) @ _ONES3 > 1e-3 * speed_sq
         if moving.all():
             return regular_arc_derivatives(corrected)
-        path = np.array([g.arc_derivatives for g in self.task.path_geometries(t, 3)])
+        path = np.array([g.arc_derivatives for g in self.task.path_geometries(tau, 3)])
         if moving.any():
             path[moving] = regular_arc_derivatives(corrected[moving])
         return path
@@ -342,3 +423,20 @@ class Tracker:
         if self.branch != "auto":
             return int(self.branch)
         return -1 if dq[self.lead] < 0 else 1
+
+
+def _arc_to_time(arc: float, speed: float, curving: float) -> float:
+    """The Δτ >= 0 with speed Δτ + curving Δτ²/2 = arc (the task's arc length over Δτ)."""
+    if arc <= 0.0:
+        return 0.0
+    if abs(curving) * arc < 1e-12 * speed * speed:
+        return arc / speed if speed > 0 else 0.0
+    disc = speed * speed + 2.0 * curving * arc
+    if disc < 0.0:  # the task stops before covering that arc: go to where it stops
+        return speed / -curving
+    return (math.sqrt(disc) - speed) / curving if curving else arc / speed
+
+
+def _timed(base: np.ndarray, rate: float, acceleration: float) -> np.ndarray:
+    """(K, 4, 3) time derivatives of P(τ(t)) from its τ-derivatives, τ̇ = ν, τ̈ = α."""
+    return series.chain_matrix(np.array([rate, acceleration, 0.0])) @ base

@@ -36,11 +36,11 @@ def _reversal_time(run, joint):
 
 def test_fixed_dwelling_lead_raises_with_its_name_and_time(example, auto_run):
     tracker = example.tracker(lead="theta3", on_dwell="raise")
-    with pytest.raises(LeadJointError, match="theta3") as info:
-        simulate(tracker, example.q0, rate=90)
-    assert info.value.value == "theta3"
-    found = re.search(r"t = ([0-9.]+) s", str(info.value))
-    assert found, str(info.value)
+    run = simulate(tracker, example.q0, rate=90)  # the error ends the run, which says so
+    assert run.status == "failed" and "LeadJointError" in run.failure
+    assert isinstance(run.error, LeadJointError) and run.error.value == "theta3"
+    found = re.search(r"t = ([0-9.]+) s", str(run.error))
+    assert found, str(run.error)
     # θ3 reverses where the (identical, auto-led) motion has its θ3 velocity change sign
     reversal = _reversal_time(auto_run, 2)
     assert reversal is not None

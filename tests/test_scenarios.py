@@ -1,5 +1,7 @@
 """Singular start and end scenarios on the UR5 and the Panda (scenarios.py), at 100 Hz."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from _helpers5 import run_is_finite
@@ -16,13 +18,18 @@ ROUND_OFF = 1e-9
 def runs():
     cache = {}
 
-    def get(name, which):
-        if (name, which) not in cache:
+    def get(name, which, count_jumps=False):
+        """The paper's ideal servo (a velocity jump allowed at t = 0), or jumps counted."""
+        key = name, which, count_jumps
+        if key not in cache:
             scenario = (singular_start if which == "start" else singular_end)(name)
             assert scenario.rate == 100.0
-            run = simulate(scenario.tracker(), scenario.q0, scenario.duration, rate=100)
-            cache[name, which] = scenario, run
-        return cache[name, which]
+            limits = replace(scenario.limits, count_jumps=count_jumps)
+            run = simulate(
+                scenario.tracker(limits=limits), scenario.q0, scenario.duration, rate=100
+            )
+            cache[key] = scenario, run
+        return cache[key]
 
     return get
 
@@ -76,6 +83,27 @@ def test_joint_velocity_stays_within_the_limit_between_feedback_instants(runs, n
     assert np.all(np.abs(run.sample_dq) <= velocity * (1 + ROUND_OFF)), (
         np.abs(run.sample_dq) / velocity
     ).max()
+
+
+@pytest.mark.parametrize(("name", "which"), CASES[:2])
+def test_counting_jumps_keeps_the_path_and_every_limit(runs, name, which):
+    """With Δq̇/h counted, the singular start ramps up along the path: the clock slips."""
+    scenario, run = runs(name, which, count_jumps=True)
+    assert run.status == "succeeded", run.failure
+    assert run.max_path_error <= 1e-4
+    assert run.meta["violations"] == {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}
+    jumps = np.abs(run.commands[:, 0] - run.dq[:-1]) * scenario.rate
+    assert np.all(jumps <= np.asarray(scenario.limits.acceleration) * (1 + ROUND_OFF) + 1e-9)
+    if which == "start":
+        assert run.max_delay > 0.0  # leaving the singular rest pose takes a ramp
+
+
+def test_panda_start_counting_jumps_fails_with_a_reason(runs):
+    """The Panda leaves along a motion whose Eq. 32 rate is far above its limits."""
+    _, run = runs("panda", "start", count_jumps=True)
+    assert run.status == "failed"
+    assert "LimitsError" in run.failure
+    assert run.meta["violations"] == {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}
 
 
 def test_unknown_scenario_robot_lists_the_choices():

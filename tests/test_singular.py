@@ -166,7 +166,7 @@ def test_tracker_starts_at_a_non_ordinary_point(arm3):
     assert run.singular[0]
     assert run.max_position_error <= 1e-4
     with pytest.raises(LeadJointError, match="theta1"):
-        Tracker(arm3, task, lead="theta1").step(0.0, Q_ELBOW, np.zeros(3))
+        Tracker(arm3, task, lead="theta1", period=0.01).step(0.0, Q_ELBOW, np.zeros(3))
 
 
 # -- stationary control point: a pure rotation about an axis through it (Sec. 3) ------------

@@ -40,10 +40,16 @@ def test_example_task_files_run_through_the_cli(path, capsys):
     code, out, err = _track(["--task", str(path), "--json"], capsys)
     assert code == 0, err
     summary = json.loads(out)
-    assert summary["max_position_error"] <= 1e-4
+    assert summary["status"] == "succeeded", summary["failure"]
+    # the singular start ramps up within the acceleration limit (Δq̇/h counted): the path is
+    # kept to this bar, the trajectory lags by the delay and stays within the tolerance
+    assert summary["max_path_error"] <= 1e-4
+    assert summary["max_position_error"] <= summary["tolerance"]
+    assert all(v == 0 for v in summary["limit_violations"].values())
     assert np.all(np.isfinite(summary["final_joint_angles_deg"]))
     scenario = load_task_file(path)
-    assert summary["steps"] == round(scenario.duration * scenario.rate)
+    # a delayed run goes on until the task's clock has reached its end
+    assert summary["steps"] >= round(scenario.duration * scenario.rate)
     assert summary["lead_joint"] in scenario.robot.joint_names
     velocity = np.max(np.asarray(scenario.limits.velocity, float))
     assert summary["max_joint_velocity"] <= velocity * (1 + 1e-9)

@@ -87,7 +87,8 @@ def _contact_ratios(tracker, t, q):
 def test_command_has_contact_of_order_plus_one_in_time(example, order):
     q = example.q0 + np.deg2rad([3.0, -4.0, -20.0, 5.0, 8.0, -6.0])
     t = 1.2
-    tracker = Tracker(example.robot, _recentered_task(example.robot, q, t), lead=1, order=order)
+    task = _recentered_task(example.robot, q, t)
+    tracker = Tracker(example.robot, task, lead=1, order=order, kp=0.0, kv=0.0)
     ratios = _contact_ratios(tracker, t, q)
     assert ratios[-1] == pytest.approx(2 ** (order + 1), rel=0.15), ratios
 
@@ -169,8 +170,34 @@ def test_start_pose_off_the_path(example):
 
 
 def test_time_outside_the_timing_domain(example):
-    with pytest.raises(TimeDomainError, match="4.0"):
-        example.tracker().step(4.0, example.q0, np.zeros(6))
+    with pytest.raises(TimeDomainError, match="-0.5"):
+        example.tracker().step(-0.5, example.q0, np.zeros(6))
+    tracker = example.tracker()
+    tracker.step(1.0, _on_path(example, 1.0), np.zeros(6))
+    with pytest.raises(TimeDomainError, match="backwards"):
+        tracker.step(0.5, _on_path(example, 1.0), np.zeros(6))
+
+
+def _on_path(example, t):
+    """A configuration at the desired pose at t, from the paper's run."""
+    run = simulate(example.tracker(), example.q0, rate=example.rate)
+    return run.q[int(round(t * example.rate))]
+
+
+def test_steps_past_the_end_hold_the_final_pose(example):
+    """A controller's last samples may come after the task's end: the final pose is held."""
+    run = simulate(example.tracker(), example.q0, rate=example.rate)
+    tracker = example.tracker()
+    q, dq, h = run.q[-1], run.dq[-1], 1 / example.rate
+    tracker.step(example.duration - h, run.q[-2], run.dq[-2])
+    for k in range(30):  # 0.33 s past the end
+        command = tracker.step(example.duration + k * h, q, dq)
+        assert command.info.task_time == example.task.t_end and command.info.delay == 0.0
+        q = example.robot.integrate(q, command.dq * h + command.ddq * h**2 / 2)
+        dq = command.dq + command.ddq * h
+    final = np.linalg.norm(example.robot.positions(q) - example.task.positions(3.5), axis=1)
+    assert final.max() <= run.final_position_error + 1e-6
+    assert np.abs(dq).max() < 1e-3
 
 
 @pytest.mark.parametrize("which", ["q", "dq"])
@@ -195,6 +222,7 @@ def test_random_states_give_finite_commands_or_typed_errors(example):
         q = example.q0 + rng.normal(scale=0.3, size=6)
         dq = rng.normal(scale=0.5, size=6)
         t = rng.uniform(0.0, example.duration)
+        tracker.reset()  # each state is a new start: a step before the last one would raise
         try:
             cmd = tracker.step(t, q, dq)
         except SpeedRatioError:

@@ -1,0 +1,86 @@
+"""The task clock: the time τ(t) at which the task is followed (time scaling, Sec. 4).
+
+The tracker follows the task's path at the task time τ, not at the wall time t. Normally
+τ = t. When a joint limit makes the robot slower than the task's timing, the time scaler
+(:mod:`.limits`) slows the clock instead of leaving the path, and the delay t - τ grows; when
+the limits allow, the clock runs faster than t (rate 1 + k_c·delay, at most ``max_rate``)
+until it has caught up. Past the task's end τ stays at the end: the final pose is held with
+feedback.
+
+Times: a step at the same t as the last one gives the same clock; a t before the last step
+raises a :class:`TimeDomainError` (call ``reset`` to start again).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .exceptions import TimeDomainError
+
+__all__ = ["ClockState", "TaskClock"]
+
+
+class ClockState(NamedTuple):
+    """The clock at one step.
+
+    Attributes:
+        time: the task time τ [s]; rate: nominal dτ/dt; acceleration: nominal d²τ/dt² [1/s].
+        delay: t - τ [s], how far the motion is behind the task's timing (0 once τ has
+            reached the task's end).
+    """
+
+    time: float
+    rate: float
+    acceleration: float
+    delay: float
+
+
+class TaskClock:
+    """τ(t), advanced between steps by the rate and acceleration the last step committed.
+
+    Args:
+        t_start, t_end: the task's timing domain [s].
+        catch_up: gain k_c of the catch-up rate 1 + k_c·delay [1/s].
+        max_rate: the fastest the clock may run while catching up (>= 1).
+    """
+
+    def __init__(self, t_start: float, t_end: float, catch_up: float = 4.0, max_rate: float = 1.5):
+        self.t_start, self.t_end = float(t_start), float(t_end)
+        self.catch_up, self.max_rate = float(catch_up), float(max_rate)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start again: the next step sets τ = t."""
+        self._last: tuple[float, float, float, float] | None = None  # t, τ, ν, α
+
+    def at(self, t: float) -> ClockState:
+        """The clock at wall time t, with the nominal rate for this step."""
+        t = float(t)
+        if not math.isfinite(t) or t < self.t_start - 1e-12:
+            raise TimeDomainError(
+                f"time {t!r} is before the task's start {self.t_start:g} s", t, [self.t_start]
+            )
+        if self._last is None:
+            tau = t
+        else:
+            t_last, tau_last, nu, alpha = self._last
+            dt = t - t_last
+            if dt < -1e-12:
+                raise TimeDomainError(
+                    f"time went backwards: t = {t!r} after {t_last!r}; call reset() to restart",
+                    t,
+                )
+            if dt > 0:  # the rate stays within [0, max_rate] over the step
+                alpha = min(max(alpha, -nu / dt), (self.max_rate - nu) / dt)
+            tau = tau_last + nu * dt + 0.5 * alpha * dt * dt
+        if tau >= self.t_end:  # the task is done: hold its final pose
+            return ClockState(self.t_end, 0.0, 0.0, 0.0)
+        delay = max(t - tau, 0.0)
+        rate = min(1.0 + self.catch_up * delay, self.max_rate)
+        acceleration = self.catch_up * (1.0 - rate) if rate < self.max_rate else 0.0
+        return ClockState(tau, rate, acceleration, delay)
+
+    def commit(self, t: float, state: ClockState, rate: float, acceleration: float) -> None:
+        """Record the rate and acceleration the step's command stands for."""
+        self._last = (float(t), state.time, max(float(rate), 0.0), float(acceleration))

@@ -1,0 +1,90 @@
+"""Checks of the tracker's settings: each bad value gets a typed error naming the choices."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .exceptions import (
+    ControlPointError,
+    LeadJointError,
+    LimitsError,
+    OrderError,
+    SingularityError,
+    TaskError,
+)
+
+__all__ = ["check_settings", "positive"]
+
+
+def positive(name: str, value, error, zero: bool = False, inf: bool = False) -> float:
+    """``value`` as a float > 0 (>= 0 with ``zero``; inf allowed with ``inf``), else ``error``."""
+    if isinstance(value, (bool, np.bool_, str)):
+        number = math.nan
+    else:
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+    if not ((number >= 0 if zero else number > 0) and (inf or math.isfinite(number))):
+        raise error(
+            f"{name} must be a {'non-negative' if zero else 'positive'} number, got {value!r}",
+            value,
+        )
+    return number
+
+
+def _integer(value) -> bool:
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, np.integer))
+
+
+def check_settings(robot, task, given: dict) -> dict:
+    """Validate the :class:`~.tracker.Tracker` arguments in ``given``; the checked numbers.
+
+    Raises:
+        TaskError, OrderError, SingularityError, ControlPointError, LeadJointError,
+        LimitsError: a bad setting, naming the value and the valid choices.
+    """
+    from .limits import Limits
+    from .task import Task
+
+    if not isinstance(task, Task):
+        raise TaskError(f"task must be a Task, got {type(task).__name__}", task)
+    if task.num_points != robot.num_points:
+        raise TaskError(
+            f"task has {task.num_points} control points, robot {robot.num_points}",
+            task.num_points,
+            [robot.num_points],
+        )
+    order = given["order"]
+    if not _integer(order) or order not in (2, 3):
+        raise OrderError(f"tracker order {order!r} is not supported", order, [2, 3])
+    branch = given["branch"]
+    if isinstance(branch, (bool, np.bool_)) or branch not in (1, -1, "auto"):
+        raise SingularityError(f"branch {branch!r} is not valid", branch, [1, -1, "auto"])
+    point = given["temporal_point"]
+    if point != "auto" and (not _integer(point) or not 0 <= point < robot.num_points):
+        raise ControlPointError(
+            f"temporal_point {point!r} is not valid", point, ["auto", *range(robot.num_points)]
+        )
+    if given["on_dwell"] not in ("warn", "raise"):
+        raise LeadJointError(
+            f"on_dwell {given['on_dwell']!r} is not valid", given["on_dwell"], ["warn", "raise"]
+        )
+    limits = given["limits"]
+    if limits is not None and not isinstance(limits, Limits):
+        raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
+    return {
+        "kp": None if given["kp"] is None else positive("kp", given["kp"], TaskError, zero=True),
+        "kv": None if given["kv"] is None else positive("kv", given["kv"], TaskError, zero=True),
+        "start_tolerance": positive(
+            "start_tolerance", given["start_tolerance"], TaskError, inf=True
+        ),
+        "singular_tolerance": positive(
+            "singular_tolerance", given["singular_tolerance"], SingularityError, zero=True
+        ),
+        "max_joint_rate": positive(
+            "max_joint_rate", given["max_joint_rate"], LimitsError, inf=True
+        ),
+    }
