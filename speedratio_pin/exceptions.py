@@ -3,6 +3,13 @@
 Every error derives from :class:`SpeedRatioError` and carries the offending value, and,
 where there is a list of valid choices, the choices, so that callers can react in code
 and users read what went wrong in the message.
+
+Each subclass is also the built-in exception a Python user would expect: a bad value is a
+:class:`ValueError` (a :class:`SingularityError` too, like numpy's ``LinAlgError``), a value of
+the wrong type is a :class:`TypeError` (the ``...TypeError`` classes below, which are also their
+domain class: ``StateTypeError`` is a ``StateError``), and a viewer that cannot start is a
+:class:`RuntimeError`. ``except ValueError`` around a call therefore still catches a
+``ModelError``, and ``except StateError`` catches both a NaN and a string given for ``q``.
 """
 
 from __future__ import annotations
@@ -22,23 +29,23 @@ class SpeedRatioError(Exception):
         self.choices = list(choices) if choices is not None else None
 
 
-class UnknownFrameError(SpeedRatioError):
+class UnknownFrameError(SpeedRatioError, ValueError):
     """A frame (tip link, joint) name that the model does not contain."""
 
 
-class ModelError(SpeedRatioError):
+class ModelError(SpeedRatioError, ValueError):
     """A URDF that cannot be loaded or has no usable kinematic chain."""
 
 
-class ControlPointError(SpeedRatioError):
+class ControlPointError(SpeedRatioError, ValueError):
     """Wrong number of control points, or three collinear points."""
 
 
-class StateError(SpeedRatioError):
+class StateError(SpeedRatioError, ValueError):
     """A joint configuration or velocity of the wrong size, or with NaN/inf entries."""
 
 
-class LeadJointError(SpeedRatioError):
+class LeadJointError(SpeedRatioError, ValueError):
     """A leading joint that is out of range, unknown, or dwelling (Sec. 2.6)."""
 
 
@@ -46,33 +53,61 @@ class LeadDwellWarning(UserWarning):
     """A fixed leading joint passed through a dwell (its velocity reversed, Sec. 2.6)."""
 
 
-class OrderError(SpeedRatioError):
+class OrderError(SpeedRatioError, ValueError):
     """A coordination order below 1 or above the highest supported order."""
 
 
-class GeometryError(SpeedRatioError):
+class GeometryError(SpeedRatioError, ValueError):
     """A desired path whose derivatives cannot define a Frenet-Serret frame (zero tangent)."""
 
 
-class TaskError(SpeedRatioError):
+class TaskError(SpeedRatioError, ValueError):
     """A task that does not fit the robot: wrong point count, start pose off the path, ..."""
 
 
-class TimeDomainError(SpeedRatioError):
+class TimeDomainError(SpeedRatioError, ValueError):
     """A time outside the domain of the task's timing law."""
 
 
-class LimitsError(SpeedRatioError):
+class LimitsError(SpeedRatioError, ValueError):
     """Joint velocity or acceleration limits that are not positive and finite."""
 
 
-class SingularityError(SpeedRatioError):
+class SingularityError(SpeedRatioError, ValueError):
     """A configuration the tracker cannot handle, e.g. a non-ordinary singularity (App. C)."""
 
 
-class ViewerError(SpeedRatioError):
+class ViewerError(SpeedRatioError, RuntimeError):
     """The meshcat server could not be started or stopped."""
 
 
-class RunFileError(SpeedRatioError):
+class RunFileError(SpeedRatioError, ValueError):
     """A run log file that is missing or corrupt."""
+
+
+# A value of the wrong type (a string, a dict or None where numbers or a name are expected):
+# TypeError, and still the domain error.
+
+
+class ModelTypeError(ModelError, TypeError):
+    """A URDF path, root joint or locked-joint table of the wrong type."""
+
+
+class FrameTypeError(UnknownFrameError, TypeError):
+    """A frame or joint name that is not a string (``tip=5``)."""
+
+
+class ControlPointTypeError(ControlPointError, TypeError):
+    """Control points that are not numbers (``points="abc"``)."""
+
+
+class StateTypeError(StateError, TypeError):
+    """A configuration or velocity that is not real numbers (strings, dicts, complex)."""
+
+
+class GeometryTypeError(GeometryError, TypeError):
+    """Curve parameters that are not real numbers."""
+
+
+class TaskTypeError(TaskError, TypeError):
+    """Pose or path parameters that are not of the expected type."""
