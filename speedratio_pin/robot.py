@@ -11,20 +11,28 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .checks import name as check_name
+from .checks import real_array, real_number
 from .exceptions import (
     ControlPointError,
+    ControlPointTypeError,
+    FrameTypeError,
     ModelError,
+    ModelTypeError,
     OrderError,
     StateError,
+    StateTypeError,
     UnknownFrameError,
 )
 from .jets import point_jets
+from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
@@ -73,18 +81,145 @@ def example_robot_path(name: str) -> Path:
     return _example_robot_data_dir() / relative
 
 
+#: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
+#: coordinate ``c`` of joint ``j`` is named ``f"{j}_{c}"`` (e.g. ``base_x``, ``base_theta``).
+VELOCITY_SUFFIXES = {
+    "JointModelPlanar": ("x", "y", "theta"),
+    "JointModelFreeFlyer": ("x", "y", "z", "wx", "wy", "wz"),
+    "JointModelSpherical": ("wx", "wy", "wz"),
+    "JointModelSphericalZYX": ("z", "y", "x"),
+    "JointModelTranslation": ("x", "y", "z"),
+}
+#: Largest |cos² + sin² - 1| (and |quaternion|² - 1) accepted in a configuration.
+NORM_TOLERANCE = 1e-6
+
+
+def _joint_kind(joint) -> str:
+    """Kind of a joint model.
+
+    '1dof' (nq = nv = 1), 'continuous' (cos, sin), 'planar', 'freeflyer', 'spherical',
+    'vector' (nq = nv, no constraint), 'mimic' or 'other'.
+    """
+    short = joint.shortname()
+    if short == "JointModelMimic":
+        return "mimic"
+    if joint.nq == 1 and joint.nv == 1:
+        return "1dof"
+    if joint.nq == 2 and joint.nv == 1:
+        return "continuous"
+    if short == "JointModelPlanar":
+        return "planar"
+    if short == "JointModelFreeFlyer":
+        return "freeflyer"
+    if short == "JointModelSpherical":
+        return "spherical"
+    if joint.nq == joint.nv:
+        return "vector"
+    return "other"
+
+
+def _angles_of_joint(kind: str, q: np.ndarray) -> np.ndarray:
+    """Angles (one per velocity coordinate) of one joint from its configuration block."""
+    if kind == "continuous":
+        return np.array([math.atan2(q[1], q[0])])
+    if kind == "planar":
+        return np.array([q[0], q[1], math.atan2(q[3], q[2])])
+    if kind == "freeflyer":
+        rotation = pin.Quaternion(np.asarray(q[3:7], float)).normalized().matrix()
+        return np.concatenate([q[:3], pin.log3(rotation)])
+    if kind == "spherical":
+        return np.asarray(pin.log3(pin.Quaternion(np.asarray(q, float)).normalized().matrix()))
+    return np.array(q, dtype=float)
+
+
+def _joint_of_angles(kind: str, a: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`_angles_of_joint`."""
+    if kind == "continuous":
+        return np.array([math.cos(a[0]), math.sin(a[0])])
+    if kind == "planar":
+        return np.array([a[0], a[1], math.cos(a[2]), math.sin(a[2])])
+    if kind == "freeflyer":
+        return np.concatenate([a[:3], pin.Quaternion(pin.exp3(a[3:6])).coeffs()])
+    if kind == "spherical":
+        return np.asarray(pin.Quaternion(pin.exp3(a)).coeffs())
+    return np.array(a, dtype=float)
+
+
+def _mimic_master(model: pin.Model, j: int) -> tuple[str | None, float, float]:
+    """(master joint name, multiplier, offset) of the mimic joint ``j``."""
+    mimic = model.joints[j].extract()
+    masters = [
+        k
+        for k in range(1, model.njoints)
+        if model.joints[k].nv > 0 and model.joints[k].idx_v == mimic.idx_v
+    ]
+    master = model.names[masters[0]] if masters else None
+    return master, float(mimic.scaling), float(mimic.offset)
+
+
+def _find_frame(model: pin.Model, name: str) -> int | None:
+    """Id of the frame called ``name``, found by name and type.
+
+    A link (BODY) first, then an OP, fixed-joint or joint frame, so that a link and a joint
+    with the same name (so100 "gripper", z1 "gripperStator") resolve to the link.
+    """
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        return None
+    rank = {
+        pin.FrameType.BODY: 0,
+        pin.FrameType.OP_FRAME: 1,
+        pin.FrameType.FIXED_JOINT: 2,
+        pin.FrameType.JOINT: 3,
+    }
+    return min(matches, key=lambda i: (rank.get(model.frames[i].type, 4), i))
+
+
+def _link_names(model: pin.Model) -> list[str]:
+    return [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name != "universe"]
+
+
 class Robot:
     """A serial chain from the base to ``tip`` with K control points fixed to the tip link.
 
+    **Joints and coordinates.** A continuous joint has two configuration entries (cos, sin)
+    and one velocity coordinate; a planar joint (a URDF ``planar`` joint, or the mobile base of
+    ``root_joint="planar"``) has four and three, a free-flyer seven and six. Everything the
+    tracker indexes (speed ratios, the lead, velocities, limits) is per *velocity
+    coordinate*; :attr:`velocity_names` names them: a 1-DOF joint's coordinate has the joint's
+    name, the coordinate ``c`` of a multi-DOF joint ``j`` is ``j_c``, with ``c`` in ``x, y, theta``
+    (planar) or ``x, y, z, wx, wy, wz`` (free-flyer). As in Pinocchio, the velocity of a planar
+    or free-flyer joint is its twist in the joint's own (moving) frame.
+    :meth:`configuration` and :meth:`angles` convert between q and one angle [rad] or position
+    [m] per velocity coordinate (for a free-flyer: position, then rotation vector).
+
+    **Mimic joints** (``<mimic>``) are loaded as Pinocchio mimics: they follow their master and
+    have no coordinate of their own. One whose master is off the chain is held with its master
+    (see :meth:`from_urdf`).
+
     Attributes:
         model: Pinocchio model of the chain (other joints locked), with one OP frame per point.
-        tip: name of the tip frame.
+        tip: name of the tip frame; tip_frame_id its id in ``model``.
         points: (K, 3) control points in the tip frame [m]; K is 1 or 3 (non-collinear).
         urdf_path: the URDF the model was built from.
-        nv: number of joints (velocity dimension).
-        joint_names: joint names in velocity order.
-        lower, upper: (nq,) joint position limits from the URDF [rad or m].
-        locked: values of the locked joints by name [rad or m].
+        nq, nv: configuration and velocity dimensions.
+        joint_names: the movable joints, one name per joint, in velocity order (mimic joints
+            excluded). For arms of 1-DOF joints (revolute, prismatic, continuous) it equals
+            ``velocity_names``.
+        velocity_names: one name per velocity coordinate (index it with a lead or a column
+            of ``dq``).
+        velocity_joint: (nv,) index into ``joint_names`` of each velocity coordinate.
+        mimic: mimic joints kept in the model, by name: (master, multiplier, offset).
+        lower, upper: (nv,) position limits per velocity coordinate, in the units of
+            :meth:`angles` [rad or m]; ±inf where the joint has none (continuous, planar,
+            free-flyer).
+        velocity_limit: (nv,) URDF velocity limits [rad/s or m/s]; inf where the URDF gives
+            none or 0 (which URDFs write for "unspecified").
+        locked: values of the locked joints by name [rad or m]: one number for a 1-DOF joint
+            (an angle for a continuous one), a list of angles for a multi-DOF joint; a mimic
+            joint held with its master appears with its derived value.
+        root_joint: None, "planar" or "freeflyer" (the mobile base of :meth:`from_urdf`).
+        parser_output: what the URDF parser printed while loading (warnings), else "".
     """
 
     def __init__(
@@ -94,15 +229,28 @@ class Robot:
         points: np.ndarray | Sequence[Sequence[float]] | None = None,
         urdf_path: Path | None = None,
         locked: Mapping[str, float] | None = None,
+        *,
+        root_joint: str | None = None,
+        parser_output: str = "",
     ):
-        if not model.existFrame(tip):
-            names = [f.name for f in model.frames if f.name != "universe"]
-            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, names)
+        if not isinstance(model, pin.Model):
+            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
+        check_name(tip, "tip", FrameTypeError, _link_names(model))
+        tip_id = _find_frame(model, tip)
+        if tip_id is None:
+            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
         self.tip = tip
         self.urdf_path = urdf_path
         self.locked = dict(locked or {})
-        tip_frame = model.frames[model.getFrameId(tip)]
+        self.root_joint = root_joint
+        self.parser_output = parser_output
+        tip_frame = model.frames[tip_id]
         chain = set(model.supports[tip_frame.parentJoint])
+        mimic = {}
+        for j in range(1, model.njoints):
+            if _joint_kind(model.joints[j]) == "mimic":
+                master = _mimic_master(model, j)
+                mimic[model.names[j]] = master
         if any(j not in chain for j in range(1, model.njoints)):
             raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
         if model.nv == 0:
@@ -112,9 +260,11 @@ class Robot:
                 "model already has speedratio_point frames (a Robot's model); use "
                 "robot.with_points(...) for other control points"
             )
+        self.mimic = mimic
         self._chain_model = pin.Model(model)
         model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
         self.model = model
+        self.tip_frame_id = tip_id
         self.points = self._check_points(points, model, tip_frame)
         self.frame_ids = []
         for i, point in enumerate(self.points):
@@ -122,7 +272,7 @@ class Robot:
             frame = pin.Frame(
                 f"speedratio_point{i}",
                 tip_frame.parentJoint,
-                model.getFrameId(tip),
+                tip_id,
                 placement,
                 pin.FrameType.OP_FRAME,
             )
@@ -131,12 +281,60 @@ class Robot:
         self.point_placements = [model.frames[f].placement for f in self.frame_ids]
         self.points_joint = np.array([p.translation for p in self.point_placements])
         self.nq, self.nv = model.nq, model.nv
-        self.joint_names = [
-            model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0
-        ]
-        self.lower = np.array(model.lowerPositionLimit, dtype=float)
-        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self._bookkeeping(model)
         self.data = model.createData()
+
+    def _bookkeeping(self, model: pin.Model) -> None:
+        """Names, index maps and limits per joint and per velocity coordinate."""
+        self.joint_names, self.velocity_names, velocity_joint = [], [], []
+        self._blocks = []  # (kind, q slice, v slice) per joint with coordinates
+        lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+        self._unit_pairs, self._quaternions = [], []
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            kind = _joint_kind(joint)
+            if joint.nv == 0:
+                continue
+            joint_name = model.names[j]
+            q_slice = slice(joint.idx_q, joint.idx_q + joint.nq)
+            v_slice = slice(joint.idx_v, joint.idx_v + joint.nv)
+            if kind == "other":
+                raise ModelError(
+                    f"joint {joint_name!r} ({joint.shortname()}) has no angle convention here",
+                    joint_name,
+                )
+            velocity_joint += [len(self.joint_names)] * joint.nv
+            self.joint_names.append(joint_name)
+            self._blocks.append((kind, q_slice, v_slice))
+            if joint.nv == 1:
+                self.velocity_names.append(joint_name)
+            else:
+                suffixes = VELOCITY_SUFFIXES.get(joint.shortname(), range(joint.nv))
+                self.velocity_names += [f"{joint_name}_{c}" for c in suffixes]
+            low = np.asarray(model.lowerPositionLimit[q_slice], float)
+            high = np.asarray(model.upperPositionLimit[q_slice], float)
+            if kind in ("1dof", "vector"):
+                lower[v_slice], upper[v_slice] = low, high
+            elif kind in ("planar", "freeflyer"):  # translations keep their limits
+                size = 2 if kind == "planar" else 3
+                lower[joint.idx_v : joint.idx_v + size] = low[:size]
+                upper[joint.idx_v : joint.idx_v + size] = high[:size]
+            if kind == "continuous":
+                self._unit_pairs.append(joint.idx_q)
+            elif kind == "planar":
+                self._unit_pairs.append(joint.idx_q + 2)
+            elif kind == "freeflyer":
+                self._quaternions.append(joint.idx_q + 3)
+            elif kind == "spherical":
+                self._quaternions.append(joint.idx_q)
+        if len(set(self.velocity_names)) != len(self.velocity_names):
+            raise ModelError(f"velocity coordinate names clash: {self.velocity_names}")
+        self.velocity_joint = np.array(velocity_joint, dtype=int)
+        self.lower, self.upper = lower, upper
+        limit = np.array(model.velocityLimit, dtype=float)
+        self.velocity_limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
+        self._multi_dof = any(model.joints[j].nv > 1 for j in range(1, model.njoints))
+        self._has_mimic = bool(self.mimic)
 
     @staticmethod
     def _check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
@@ -148,7 +346,9 @@ class Robot:
             reach = sum(np.linalg.norm(b - a) for a, b in zip(joints[:-1], joints[1:]))
             size = 0.1 * max(reach, 0.1)
             return np.array([[0.0, 0, 0], [size, 0, 0], [0, size, 0]])
-        arr = np.asarray(points, dtype=float)
+        arr = real_array(
+            points, "control points", ControlPointError, ControlPointTypeError, finite=False
+        )
         if arr.ndim == 1:
             arr = arr[None, :]
         if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] not in (1, 3):
@@ -177,54 +377,101 @@ class Robot:
         tip: str | None = None,
         points=None,
         locked: Mapping[str, float] | None = None,
+        root_joint: str | None = None,
     ) -> Robot:
         """Load a URDF, keep the chain from the base to ``tip`` and lock every other joint.
 
         Args:
             path: URDF file.
-            tip: tip link (or frame) name; default: the last frame of the model.
+            tip: tip link (or frame) name; a link wins over a joint of the same name. Default:
+                the one end of the arm, if the URDF has one: its leaf links that move, and the
+                links a fixed joint attaches above a further movable joint (a tool flange
+                carrying a gripper), all riding on one joint; with several (a hand's fingers,
+                a gripper jaw) a :class:`ModelError` lists them.
             points: (K, 3) control points in the tip frame [m]; default: see :class:`Robot`.
-            locked: joints to hold fixed, by name, with their values [rad or m]. Joints off the
-                chain to ``tip`` are always locked (at these values, else at neutral); a chain
-                joint named here is locked too (e.g. to remove the redundancy of a 7-DOF arm).
+            locked: joints to hold fixed, by name, with their values [rad or m] inside the
+                URDF limits (an angle for a continuous joint; a list of angles, as
+                :meth:`angles` gives them, for a multi-DOF one). Joints off the chain to
+                ``tip`` are always locked (at these values, else at neutral); a chain joint
+                named here is locked too (e.g. to remove the redundancy of a 7-DOF arm). A
+                mimic joint is held with its master: lock the master, not the mimic; a mimic
+                on the chain whose master is off it (the Panda's right finger) is held too.
+            root_joint: None or "fixed" (the URDF's root link is fixed to the world),
+                "planar" (a mobile base in the world's xy plane: velocity coordinates
+                ``base_x``, ``base_y``, ``base_theta``) or "freeflyer" (``base_x`` ...
+                ``base_wz``).
         """
+        if not isinstance(path, (str, os.PathLike)):
+            raise ModelTypeError(f"URDF path must be a string or a Path, got {path!r}", path)
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {str(path)!r}", str(path))
-        try:
-            full = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"cannot parse URDF {str(path)!r}: {exc}", str(path)) from exc
+        if root_joint is not None:
+            check_name(root_joint, "root_joint", ModelTypeError, ROOT_JOINTS)
+            if root_joint not in ROOT_JOINTS:
+                raise ModelError(f"unknown root_joint {root_joint!r}", root_joint, ROOT_JOINTS)
+        root = None if root_joint in (None, "fixed") else root_joint
+        if locked is not None and not isinstance(locked, Mapping):
+            raise ModelTypeError(
+                f"locked must map joint names to values, e.g. {{'elbow': 0.5}}, got {locked!r}",
+                locked,
+            )
+        full, tree = load_urdf(path, root)
         if full.nv == 0:
             raise ModelError(f"URDF {str(path)!r} has no movable joint", str(path))
-        tip = tip or full.frames[len(full.frames) - 1].name
-        if not full.existFrame(tip):
-            names = [f.name for f in full.frames if f.name != "universe"]
-            raise UnknownFrameError(f"unknown tip frame {tip!r} in {path.name}", tip, names)
-        chain = set(full.supports[full.frames[full.getFrameId(tip)].parentJoint])
+        links = _link_names(full)
+        if tip is None:
+            tip = _default_tip(full, tree, path)
+        check_name(tip, "tip", FrameTypeError, links)
+        tip_id = _find_frame(full, tip)
+        if tip_id is None:
+            raise UnknownFrameError(f"unknown tip frame {tip!r} in {path.name}", tip, links)
+        chain = set(full.supports[full.frames[tip_id].parentJoint])
+        mimics = {
+            j: _mimic_master(full, j)
+            for j in range(1, full.njoints)
+            if _joint_kind(full.joints[j]) == "mimic"
+        }
         locked = dict(locked or {})
-        unknown = [name for name in locked if not full.existJointName(name)]
-        if unknown:
-            raise UnknownFrameError(
-                f"unknown locked joint(s) {unknown}", unknown, list(full.names)[1:]
-            )
         reference = pin.neutral(full)
-        for name, value in locked.items():
-            joint = full.joints[full.getJointId(name)]
-            if joint.nq == 2 and joint.nv == 1 and np.ndim(value) == 0:  # continuous: angle
-                value = [np.cos(value), np.sin(value)]
-            reference[joint.idx_q : joint.idx_q + joint.nq] = value
-        to_lock = [j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked]
-        model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
-        values = {}
-        for j in to_lock:
-            joint, name = full.joints[j], full.names[j]
-            held = reference[joint.idx_q : joint.idx_q + joint.nq]
-            if joint.nq == 2 and joint.nv == 1:  # continuous: (cos, sin)
-                values[name] = float(np.arctan2(held[1], held[0]))
-            elif joint.nq == 1:
-                values[name] = float(held[0])
-        return cls(model, tip, points, urdf_path=path, locked=values)
+        values = _locked_reference(full, locked, mimics, reference)
+        to_lock = {j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked}
+        for j, (master, _, _) in mimics.items():  # a mimic follows its master, held or not
+            if master is None or full.getJointId(master) in to_lock:
+                to_lock.add(j)
+        for j in range(1, full.njoints):
+            if j not in to_lock:
+                _check_kept_joint(full, tree, j)
+        with captured_output() as printed:
+            try:
+                model = pin.buildReducedModel(full, sorted(to_lock), reference) if to_lock else full
+                error = None
+            except (RuntimeError, ValueError) as exc:
+                error = exc
+        if error is not None:
+            said = f"; {printed[0]}" if printed and printed[0] else ""
+            raise ModelError(f"cannot reduce {path.name} to the chain to {tip!r}: {error}{said}")
+        for j in sorted(to_lock):
+            joint_name, kind = full.names[j], _joint_kind(full.joints[j])
+            if kind == "mimic":
+                master, scaling, offset = mimics[j]
+                if master is not None:
+                    values[joint_name] = float(scaling * values[master] + offset)
+                continue
+            if joint_name not in values:  # off the chain, at neutral
+                joint = full.joints[j]
+                block = reference[joint.idx_q : joint.idx_q + joint.nq]
+                held = _angles_of_joint(kind, block)
+                values[joint_name] = float(held[0]) if joint.nv == 1 else held.tolist()
+        return cls(
+            model,
+            tip,
+            points,
+            urdf_path=path,
+            locked=values,
+            root_joint=root,
+            parser_output=tree.parser_output,
+        )
 
     @classmethod
     def from_example(cls, name: str, tip: str | None = None, points=None, **kwargs) -> Robot:
@@ -238,12 +485,92 @@ class Robot:
         return len(self.points)
 
     def check_configuration(self, q) -> np.ndarray:
-        """``q`` as a float array of size nq, or a :class:`StateError`."""
-        return _check_vector(q, self.nq, "q")
+        """``q`` as a float array of size nq, or a :class:`StateError`.
+
+        The (cos, sin) pair of a continuous or planar joint and the quaternion of a free-flyer
+        must have unit norm (within :data:`NORM_TOLERANCE`).
+        """
+        hint = ""
+        if self.nq != self.nv:
+            hint = (
+                f" (continuous and planar joints take (cos, sin) in q; "
+                f"robot.configuration(angles) converts {self.nv} angles)"
+            )
+        arr = _check_vector(q, self.nq, "q", hint)
+        for i in self._unit_pairs:
+            if abs(arr[i] * arr[i] + arr[i + 1] * arr[i + 1] - 1.0) > NORM_TOLERANCE:
+                raise StateError(
+                    f"q[{i}:{i + 2}] = {arr[i : i + 2].tolist()} must be (cos, sin) of an angle"
+                    f"{hint}",
+                    arr,
+                )
+        for i in self._quaternions:
+            if abs(arr[i : i + 4] @ arr[i : i + 4] - 1.0) > NORM_TOLERANCE:
+                raise StateError(f"q[{i}:{i + 4}] must be a unit quaternion (x, y, z, w)", arr)
+        return arr
 
     def check_velocity(self, v, name: str = "dq") -> np.ndarray:
         """A tangent vector as a float array of size nv, or a :class:`StateError`."""
         return _check_vector(v, self.nv, name)
+
+    def configuration(self, angles) -> np.ndarray:
+        """Configuration q from one angle [rad] or position [m] per velocity coordinate.
+
+        Continuous joints get (cos θ, sin θ), a planar joint (x, y, cos θ, sin θ), a free-flyer
+        (position, quaternion of the rotation vector). Inverse of :meth:`angles`.
+        """
+        values = _check_vector(angles, self.nv, "angles")
+        q = np.array(pin.neutral(self.model), dtype=float)
+        for kind, q_slice, v_slice in self._blocks:
+            q[q_slice] = _joint_of_angles(kind, values[v_slice])
+        return q
+
+    def angles(self, q) -> np.ndarray:
+        """(nv,) one angle [rad] or position [m] per velocity coordinate at ``q``.
+
+        Continuous joints give atan2(sin, cos) in (-π, π]; see :meth:`configuration`.
+        """
+        q = self.check_configuration(q)
+        out = np.empty(self.nv)
+        for kind, q_slice, v_slice in self._blocks:
+            out[v_slice] = _angles_of_joint(kind, q[q_slice])
+        return out
+
+    def velocity_index(self, joint: str | int) -> int:
+        """Index of a velocity coordinate given by name or index.
+
+        Names are :attr:`velocity_names`: a 1-DOF joint's name, or ``base_x`` ... for the
+        coordinates of a multi-DOF joint. An :class:`UnknownFrameError` names the valid ones.
+        """
+        choices = self.velocity_names
+        if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool):
+            if 0 <= joint < self.nv:
+                return int(joint)
+            raise UnknownFrameError(
+                f"velocity coordinate index {joint!r} out of range", joint, list(range(self.nv))
+            )
+        check_name(joint, "joint", FrameTypeError, choices)
+        if joint in choices:
+            return choices.index(joint)
+        if joint in self.joint_names:
+            coordinates = [
+                n for n, k in zip(choices, self.velocity_joint) if self.joint_names[k] == joint
+            ]
+            raise UnknownFrameError(
+                f"joint {joint!r} has {len(coordinates)} velocity coordinates; name one",
+                joint,
+                coordinates,
+            )
+        if joint in self.mimic:
+            master = self.mimic[joint][0]
+            raise UnknownFrameError(
+                f"joint {joint!r} mimics {master!r} and has no coordinate of its own",
+                joint,
+                [master],
+            )
+        if joint in self.locked:
+            raise UnknownFrameError(f"joint {joint!r} is locked", joint, choices)
+        raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
 
     def state(self, q) -> KinematicState:
         """Kinematics at configuration ``q`` (computed once, then cached)."""
@@ -255,13 +582,21 @@ class Robot:
 
     def with_points(self, points) -> Robot:
         """The same arm with other control points (tip frame) [m]."""
-        return Robot(self._chain_model, self.tip, points, self.urdf_path, self.locked)
+        return Robot(
+            self._chain_model,
+            self.tip,
+            points,
+            self.urdf_path,
+            self.locked,
+            root_joint=self.root_joint,
+            parser_output=self.parser_output,
+        )
 
     def tip_pose(self, q) -> pin.SE3:
         """World pose of the tip frame at ``q``."""
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self.check_configuration(q))
-        return pin.SE3(data.oMf[self.model.getFrameId(self.tip)])
+        return pin.SE3(data.oMf[self.tip_frame_id])
 
     def positions(self, q) -> np.ndarray:
         """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
@@ -273,12 +608,91 @@ class Robot:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
 
 
-def _check_vector(x, size: int, name: str) -> np.ndarray:
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (size,):
-        raise StateError(f"{name} must have shape ({size},), got {np.shape(x)}", np.shape(x))
+def _default_tip(full: pin.Model, tree: UrdfTree, path: Path) -> str:
+    """The one end of the arm (see :meth:`Robot.from_urdf`), or a :class:`ModelError`."""
+    groups = tip_candidates(tree, [f.name for f in full.frames])
+    if len(groups) == 1:
+        return next(iter(groups.values()))[-1]
+    if not groups:  # no link moves by a URDF joint (a bare mobile base): the last link
+        return _link_names(full)[-1]
+    candidates = [link for links in groups.values() for link in links]
+    raise ModelError(
+        f"URDF {path.name} has {len(groups)} possible tips on different joints "
+        f"({', '.join(f'{j}: {ls}' for j, ls in groups.items())}); pass tip=...",
+        None,
+        candidates,
+    )
+
+
+def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np.ndarray) -> dict:
+    """Write the locked values into ``reference`` (q of ``full``); their recorded values."""
+    joints = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+    mimic_names = {full.names[j]: m for j, m in mimics.items()}
+    values = {}
+    for key, value in locked.items():
+        check_name(key, "locked joint name", FrameTypeError, joints)
+        if key in mimic_names:
+            master = mimic_names[key][0]
+            raise ModelError(
+                f"joint {key!r} mimics {master!r}: it follows its master; lock {master!r}",
+                key,
+                [master],
+            )
+        if not full.existJointName(key) or key == "universe":
+            raise UnknownFrameError(f"unknown locked joint {key!r}", key, joints)
+        j = full.getJointId(key)
+        joint, kind = full.joints[j], _joint_kind(full.joints[j])
+        what = f"locked value of {key!r}"
+        if joint.nv == 1:
+            number = real_number(value, what, ModelError, ModelTypeError)
+            if kind == "1dof":
+                low = float(full.lowerPositionLimit[joint.idx_q])
+                high = float(full.upperPositionLimit[joint.idx_q])
+                if low > high or (low < high and not low - 1e-9 <= number <= high + 1e-9):
+                    raise ModelError(
+                        f"{what} is {number!r}, outside the joint's range [{low:g}, {high:g}]",
+                        value,
+                        [f"[{low:g}, {high:g}]"],
+                    )
+            block = _joint_of_angles(kind, np.array([number]))
+            values[key] = number
+        else:
+            angles = real_array(value, what, ModelError, ModelTypeError, shape=(joint.nv,))
+            block = _joint_of_angles(kind, angles)
+            values[key] = angles.tolist()
+        reference[joint.idx_q : joint.idx_q + joint.nq] = block
+    return values
+
+
+def _check_kept_joint(full: pin.Model, tree: UrdfTree, j: int) -> None:
+    """A joint left movable must have an axis and limits with lower <= upper."""
+    joint_name, joint = full.names[j], full.joints[j]
+    written = tree.joints.get(joint_name)
+    if written is not None and written.axis is not None:
+        if not np.linalg.norm(written.axis) > 0:
+            raise ModelError(
+                f"joint {joint_name!r} has a zero axis {list(written.axis)}: it cannot move",
+                joint_name,
+            )
+    if _joint_kind(joint) == "1dof":
+        low = float(full.lowerPositionLimit[joint.idx_q])
+        high = float(full.upperPositionLimit[joint.idx_q])
+        if low > high:
+            raise ModelError(
+                f"joint {joint_name!r} has lower limit {low:g} > upper limit {high:g}",
+                joint_name,
+            )
+
+
+def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
+        arr = x
+    else:
+        arr = real_array(x, what, StateError, StateTypeError, finite=False)
+        if arr.shape != (size,):
+            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
     if not math.isfinite(arr @ arr) and not np.all(np.isfinite(arr)):
-        raise StateError(f"{name} has non-finite entries: {arr.tolist()}", arr)
+        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
     return arr
 
 
@@ -305,7 +719,7 @@ class KinematicState:
         #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
         self.jacobians = np.array(
             [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
-        )
+        ).reshape(robot.num_points, 3, robot.nv)  # a 6×1 Jacobian comes back 1-D from Eigen
 
     def curve_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
         """d^p r_i/dλ^p, p = len(jet), along a joint curve with θ^(k) = ``jet[k-1]``: (K, 3) [m].
@@ -328,6 +742,15 @@ class KinematicState:
                     for f in robot.frame_ids
                 ]
             )
+        if robot._multi_dof and (order > 3 or (order == 3 and robot._has_mimic)):
+            raise OrderError(
+                f"curve derivatives of order {order} are not available for multi-DOF joints "
+                f"({', '.join(robot.joint_names)})",
+                order,
+                [1, 2, 3] if not robot._has_mimic else [1, 2],
+            )
+        if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
+            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
         if order == 3:
             pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
             jerk = bool(jet[2].any())

@@ -36,10 +36,10 @@ def fk_points(robot: Robot, q) -> np.ndarray:
 
 def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
     """A configuration inside the joint limits (and inside [-pi, pi]), away from the bounds."""
-    lower = np.maximum(robot.lower, -np.pi)
+    lower = np.maximum(robot.lower, -np.pi)  # per velocity coordinate, in angles
     upper = np.minimum(robot.upper, np.pi)
     margin = 0.1 * (upper - lower)
-    return rng.uniform(lower + margin, upper - margin)
+    return robot.configuration(rng.uniform(lower + margin, upper - margin))
 
 
 def skew(w) -> np.ndarray:

@@ -84,7 +84,7 @@ def test_forward_kinematics_matches_yourdfpy_with_a_continuous_joint(toy, toy_pa
 
 
 def test_joint_limits_come_from_the_urdf(toy, toy_path):
-    assert toy.lower.shape == toy.upper.shape == (toy.nq,)
+    assert toy.lower.shape == toy.upper.shape == (toy.nv,)  # per velocity coordinate
     written = {
         j.get("name"): (float(j.find("limit").get("lower")), float(j.find("limit").get("upper")))
         for j in ET.parse(toy_path).getroot().iter("joint")
@@ -92,9 +92,11 @@ def test_joint_limits_come_from_the_urdf(toy, toy_path):
     }
     assert {k: written[k] for k in TOY_LIMITS} == TOY_LIMITS  # the oracle reads the file
     for name, (low, high) in TOY_LIMITS.items():
-        index = toy.model.joints[toy.model.getJointId(name)].idx_q
+        index = toy.velocity_names.index(name)
         assert (toy.lower[index], toy.upper[index]) == (low, high)
     assert np.all(toy.lower <= toy.upper)
+    pan = toy.velocity_names.index("shoulder_pan")  # continuous: an angle without limits
+    assert (toy.lower[pan], toy.upper[pan]) == (-np.inf, np.inf)
 
 
 def test_default_points_are_on_the_tip_axes_and_scale_with_the_reach(tmp_path):
@@ -212,5 +214,5 @@ def test_missing_and_broken_urdf_files(tmp_path):
 def test_locked_values_are_kept_for_the_viewer():
     robot = Robot.from_example("panda", locked={"panda_finger_joint1": 0.02})
     assert robot.locked["panda_finger_joint1"] == 0.02
-    assert robot.locked["panda_finger_joint2"] == 0.0  # off the chain, at neutral
+    assert robot.locked["panda_finger_joint2"] == 0.02  # a mimic: it follows finger_joint1
     assert robot.with_points(robot.points).locked == robot.locked

@@ -1,0 +1,100 @@
+"""Input checks shared by the robot, geometry, pose and task-file layers.
+
+Each check turns a user value into a float array or a name, or raises the caller's typed
+error: the domain error (a ``ValueError``) for a wrong shape, a NaN or a value out of range,
+and its ``...TypeError`` twin for a value of the wrong type (a string, a dict, None, complex).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["real_array", "real_number", "name"]
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def real_array(
+    value: Any,
+    what: str,
+    error: type[Exception],
+    type_error: type[Exception],
+    shape: tuple[int | None, ...] | None = None,
+    finite: bool = True,
+) -> np.ndarray:
+    """``value`` as a float array, or ``error`` / ``type_error``.
+
+    Args:
+        value: numbers, a (nested) sequence of numbers or an array.
+        what: how the message names the value (e.g. ``"q"``).
+        error: raised for a ragged or wrongly shaped array and for NaN/inf entries.
+        type_error: raised for strings, mappings, None, booleans, complex or other non-numbers.
+        shape: required shape; None entries match any size. None: any shape.
+        finite: reject NaN and inf.
+    """
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        arr = value
+    else:
+        if value is None or isinstance(value, (str, bytes, dict, set)) or hasattr(value, "keys"):
+            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+        try:
+            arr = np.asarray(value)
+        except (ValueError, TypeError) as exc:  # ragged nesting
+            raise error(
+                f"{what} must be a rectangular array of numbers, got {_short(value)}", value
+            ) from exc
+        kind = arr.dtype.kind
+        if kind == "O":
+            try:
+                arr = arr.astype(float)
+            except (TypeError, ValueError) as exc:
+                raise type_error(
+                    f"{what} must be real numbers, got {_short(value)}", value
+                ) from exc
+        elif kind not in "iuf":
+            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+        arr = np.asarray(arr, dtype=float)
+    if shape is not None and (
+        arr.ndim != len(shape) or any(s is not None and n != s for n, s in zip(arr.shape, shape))
+    ):
+        sizes = ["N" if s is None else str(s) for s in shape]
+        want = f"({', '.join(sizes)}{',' if len(shape) == 1 else ''})"
+        raise error(f"{what} must have shape {want}, got {arr.shape}", arr.shape)
+    if finite and not np.isfinite(arr).all():
+        raise error(f"{what} must be finite, got {_short(arr.tolist())}", arr)
+    return arr
+
+
+def real_number(
+    value: Any,
+    what: str,
+    error: type[Exception],
+    type_error: type[Exception],
+    low: float = -math.inf,
+    high: float = math.inf,
+    low_open: bool = False,
+) -> float:
+    """``value`` as a finite float in [low, high] (low excluded with ``low_open``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise type_error(f"{what} must be a real number, got {_short(value)}", value)
+    number = float(value)
+    if not math.isfinite(number):
+        raise error(f"{what} must be finite, got {value!r}", value)
+    if number < low or number > high or (low_open and number == low):
+        bracket = "(" if low_open else "["
+        raise error(f"{what} must be in {bracket}{low:g}, {high:g}], got {value!r}", value)
+    return number
+
+
+def name(value: Any, what: str, type_error: type[Exception], choices: Sequence[str] | None = None):
+    """``value`` if it is a string, else ``type_error`` listing ``choices``."""
+    if not isinstance(value, str):
+        raise type_error(f"{what} must be a name (a string), got {_short(value)}", value, choices)
+    return value
