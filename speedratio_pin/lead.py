@@ -5,48 +5,96 @@ The joint with the largest |n_j| moves fastest; with it leading, every first-ord
 most 1 in magnitude (1/n, k/n, ...). :class:`LeadSelector` switches to it when the current
 lead's largest ratio passes ``switch_ratio``, which gives hysteresis: right after a switch
 the largest ratio is 1. At the start, the lead is the largest component of the joint motion
-that produces the desired tangents: the null vector of [J' | -T_1 ⊕ ... ⊕ -T_K].
+that produces the desired tangents with the least joint motion: a null vector of
+[J' | -T_1 ⊕ ... ⊕ -T_K] (for a redundant arm, the one with the smallest joint motion per unit
+path speed, so that self-motion does not pick the lead).
+
+Leads are velocity coordinates (:attr:`Robot.velocity_names`): a continuous joint has one, a
+planar base three (``base_x``, ``base_y``, ``base_theta``); :func:`resolve_lead` maps a name to
+its index.
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .coordination import Coordination
-from .exceptions import LeadDwellWarning, LeadJointError
+from .exceptions import LeadDwellWarning, LeadJointError, SpeedRatioError
 from .geometry import PathGeometry
-from .robot import KinematicState
+from .robot import KinematicState, Robot
 
-__all__ = ["LeadSelector", "initial_lead", "check_dwell"]
+if TYPE_CHECKING:  # coordination imports robot only; keep lead importable from it
+    from .coordination import Coordination
+
+__all__ = ["LeadSelector", "initial_lead", "check_dwell", "resolve_lead"]
 
 #: Largest first-order speed ratio a fixed lead may reach before it counts as dwelling.
 DWELL_RATIO = 1e3
 
 
+def resolve_lead(robot: Robot, lead: int | str) -> int:
+    """Velocity index of a leading joint given by index or name (:attr:`Robot.velocity_names`).
+
+    A multi-DOF joint's name (``base``), a mimic or a locked joint, an unknown name, an index
+    out of range or a value of another type give a :class:`LeadJointError` with the choices.
+    """
+    if isinstance(lead, (bool, np.bool_)) or not isinstance(lead, (str, int, np.integer)):
+        raise LeadJointError(
+            f"leading joint must be a name or an index, got {lead!r}", lead, robot.velocity_names
+        )
+    try:
+        return robot.velocity_index(lead)
+    except SpeedRatioError as exc:
+        raise LeadJointError(f"leading joint: {exc}", lead, None) from exc
+
+
 def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> int:
-    """The joint that moves most in the first-order motion along the desired tangents."""
+    """The joint that moves most in the first-order motion along the desired tangents.
+
+    The motions (θ', u) with J θ' = T_i u_i for every point span the null space of
+    [J' | -T_1 ⊕ ... ⊕ -T_K]; one dimension for a nonredundant arm. With more (self-motion),
+    the one that maximizes |u|² / |θ'|², the least joint motion per unit path speed, is taken.
+    """
     jac = state.jacobians
     k_points, _, nv = jac.shape
     augmented = np.zeros((3 * k_points, nv + k_points))
     augmented[:, :nv] = jac.reshape(3 * k_points, nv)
     for i, geometry in enumerate(geometries):
         augmented[3 * i : 3 * i + 3, nv + i] = -geometry.T
-    motion = np.linalg.svd(augmented)[2][-1, :nv]  # smallest right singular vector
+    _, values, right_t = np.linalg.svd(augmented)
+    full = np.zeros(nv + k_points)
+    full[: len(values)] = values
+    null = right_t[full <= 1e-9 * max(values[0], 1e-300)]
+    if len(null) <= 1:
+        motion = right_t[-1, :nv]  # smallest right singular vector
+    else:
+        joints, speeds = null[:, :nv], null[:, nv:]
+        a_joint, a_speed = joints @ joints.T, speeds @ speeds.T
+        try:
+            lower = np.linalg.cholesky(a_joint)
+        except np.linalg.LinAlgError:
+            motion = right_t[-1, :nv]
+        else:
+            inverse = np.linalg.inv(lower)
+            _, vectors = np.linalg.eigh(inverse @ a_speed @ inverse.T)
+            motion = (inverse.T @ vectors[:, -1]) @ joints
     return int(np.argmax(np.abs(motion)))
 
 
 def check_dwell(
     coordination: Coordination,
-    joint_names: list[str],
+    joint_names: Sequence[str],
     t: float,
     rate: float,
     previous_rate: float | None,
     on_dwell: str,
 ) -> bool:
     """Detect a dwell of a fixed lead; warn or raise as ``on_dwell`` says ("warn"/"raise").
+
+    ``joint_names`` has one name per velocity coordinate (:attr:`Robot.velocity_names`).
 
     The lead dwells when its velocity λ̇ reverses between two steps, or when its largest
     first-order speed ratio passes :data:`DWELL_RATIO` (Sec. 2.6). Returns True at a dwell.
@@ -63,7 +111,7 @@ def check_dwell(
         f"or a joint that keeps moving, e.g. {fastest!r}"
     )
     if on_dwell == "raise":
-        raise LeadJointError(message, lead, joint_names)
+        raise LeadJointError(message, lead, list(joint_names))
     warnings.warn(message, LeadDwellWarning, stacklevel=3)
     return True
 

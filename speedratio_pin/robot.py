@@ -442,6 +442,7 @@ class Robot:
         for j in range(1, full.njoints):
             if j not in to_lock:
                 _check_kept_joint(full, tree, j)
+        renamed = _rename_clashing_joints(full, to_lock)
         with captured_output() as printed:
             try:
                 model = pin.buildReducedModel(full, sorted(to_lock), reference) if to_lock else full
@@ -451,6 +452,12 @@ class Robot:
         if error is not None:
             said = f"; {printed[0]}" if printed and printed[0] else ""
             raise ModelError(f"cannot reduce {path.name} to the chain to {tip!r}: {error}{said}")
+        for i, frame in enumerate(model.frames):  # the held joints' frames get their names back
+            if frame.name in renamed:
+                frame.name = renamed[frame.name]
+                model.frames[i] = frame
+        for temporary, original in renamed.items():
+            full.names[full.getJointId(temporary)] = original
         for j in sorted(to_lock):
             joint_name, kind = full.names[j], _joint_kind(full.joints[j])
             if kind == "mimic":
@@ -608,17 +615,51 @@ class Robot:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
 
 
+_CLASH = "speedratio_joint:"
+
+
+def _rename_clashing_joints(full: pin.Model, to_lock: set[int]) -> dict[str, str]:
+    """Rename the held joints that share a link's name (so100 "gripper").
+
+    Pinocchio's model reduction looks their frames up by name alone and fails on the clash.
+    Returns {temporary name: name}.
+    """
+    links = set(_link_names(full))
+    renamed = {}
+    for j in to_lock:
+        original = full.names[j]
+        if original in links:
+            temporary = _CLASH + original
+            full.names[j] = temporary
+            for i, frame in enumerate(full.frames):
+                if frame.name == original and frame.type == pin.FrameType.JOINT:
+                    frame.name = temporary
+                    full.frames[i] = frame
+            renamed[temporary] = original
+    return renamed
+
+
 def _default_tip(full: pin.Model, tree: UrdfTree, path: Path) -> str:
-    """The one end of the arm (see :meth:`Robot.from_urdf`), or a :class:`ModelError`."""
+    """The one end of the arm (see :meth:`Robot.from_urdf`), or a :class:`ModelError`.
+
+    Candidate links that share their origin on one body (the UR5's ``ee_link`` and ``tool0``)
+    are one tip point, and the last in the file is taken, as before.
+    """
     groups = tip_candidates(tree, [f.name for f in full.frames])
-    if len(groups) == 1:
-        return next(iter(groups.values()))[-1]
     if not groups:  # no link moves by a URDF joint (a bare mobile base): the last link
         return _link_names(full)[-1]
     candidates = [link for links in groups.values() for link in links]
+    tips = set()  # distinct tip points: (carrying joint, origin in its frame) [nm]
+    for link in candidates:
+        frame = full.frames[_find_frame(full, link)]
+        origin = tuple(np.round(np.asarray(frame.placement.translation) * 1e9).astype(int))
+        tips.add((frame.parentJoint, origin))
+    if len(tips) == 1:
+        return candidates[-1]
+    where = ", ".join(f"{joint}: {links}" for joint, links in groups.items())
     raise ModelError(
-        f"URDF {path.name} has {len(groups)} possible tips on different joints "
-        f"({', '.join(f'{j}: {ls}' for j, ls in groups.items())}); pass tip=...",
+        f"URDF {path.name} has {len(tips)} possible tips at different places ({where}); "
+        "pass tip=...",
         None,
         candidates,
     )

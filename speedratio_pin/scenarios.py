@@ -44,7 +44,7 @@ def _tool_pose_and_lost_twist(robot: Robot, q: np.ndarray) -> tuple[pin.SE3, np.
     """Tool pose and the unit world twist (v at the world origin, ω) outside col J."""
     model = robot.model
     jac = pin.computeFrameJacobian(
-        model, model.createData(), q, model.getFrameId(robot.tip), pin.LOCAL_WORLD_ALIGNED
+        model, model.createData(), q, robot.tip_frame_id, pin.LOCAL_WORLD_ALIGNED
     )
     pose = robot.tip_pose(q)
     lost = np.linalg.svd(jac)[0][:, -1]  # (v at the tool, ω), world axes
@@ -59,7 +59,7 @@ def _scenario(robot, q0, screw, name, duration) -> Scenario:
         robot.points,
         screw.orientation,
     )
-    limits = Limits(velocity=np.asarray(robot.model.velocityLimit), acceleration=15.0)
+    limits = Limits(velocity=robot.velocity_limit, acceleration=15.0)  # inf where unspecified
     return Scenario(
         robot=robot,
         task=task,
@@ -76,7 +76,7 @@ def _scenario(robot, q0, screw, name, duration) -> Scenario:
 
 def singular_start(name: str) -> Scenario:
     """Start at rest at the singular configuration of ``name`` ("ur5" or "panda")."""
-    if name not in SINGULAR_CONFIGURATIONS:
+    if not isinstance(name, str) or name not in SINGULAR_CONFIGURATIONS:
         raise ModelError(
             f"no singular scenario for {name!r}", name, sorted(SINGULAR_CONFIGURATIONS)
         )
