@@ -15,7 +15,8 @@ from math import factorial
 import numpy as np
 
 from . import series
-from .exceptions import GeometryError
+from .checks import real_array, real_number
+from .exceptions import GeometryError, GeometryTypeError
 
 __all__ = [
     "PathGeometry",
@@ -231,12 +232,23 @@ def _arc_series(derivs: np.ndarray) -> np.ndarray:
     return arc
 
 
+def _vector3(value, what: str) -> np.ndarray:
+    return real_array(value, what, GeometryError, GeometryTypeError, shape=(3,))
+
+
+def _nonzero3(value, what: str) -> np.ndarray:
+    arr = _vector3(value, what)
+    if not np.linalg.norm(arr) > 0:
+        raise GeometryError(f"{what} must be a non-zero 3-vector, got {arr.tolist()}", arr)
+    return arr
+
+
 class Line:
-    """Straight line R(q) = point + q · direction."""
+    """Straight line R(q) = point + q · direction (``direction`` non-zero, not normalized)."""
 
     def __init__(self, point, direction):
-        self.point = np.asarray(point, dtype=float)
-        self.direction = np.asarray(direction, dtype=float)
+        self.point = _vector3(point, "line point")
+        self.direction = _nonzero3(direction, "line direction")
 
     def derivatives(self, q: float, m: int) -> np.ndarray:
         """(m+1, 3) rows d^kR/dq^k at q."""
@@ -249,7 +261,7 @@ class Line:
 
 def _plane_axes(normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthonormal u, v, w with w along ``normal``; u is world x projected when possible."""
-    w = np.asarray(normal, dtype=float)
+    w = _nonzero3(normal, "axis")
     w = w / np.linalg.norm(w)
     helper = np.eye(3)[0] if abs(w[0]) < 0.9 else np.eye(3)[1]
     u = helper - (helper @ w) * w
@@ -260,13 +272,15 @@ def _plane_axes(normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 class Helix:
     """R(q) = center + radius (cos q u + sin q v) + pitch · q w, with w the unit axis.
 
-    ``pitch`` is the rise per radian [m/rad]; pitch 0 is a circle.
+    ``pitch`` is the rise per radian [m/rad]; pitch 0 is a circle. ``radius`` > 0.
     """
 
     def __init__(self, center, radius: float, axis=(0.0, 0.0, 1.0), pitch: float = 0.0):
-        self.center = np.asarray(center, dtype=float)
-        self.radius = float(radius)
-        self.pitch = float(pitch)
+        self.center = _vector3(center, "center")
+        self.radius = real_number(
+            radius, "radius", GeometryError, GeometryTypeError, low=0.0, low_open=True
+        )
+        self.pitch = real_number(pitch, "pitch", GeometryError, GeometryTypeError)
         self.u, self.v, self.w = _plane_axes(axis)
         self._plane = self.radius * np.array([self.u, self.v])
         u, v = self._plane

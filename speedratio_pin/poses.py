@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from . import series
-from .exceptions import TaskError
+from .checks import real_array
+from .exceptions import TaskError, TaskTypeError
 
 __all__ = ["AxisRotation", "ScrewMotion", "WaypointPath", "smoothstep_derivatives"]
 
@@ -50,12 +51,17 @@ class AxisRotation:
     """
 
     def __init__(self, axis, angle: Sequence[float], rotation0=None):
-        axis = np.asarray(axis, dtype=float)
-        if axis.shape != (3,) or not np.linalg.norm(axis) > 0:
+        axis = real_array(axis, "rotation axis", TaskError, TaskTypeError, shape=(3,))
+        if not np.linalg.norm(axis) > 0:
             raise TaskError(f"rotation axis must be a non-zero 3-vector, got {axis.tolist()}")
         self.axis = axis / np.linalg.norm(axis)
-        self.angle = np.polynomial.Polynomial(angle)
-        self.rotation0 = np.eye(3) if rotation0 is None else np.asarray(rotation0, dtype=float)
+        coefficients = real_array(angle, "angle coefficients", TaskError, TaskTypeError)
+        if coefficients.ndim != 1 or coefficients.size == 0:
+            raise TaskError(
+                f"angle coefficients must be a non-empty list of numbers, got {angle!r}", angle
+            )
+        self.angle = np.polynomial.Polynomial(coefficients)
+        self.rotation0 = np.eye(3) if rotation0 is None else _rotation(rotation0, "rotation0")
 
     def derivatives(self, sigma: float, m: int) -> np.ndarray:
         """(m+1, 3, 3) rows d^kR/dσ^k at σ."""
@@ -63,6 +69,26 @@ class AxisRotation:
             [self.angle.deriv(k)(sigma) if k else self.angle(sigma) for k in range(m + 1)]
         )
         return _exp_derivatives(self.axis, angle, np.eye(3), self.rotation0)
+
+
+def _rotation(value, what: str) -> np.ndarray:
+    """A 3×3 rotation matrix (orthonormal, det +1 within 1e-6), or a :class:`TaskError`."""
+    rotation = real_array(value, what, TaskError, TaskTypeError, shape=(3, 3))
+    if (
+        np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-6
+        or abs(np.linalg.det(rotation) - 1) > 1e-6
+    ):
+        raise TaskError(f"{what} must be a rotation matrix, got {rotation.tolist()}", rotation)
+    return rotation
+
+
+def _pose(value, what: str) -> pin.SE3:
+    if not isinstance(value, pin.SE3):
+        raise TaskTypeError(f"{what} must be a pinocchio.SE3, got {type(value).__name__}", value)
+    if not (np.isfinite(value.translation).all() and np.isfinite(value.rotation).all()):
+        raise TaskError(f"{what} must be finite, got {value}", value)
+    _rotation(value.rotation, f"{what}.rotation")
+    return value
 
 
 def smoothstep_derivatives(u: float, m: int) -> np.ndarray:
@@ -81,6 +107,9 @@ class WaypointPath:
     """
 
     def __init__(self, poses: Sequence[pin.SE3]):
+        if isinstance(poses, (str, bytes, pin.SE3)) or not isinstance(poses, Sequence):
+            raise TaskTypeError(f"poses must be a list of pinocchio.SE3, got {poses!r}", poses)
+        poses = [_pose(p, f"waypoint {i}") for i, p in enumerate(poses)]
         if len(poses) < 2:
             raise TaskError(f"a waypoint path needs at least 2 poses, got {len(poses)}")
         self.points = np.array([np.asarray(p.translation, dtype=float) for p in poses])
@@ -165,11 +194,11 @@ class ScrewMotion:
     """
 
     def __init__(self, twist, pose0: pin.SE3):
-        twist = np.asarray(twist, dtype=float)
-        if twist.shape != (6,) or not np.linalg.norm(twist) > 0:
+        twist = real_array(twist, "twist", TaskError, TaskTypeError, shape=(6,))
+        if not np.linalg.norm(twist) > 0:
             raise TaskError(f"twist must be a non-zero 6-vector (v, ω), got {twist.tolist()}")
         self.twist = twist
-        self.pose0 = pose0
+        self.pose0 = _pose(pose0, "pose0")
         self.matrix = np.zeros((4, 4))
         self.matrix[:3, :3] = _skew(twist[3:])
         self.matrix[:3, 3] = twist[:3]
