@@ -330,6 +330,7 @@ class Robot:
         if len(set(self.velocity_names)) != len(self.velocity_names):
             raise ModelError(f"velocity coordinate names clash: {self.velocity_names}")
         self.velocity_joint = np.array(velocity_joint, dtype=int)
+        lower[lower <= -1e300], upper[upper >= 1e300] = -np.inf, np.inf  # Pinocchio: ±max float
         self.lower, self.upper = lower, upper
         limit = np.array(model.velocityLimit, dtype=float)
         self.velocity_limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
