@@ -21,6 +21,12 @@ def _short(value: Any, limit: int = 120) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_)
+    )
+
+
 def real_array(
     value: Any,
     what: str,
@@ -52,6 +58,8 @@ def real_array(
             ) from exc
         kind = arr.dtype.kind
         if kind == "O":
+            if not all(_is_real(x) for x in arr.ravel().tolist()):
+                raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
             try:
                 arr = arr.astype(float)
             except (TypeError, ValueError) as exc:

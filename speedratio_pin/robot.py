@@ -485,7 +485,8 @@ class Robot:
     def from_example(cls, name: str, tip: str | None = None, points=None, **kwargs) -> Robot:
         """A named robot: ``sixr``, ``spatial3r`` (ours) or an example-robot-data arm."""
         path = example_robot_path(name)
-        return cls.from_urdf(path, tip or EXAMPLE_ROBOTS[name][1], points, **kwargs)
+        tip = EXAMPLE_ROBOTS[name][1] if tip is None else tip
+        return cls.from_urdf(path, tip, points, **kwargs)
 
     @property
     def num_points(self) -> int:
