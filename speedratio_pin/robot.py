@@ -734,7 +734,7 @@ def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
         arr = real_array(x, what, StateError, StateTypeError, finite=False)
         if arr.shape != (size,):
             raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
-    if not math.isfinite(arr @ arr) and not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
         raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
     return arr
 
