@@ -109,5 +109,9 @@ class GeometryTypeError(GeometryError, TypeError):
     """Curve parameters that are not real numbers."""
 
 
+class LeadJointTypeError(LeadJointError, TypeError):
+    """A leading joint that is neither a name nor an index (``lead=1.5``)."""
+
+
 class TaskTypeError(TaskError, TypeError):
     """Pose or path parameters that are not of the expected type."""

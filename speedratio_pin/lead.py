@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .exceptions import LeadDwellWarning, LeadJointError, SpeedRatioError
+from .exceptions import LeadDwellWarning, LeadJointError, LeadJointTypeError, SpeedRatioError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
 
@@ -42,13 +42,15 @@ def resolve_lead(robot: Robot, lead: int | str) -> int:
     out of range or a value of another type give a :class:`LeadJointError` with the choices.
     """
     if isinstance(lead, (bool, np.bool_)) or not isinstance(lead, (str, int, np.integer)):
-        raise LeadJointError(
+        raise LeadJointTypeError(
             f"leading joint must be a name or an index, got {lead!r}", lead, robot.velocity_names
         )
     try:
         return robot.velocity_index(lead)
     except SpeedRatioError as exc:
-        raise LeadJointError(f"leading joint: {exc}", lead, None) from exc
+        error = LeadJointError(f"leading joint: {exc}", lead)  # exc's text lists the choices
+        error.choices = exc.choices
+        raise error from exc
 
 
 def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> int:

@@ -283,6 +283,7 @@ class Robot:
         self.nq, self.nv = model.nq, model.nv
         self._bookkeeping(model)
         self.data = model.createData()
+        self._task_rank: int | None = None
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
@@ -487,6 +488,26 @@ class Robot:
         path = example_robot_path(name)
         tip = EXAMPLE_ROBOTS[name][1] if tip is None else tip
         return cls.from_urdf(path, tip, points, **kwargs)
+
+    @property
+    def task_rank(self) -> int:
+        """Rank of the stacked (3K × nv) control-point Jacobian at a generic configuration.
+
+        3 for one point and 6 for three on a spatial arm with enough joints; 2 and 3 on a
+        planar arm (every joint axis normal to one plane); at most nv. A rank below these that
+        the task implies is not a singularity. Computed once, from 4 seeded random
+        configurations inside the limits.
+        """
+        if self._task_rank is None:
+            rng = np.random.default_rng(0)
+            low, high = np.maximum(self.lower, -np.pi), np.minimum(self.upper, np.pi)
+            rank = 0
+            for _ in range(4):
+                jac = self.state(self.configuration(rng.uniform(low, high))).jacobians
+                values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
+                rank = max(rank, int(np.sum(values > 1e-9 * max(values[0], 1e-300))))
+            self._task_rank = rank
+        return self._task_rank
 
     @property
     def num_points(self) -> int:

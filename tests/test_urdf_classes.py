@@ -371,3 +371,26 @@ def test_bad_robot_arguments_name_the_value_and_the_choices(kwargs, error, words
         Robot.from_example("ur5", **kwargs)
     for word in words:
         assert word in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("path", "points", "rank"),
+    [
+        (DATA / "planar5r.urdf", None, 3),
+        (DATA / "planar5r.urdf", [[0.0, 0.0, 0.0]], 2),
+        (DATA / "planar3r.urdf", None, 3),
+        (Path(__file__).resolve().parent.parent / "robots/sixr.urdf", None, 6),
+        (Path(__file__).resolve().parent.parent / "robots/sixr.urdf", [[0.0, 0.0, 0.0]], 3),
+    ],
+)
+def test_task_rank_tells_planar_from_spatial_arms(path, points, rank):
+    assert Robot.from_urdf(path, points=points).task_rank == rank
+
+
+def test_an_unknown_lead_lists_the_velocity_coordinates():
+    robot = Robot.from_example("spatial3r", root_joint="planar", points=[[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="'nope'") as info:
+        resolve_lead(robot, "nope")
+    assert info.value.choices == robot.velocity_names
+    with pytest.raises(TypeError):
+        resolve_lead(robot, 1.5)
