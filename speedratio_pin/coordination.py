@@ -18,8 +18,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import GeometryError, LeadJointError, OrderError
+from .exceptions import GeometryError, OrderError
 from .geometry import PathGeometry, known_terms
+from .lead import resolve_lead
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
 
 __all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
@@ -67,23 +68,6 @@ class Coordination(NamedTuple):
     def order(self) -> int:
         """Number of orders solved."""
         return len(self.n)
-
-
-def resolve_lead(robot: Robot, lead: int | str) -> int:
-    """Index (velocity order) of the leading joint given by index or name."""
-    if isinstance(lead, str):
-        if lead not in robot.joint_names:
-            raise LeadJointError(f"unknown leading joint {lead!r}", lead, robot.joint_names)
-        return robot.joint_names.index(lead)
-    if (
-        isinstance(lead, bool)
-        or not isinstance(lead, (int, np.integer))
-        or not (0 <= lead < robot.nv)
-    ):
-        raise LeadJointError(
-            f"leading joint index {lead!r} out of range", lead, list(range(robot.nv))
-        )
-    return int(lead)
 
 
 def coordinate(
@@ -136,7 +120,8 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
     """
     jac = state.jacobians
     k_points, _, nv = jac.shape
-    solver = _StackedSolver(jac, arcs[:, 0], lead)
+    rank = state.robot.task_rank
+    solver = _StackedSolver(jac, arcs[:, 0], lead, rank)
     tangents = arcs[:, 0]
     pinv = solver.pinv
     n = np.zeros((order, nv))
@@ -159,7 +144,7 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         x[p - 1] = pinv @ rhs[p - 1]
         n[p - 1, others] = x[p - 1, :split]
         if p == 1 and solver.redundant:
-            x[0] = _without_self_motion(jac, n[0], x[0], lead, others, solver.null)
+            x[0] = _without_self_motion(jac, n[0], x[0], lead, others, solver.null, rank)
             n[0, others] = x[0, :split]
         s[p - 1] = x[p - 1, split:] - known_t
     u = x[:, split:]
@@ -179,7 +164,7 @@ _ZEROS: dict[int, np.ndarray] = {}
 _SLOTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _without_self_motion(jac, n1, x1, lead, others, null) -> np.ndarray:
+def _without_self_motion(jac, n1, x1, lead, others, null, full) -> np.ndarray:
     """First-order ratios of a redundant arm from its minimum-norm joint motion.
 
     Fixing n_lead = 1 and taking the minimum-norm x of Eq. 39 trades joint motion against the
@@ -199,7 +184,6 @@ def _without_self_motion(jac, n1, x1, lead, others, null) -> np.ndarray:
         self_motion = ((u_null @ along) * n1 - (u_p @ along) * n_null)[None]
         self_motion /= max(np.linalg.norm(self_motion), 1e-300)
     else:
-        full = 3 if k_points == 1 else 6
         _, values, right_t = np.linalg.svd(jac.reshape(3 * k_points, nv))
         if values[full - 1] <= 1e-8 * values[0]:
             return x1
@@ -241,11 +225,11 @@ class _StackedSolver:
     which happens near a non-ordinary singularity (Sec. 2.6, App. C).
     """
 
-    def __init__(self, jac: np.ndarray, tangents: np.ndarray, lead: int):
+    def __init__(self, jac: np.ndarray, tangents: np.ndarray, lead: int, task_rank: int):
         k_points, _, nv = jac.shape
         others = _OTHERS.get((nv, lead))
         if others is None:
-            others = _OTHERS[(nv, lead)] = np.array([j for j in range(nv) if j != lead])
+            others = _OTHERS[(nv, lead)] = np.array([j for j in range(nv) if j != lead], dtype=int)
         self.others = others
         cols = nv - 1 + k_points
         flat = jac.reshape(3 * k_points, nv)
@@ -257,7 +241,7 @@ class _StackedSolver:
         stationary = 0
         if np.count_nonzero(tangents) < tangents.size:  # maybe a point on the screw axis
             stationary = int(np.count_nonzero(~tangents.any(axis=1)))
-        expected = cols - max(0, nv - (3 if k_points == 1 else 6)) - stationary
+        expected = cols - max(0, nv - task_rank) - stationary
         pinv = None
         if expected == cols and matrix.shape[0] >= cols:
             normal = matrix.T @ matrix
@@ -280,4 +264,4 @@ class _StackedSolver:
             self.null = right_t[rank:]
         self.pinv = pinv
         self.deficient = rank < expected
-        self.redundant = nv > (3 if k_points == 1 else 6)
+        self.redundant = nv > task_rank

@@ -2,8 +2,7 @@
 
 A URDF revolute or prismatic joint has one configuration and one velocity coordinate; a
 continuous joint has two configuration coordinates (cos, sin), one velocity coordinate and no
-range; a multi-DOF joint has several of each, and its velocity coordinates are named
-``joint[i]``.
+range; a multi-DOF joint has several of each (:attr:`Robot.velocity_names`).
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ __all__ = ["JointMap"]
 
 
 class JointMap:
-    """The velocity coordinates of a robot.
+    """The velocity coordinates of a robot, for the limits.
 
     Attributes:
         names: (nv,) one name per velocity coordinate.
@@ -25,23 +24,15 @@ class JointMap:
 
     def __init__(self, robot: Robot):
         model = robot.model
-        names, lower, upper, q_index, v_index = [], [], [], [], []
+        q_index, v_index = [], []
         for j in range(1, model.njoints):
             joint = model.joints[j]
-            if joint.nv == 1:
-                names.append(model.names[j])
-            else:
-                names.extend(f"{model.names[j]}[{i}]" for i in range(joint.nv))
             if joint.nq == joint.nv == 1:
-                lower.append(robot.lower[joint.idx_q])
-                upper.append(robot.upper[joint.idx_q])
                 q_index.append(joint.idx_q)
                 v_index.append(joint.idx_v)
-            else:
-                lower.extend([-np.inf] * joint.nv)
-                upper.extend([np.inf] * joint.nv)
-        self.names = names
-        self.lower, self.upper = np.array(lower, float), np.array(upper, float)
+        self.names = list(robot.velocity_names)
+        self.lower = np.array(robot.lower, dtype=float)
+        self.upper = np.array(robot.upper, dtype=float)
         self._q_index, self._v_index = np.array(q_index, int), np.array(v_index, int)
         self._nv = robot.nv
 

@@ -137,7 +137,8 @@ class Run(RunFile):
             "singular_at_start": bool(self.singular[0]) if self.singular.size else False,
             "singular_steps": int(self.singular.sum()),
             "saturated_steps": int(self.saturated.sum()),
-            "final_joint_angles_deg": np.rad2deg(self.q[-1]).tolist(),
+            "final_joint_angles_deg": np.rad2deg(self.meta.get("final_angles", self.q[-1]))
+            .tolist(),
             "lead_joint": self.joint_names[int(self.lead[-1])] if self.lead.size else "",
             "lead_switches": self.lead_switches(),
             "lead_dwells": [float(t) for t in self.times[:-1][self.dwell]],
@@ -302,6 +303,7 @@ def _finish(tracker, log: _Log, rate, hold, substeps, tolerance, failure) -> Run
         meta=_meta(tracker, rate, hold, substeps, tolerance),
     )
     run.meta["violations"] = _violations(tracker, run, log, h)
+    run.meta["final_angles"] = robot.angles(run.q[-1]).tolist()  # one per joint [rad or m]
     run.meta["failure"] = failure or _judge(run, tolerance, info)
     return run
 

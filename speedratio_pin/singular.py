@@ -92,7 +92,7 @@ def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity
     state = q if isinstance(q, KinematicState) else robot.state(q)
     k_points = robot.num_points
     jac = state.jacobians.reshape(3 * k_points, robot.nv)
-    full = min(robot.nv, 3 if k_points == 1 else 6)
+    full = min(robot.nv, robot.task_rank)
     rank_j, _, _ = _rank(jac)
     if rank_j >= full:
         return Singularity.NONSINGULAR
@@ -137,10 +137,10 @@ def coordinate_nonordinary(
     particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
     if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
         raise LeadJointError(
-            f"joint {robot.joint_names[lead]!r} dwells at this non-ordinary singularity "
+            f"joint {robot.velocity_names[lead]!r} dwells at this non-ordinary singularity "
             "(Eq. C1 has no solution with it leading); use another leading joint",
-            robot.joint_names[lead],
-            [robot.joint_names[j] for j in others],
+            robot.velocity_names[lead],
+            [robot.velocity_names[j] for j in others],
         )
     _, _, right_t = np.linalg.svd(a_part)
     direction = np.zeros(3)

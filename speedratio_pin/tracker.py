@@ -26,12 +26,12 @@ import numpy as np
 
 from . import series
 from .clock import TaskClock
-from .coordination import Coordination, resolve_lead, solve
+from .coordination import Coordination, solve
 from .exceptions import LimitsError, SingularityError, TaskError
 from .feedback import Feedback, Stability, default_gains
 from .geometry import PathGeometry, regular_arc_derivatives
 from .joints import JointMap
-from .lead import LeadSelector, check_dwell, initial_lead
+from .lead import LeadSelector, check_dwell, initial_lead, resolve_lead
 from .limits import Limits, TimeScaler
 from .robot import Robot
 from .settings import check_settings, positive
@@ -152,6 +152,7 @@ class Tracker:
     ):
         settings = check_settings(robot, task, locals())
         self.robot, self.task = robot, task
+        robot.task_rank  # noqa: B018 (computed once, before the first step)
         self.joints = JointMap(robot)
         self._names = self.joints.names
         self.order, self.branch, self.on_dwell = order, branch, on_dwell

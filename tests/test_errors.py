@@ -112,7 +112,15 @@ def test_non_finite_configuration(sixr, lines, bad):
         coordinate(sixr, q, lines, 0, 1)
 
 
-@pytest.mark.parametrize("lead", [6, -1, 10, True, 1.0])
+@pytest.mark.parametrize("lead", [True, 1.0])
+def test_lead_of_the_wrong_type(sixr, lines, lead):
+    with pytest.raises(LeadJointError, match="name or an index") as info:
+        coordinate(sixr, np.zeros(6), lines, lead, 1)
+    assert isinstance(info.value, TypeError)
+    assert info.value.choices == sixr.velocity_names
+
+
+@pytest.mark.parametrize("lead", [6, -1, 10])
 def test_lead_index_out_of_range(sixr, lines, lead):
     with pytest.raises(LeadJointError, match=re.escape(f"index {lead!r} out of range")) as info:
         coordinate(sixr, np.zeros(6), lines, lead, 1)
