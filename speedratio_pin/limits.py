@@ -121,9 +121,12 @@ class TimeScaler:
         names: joint names (velocity coordinates), for messages.
         lower, upper: (nv,) the robot's URDF range, used where ``limits`` give none.
         period: feedback period [s] (None: only the instant is checked).
+        max_rate: the fastest the task clock may run (catching up) [1].
     """
 
-    def __init__(self, limits: Limits, names, lower, upper, period: float | None = None):
+    def __init__(
+        self, limits: Limits, names, lower, upper, period: float | None = None, max_rate=1.5
+    ):
         nv = len(names)
         self.names = list(names)
         self.velocity = _per_joint(limits.velocity, nv, "velocity")
@@ -133,7 +136,7 @@ class TimeScaler:
         if np.any(self.lower > self.upper):
             raise LimitsError(f"joint range lower > upper: {self.lower} > {self.upper}")
         self.count_jumps = bool(limits.count_jumps)
-        self.period = period
+        self.period, self.max_rate = period, float(max_rate)
 
     def velocity_bounds(self, q: np.ndarray, dq: np.ndarray | None = None) -> _Bounds:
         """Bounds on q̇ at joint positions q; with the measured ``dq``, the jump bound too."""
@@ -179,7 +182,7 @@ class TimeScaler:
         def slowed(x: float) -> np.ndarray:  # the clock at x ν
             return rates_at(x * nu, alpha)
 
-        found = self._search(n, slowed, q, bounds, target)
+        found = self._search(n, slowed, q, bounds, target, self.max_rate / max(nu, 1e-300))
         if found is None:  # even a stopped clock is too fast: slow the correction down too
             still = np.array(rates_at(0.0, alpha), dtype=float)
 
@@ -197,13 +200,20 @@ class TimeScaler:
             clock_acceleration=alpha, saturated=True, binding=self._tightest(n, found, bounds)
         )
 
-    def _search(self, n, rates_of, q, bounds: _Bounds, target) -> Scaling | None:
-        """The largest x in [0, 1] whose rates fit (λ̇ affine in x), or None."""
+    def _search(self, n, rates_of, q, bounds: _Bounds, target, most=1.0) -> Scaling | None:
+        """The x nearest 1 in [0, most] whose rates fit (λ̇ affine in x), or None.
+
+        Below 1 the largest that fits; above 1 (the robot moves faster than the clock's rate
+        allows it to slow down, Δq̇/h) the smallest.
+        """
         at_zero = float(rates_of(0.0)[0])
         slope = float(rates_of(1.0)[0]) - at_zero
         interval = _interval(n[0] * slope, n[0] * at_zero, bounds.low, bounds.high)
-        if interval is None or interval[1] < 0.0 or interval[0] > 1.0:
+        if interval is None or interval[1] < 0.0 or interval[0] > most:
             return None
+        if interval[0] > 1.0:  # only a faster clock keeps the velocity within the jump bound
+            x = interval[0]
+            return self._try(n, rates_of(x), x, 0.0, q, bounds, target)
         low, high = max(interval[0], 0.0), min(interval[1], 1.0)
         found = self._try(n, rates_of(low), low, 0.0, q, bounds, target)
         if found is None:

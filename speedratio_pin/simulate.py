@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import SpeedRatioError, StateError, TaskError
+from .exceptions import SpeedRatioError, TaskError
 from .metrics import count_violations, path_errors
 from .runfile import RunFile
 from .tracker import Tracker
@@ -158,12 +158,15 @@ def simulate(
     dq0=None,
     substeps: int = 10,
     tolerance: float = TOLERANCE,
+    noise: float = 0.0,
+    seed: int = 0,
 ) -> Run:
     """Run ``tracker`` in closed loop with the ideal servo plant from ``q0`` (docs/design.md §5).
 
     A typed error the tracker raises mid-run ends the run, which is returned with
     ``status == "failed"``, the message in ``failure`` and the exception in ``run.error``;
-    errors in the arguments, and a first step off the path, raise.
+    errors in the arguments, and a start the tracker refuses (off the path, at a
+    non-ordinary singularity, outside the limits), raise.
 
     Args:
         tracker: the tracker (its task sets the start time); its period is set to 1/rate.
@@ -175,9 +178,14 @@ def simulate(
         dq0: (nv,) initial measured velocity (default zero).
         substeps: error sub-samples per feedback interval (>= 1).
         tolerance: tracking tolerance of the run's status [m].
+        noise: standard deviation of Gaussian encoder noise added to every measured joint
+            position, step 0 included [rad or m]; the plant moves from the true position.
+        seed: seed of the noise.
 
     Raises:
-        TaskError: a bad hold, rate, duration, substeps or tolerance; or a start off the path.
+        TaskError: a bad hold, rate, duration, substeps, noise or tolerance; or a start off
+            the path.
+        SpeedRatioError: any typed error of the tracker's first step (the start is refused).
         GainsError: gains that are unstable at this rate.
         StateError: q0 or dq0 of the wrong shape or not finite.
     """
@@ -191,14 +199,18 @@ def simulate(
     taus = h * np.arange(1, substeps + 1) / substeps
     extra = int(np.ceil(OVERTIME * steps))
     k, failure, error = 0, "", None
+    rng = np.random.default_rng(seed)
+    noise = _check_noise(noise)
     while k < steps or (extra and log.delay and log.delay[-1] > 0 and k < steps + extra):
         t = task.t_start + h * k
         start = time.perf_counter()
         try:
-            command = tracker.step(t, log.q[-1], log.dq[-1])
+            reading = rng.normal(0.0, noise, robot.nv) if noise else 0.0 * log.dq[-1]
+            measured = robot.integrate(log.q[-1], reading)  # encoder noise
+            command = tracker.step(t, measured, log.dq[-1])
         except SpeedRatioError as exc:
-            if k == 0 and isinstance(exc, (TaskError, StateError)):
-                raise  # a bad start pose or state is the caller's error
+            if k == 0:
+                raise  # refused at the start: nothing was commanded
             failure, error = f"{type(exc).__name__} at t = {t:.4g} s: {exc}", exc
             break
         log.step(robot, t, command, time.perf_counter() - start, taus, hold)
@@ -206,6 +218,16 @@ def simulate(
     run = _finish(tracker, log, rate, hold, substeps, tolerance, failure)
     run.error = error  # the typed error that ended the run (not saved to run files)
     return run
+
+
+def _check_noise(noise) -> float:
+    try:
+        noise = float(noise)
+    except (TypeError, ValueError) as exc:
+        raise TaskError(f"noise must be a number [rad], got {noise!r}", noise) from exc
+    if not (np.isfinite(noise) and noise >= 0):
+        raise TaskError(f"noise must be a non-negative number [rad], got {noise!r}", noise)
+    return noise
 
 
 def _check_run(task, duration, rate, hold, substeps, tolerance) -> tuple[int, float]:

@@ -47,7 +47,7 @@ def near_singular(
     state: KinematicState,
     coordination: Coordination,
     arcs: np.ndarray,
-    corrected: np.ndarray,
+    desired: np.ndarray,
     dq: np.ndarray,
     tolerance: float,
     period: float | None,
@@ -70,9 +70,9 @@ def near_singular(
     if coordination.order < 2 or not period:
         return False
     tangents = arcs[:, 0]
-    speed = np.abs(np.einsum("ij,ij->i", corrected[:, 1], tangents))
+    speed = np.abs(np.einsum("ij,ij->i", desired[:, 1], tangents))
     moving = np.abs(np.einsum("ij,ij->i", np.einsum("kab,b->ka", state.jacobians, dq), tangents))
-    accel = np.einsum("ij,ij->i", corrected[:, 2], tangents)  # > 0: speeding up along T
+    accel = np.einsum("ij,ij->i", desired[:, 2], tangents)  # > 0: speeding up along T
     i = int(np.argmax(accel))
     rest = FIRST_ORDER_FRACTION * accel[i] * period
     if accel[i] <= 0.0 or max(speed[i], moving[i]) > rest:

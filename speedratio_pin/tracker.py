@@ -143,7 +143,7 @@ class Tracker:
         limits: Limits | None = None,
         branch: int | str = "auto",
         start_tolerance: float = 1e-3,
-        singular_tolerance: float = 1e-6,
+        singular_tolerance: float = 1e-4,
         temporal_point: int | str = "auto",
         switch_ratio: float = 2.0,
         on_dwell: str = "warn",
@@ -167,8 +167,10 @@ class Tracker:
         self.feedback = Feedback(feedback, *(g or 0.0 for g in self._gains))
         self.limits = limits or Limits()
         joints = self.joints
-        self.scaler = TimeScaler(self.limits, joints.names, joints.lower, joints.upper)
         self.clock = TaskClock(task.t_start, task.t_end)
+        self.scaler = TimeScaler(
+            self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
+        )
         self._hold = order
         self._period: float | None = None
         self.stability: Stability | None = None
@@ -246,11 +248,11 @@ class Tracker:
         state = robot.state(q)
         errors = state.positions - desired[:, 0]
         if not self._started:
-            self._check_start(t, errors)
+            self._check_start(t, errors, state, clock.time)
         error_rates = state.jacobians @ dq - desired[:, 1]
         corrected = self.feedback.correct(desired, errors, error_rates)
         arcs = self._arcs(clock.time, corrected, desired)
-        coordination, singularity = self._coordinate(state, arcs, corrected, dq)
+        coordination, singularity = self._coordinate(state, arcs, corrected, desired, dq)
         point = self._point = self._temporal_point(coordination)
         curve = coordination.curve[:, point]
         velocity = state.jacobians[point] @ dq
@@ -294,9 +296,10 @@ class Tracker:
     def _advance_clock(self, t, clock, scaling, coordination, base) -> None:
         """Commit the clock: nominal, or, when a limit bound, by the progress commanded.
 
-        A limited command covers the arc length Δs = Σ s_k Δλ^k / k! of the temporal point
-        over the period (Δλ from the limited lead rates); the clock then advances by the Δτ
-        over which the task covers the same arc length, Δs = |P'| Δτ + (P''·T) Δτ²/2.
+        A limited command moves the temporal point by Δr = Σ r_λ^(k) Δλ^k / k! over the
+        period (Δλ from the limited lead rates, r_λ^(k) from the coordination); its component
+        Δs along the path's tangent is the progress made. The clock advances by the Δτ over
+        which the task covers the same arc length, Δs = |P'| Δτ + (P''·T) Δτ²/2.
         """
         h = self._period
         if not scaling.saturated or not h:
@@ -304,16 +307,14 @@ class Tracker:
             return
         rates = scaling.rates
         step = sum(r * h ** (k + 1) / math.factorial(k + 1) for k, r in enumerate(rates))
-        point = self._point
-        powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(rates))])
-        progress = max(float(coordination.s[: len(rates), point] @ powers), 0.0)
+        curve = coordination.curve[: len(rates), self._point]  # d^k r / dλ^k
+        powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(curve))])
         speed = float(np.linalg.norm(base[1]))
         along = base[1] if speed > 1e-12 else base[2]  # from rest, the path leaves along P''
         tangent = along / max(float(np.linalg.norm(along)), 1e-300)
-        curving = float(base[2] @ tangent)
-        advance = _arc_to_time(progress, speed, curving)
-        rate = min(advance / h, self.clock.max_rate)
-        self.clock.commit(t, clock, rate, 0.0)
+        progress = max(float((powers @ curve) @ tangent), 0.0)
+        advance = _arc_to_time(progress, speed, float(base[2] @ tangent))
+        self.clock.commit(t, clock, min(advance / h, self.clock.max_rate), 0.0)
 
     def _joint_command(self, t: float, coordination: Coordination, rates) -> np.ndarray:
         """q̇, q̈ (, q⃛) from the ratios and the limited lead rates (Eqs. 23-25)."""
@@ -352,7 +353,8 @@ class Tracker:
         self._last_rate = float(rates[0])
         return dwell
 
-    def _check_start(self, t: float, errors: np.ndarray) -> None:
+    def _check_start(self, t: float, errors: np.ndarray, state, tau: float) -> None:
+        """The start pose is on the path, and not at a singularity the method cannot leave."""
         worst = float(np.max(np.linalg.norm(errors, axis=1)))
         if not worst <= self.start_tolerance:  # NaN fails too
             raise TaskError(
@@ -360,9 +362,21 @@ class Tracker:
                 f"{self.start_tolerance:g} m): move the robot onto the path first",
                 worst,
             )
+        robot = self.robot
+        if robot.num_points > 1 and robot.nv <= robot.task_rank:
+            geometries = self.task.path_geometries(tau, 3)
+            if classify(robot, state, geometries) is Singularity.NON_ORDINARY:
+                raise SingularityError(
+                    f"the start at t = {t} is a non-ordinary singularity (App. C): the path's "
+                    "tangents lie in the column space of the rank-deficient Jacobian, so the "
+                    "speed ratios are not unique; App. C is implemented for one point on a "
+                    "3-DOF arm. Start away from the singular pose, or move along a direction "
+                    "the singular arm cannot make (an ordinary singularity, Eq. 37)",
+                    t,
+                )
         self._started = True
 
-    def _coordinate(self, state, arcs, corrected, dq) -> tuple[Coordination, Singularity]:
+    def _coordinate(self, state, arcs, corrected, desired, dq) -> tuple[Coordination, Singularity]:
         """Speed ratios with the current lead (switching it in auto mode) and the class."""
         geometries = None
         if self.lead is None:
@@ -375,7 +389,7 @@ class Tracker:
                 self.lead = better
                 coordination = solve(state, arcs, better, self.order)
         singular = coordination.singular or near_singular(
-            state, coordination, arcs, corrected, dq, self.singular_tolerance, self._period
+            state, coordination, arcs, desired, dq, self.singular_tolerance, self._period
         )
         singularity = Singularity.NONSINGULAR
         if singular or coordination.deficient:
