@@ -1,4 +1,4 @@
-"""One plant for every method, and the error metrics (DESIGN.md §5).
+"""One plant for every method, and the error metrics (docs/design.md §5).
 
 The plant is the package's ideal joint servo (``speedratio_pin.simulate``), written once for any
 method: between feedback instants the joints follow the command polynomial of the method's hold

@@ -13,7 +13,7 @@ tasks (``speedratio_pin.scenarios``). Add a scene by decorating a builder::
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -90,6 +90,28 @@ def lamina() -> Scene:
     """The paper's Sec. 4 run: sixr, singular start, circle with a lamina, 90 Hz."""
     description = "sixr lamina on a circle, singular start (paper Sec. 4)"
     return Scene.from_scenario(paper_example(), description=description)
+
+
+@scene("lamina_ramped", accuracy=True)
+def lamina_ramped() -> Scene:
+    """The lamina with Δq̇/h counted against 15 rad/s²: the singular start ramps up."""
+    example = paper_example()
+    description = "sixr lamina, Δq̇/h counted: the start ramps along the path (time scaling)"
+    limits = replace(example.limits, count_jumps=True)
+    return Scene.from_scenario(
+        example, name="lamina_ramped", description=description, limits=limits
+    )
+
+
+@scene("ur5_singular_start_ramped", accuracy=True)
+def ur5_singular_start_ramped() -> Scene:
+    """The UR5 singular start with Δq̇/h counted against 15 rad/s²."""
+    scenario = scenarios.singular_start("ur5")
+    description = f"{SINGULAR_POSES['ur5']}: {MOTIONS[False]}, Δq̇/h counted"
+    limits = replace(scenario.limits, count_jumps=True)
+    return Scene.from_scenario(
+        scenario, name="ur5_singular_start_ramped", description=description, limits=limits
+    )
 
 
 #: Robots of ``speedratio_pin.scenarios`` and how the tables name their singular pose.

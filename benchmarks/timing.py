@@ -23,7 +23,7 @@ import speedratio_pin as srp
 __all__ = ["states", "interleaved", "floor_step", "step_functions", "coordinate_functions"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: The paper's per-step time, MATLAB 2009a on 2011 hardware [s] (DESIGN.md §4).
+#: The paper's per-step time, MATLAB 2009a on 2011 hardware [s] (docs/design.md §4).
 PAPER_STEP_S = 0.01
 
 
@@ -87,6 +87,17 @@ def floor_step(robot: srp.Robot) -> Callable:
     return call
 
 
+def _replayed(ours: SpeedRatio) -> Callable:
+    """ours.step on replayed states: the task clock starts at each state's t (no delay)."""
+    clock = ours.tracker.clock
+
+    def step(t, q, dq):
+        clock.reset()
+        return ours.step(t, q, dq)
+
+    return step
+
+
 def step_functions(scene: Scene) -> tuple[dict[str, Callable], list[str]]:
     """Timed per-step functions on ``scene`` and notes on what was left out."""
     notes = []
@@ -98,8 +109,8 @@ def step_functions(scene: Scene) -> tuple[dict[str, Callable], list[str]]:
             ours.step(*start)
     floor = floor_step(scene.robot)
     functions = {
-        "ours_order2": ours2.step,
-        "ours_order3": ours3.step,
+        "ours_order2": _replayed(ours2),
+        "ours_order3": _replayed(ours3),
         "dls_rate": ResolvedRateDLS(scene, 1e-2, 0.5 * scene.rate).step,
         "dls_accel": ResolvedAccelerationDLS(scene, 1e-2).step,
         "floor": floor,

@@ -1,4 +1,4 @@
-"""Denavit-Hartenberg tables to URDF, and the paper's robots (DESIGN.md §4).
+"""Denavit-Hartenberg tables to URDF, and the paper's robots (docs/design.md §4).
 
 Classical (Spong) convention: A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i). Link ``link{i}`` is the
 frame just after joint i rotates (origin of DH frame i-1), joint i+1 sits at A_i in it, and the
@@ -28,7 +28,7 @@ class DHRow:
     alpha: float
 
 
-#: The paper's 6R (Fig. 1, reconstructed in DESIGN.md §4): l0 = 1, d2 = 0.25, l1 = 1.2, l2 = 1.5.
+#: The paper's 6R (Fig. 1, docs/design.md §4): l0 = 1, d2 = 0.25, l1 = 1.2, l2 = 1.5.
 SIXR_DH = (
     DHRow(1.0, 0.0, np.pi / 2),
     DHRow(0.25, 1.2, 0.0),

@@ -1,6 +1,6 @@
 """The paper's example (Sec. 4) as a ready object: the 6R following a circle with a lamina.
 
-Reconstruction (DESIGN.md §4): the sixr robot at θ0 = [0, 20, 0, 40, 20, -60]° (elbow straight,
+Reconstruction (docs/design.md §4): the sixr robot at θ0 = [0, 20, 0, 40, 20, -60]° (elbow straight,
 an ordinary singularity), control points P1 = wrist, P2 = P1 + [0.5, 0, -0.25],
 P3 = P1 + [0.5, 0, 0.25] at constant orientation, P1 on the circle c + 0.94 [cos q, sin q, 0]
 with q(t) = 0.0456 t³ - 0.2394 t² + 3.7068 on [0, 3.5] s. The printed center is off the robot by

@@ -1,6 +1,6 @@
 """Control-point derivatives of any order along a joint curve, by Taylor-mode propagation.
 
-Pinocchio gives d^p r/dλ^p up to p = 3 (DESIGN.md §3). Above that, the chain is propagated as
+Pinocchio gives d^p r/dλ^p up to p = 3 (docs/design.md §3). Above that, the chain is propagated as
 truncated Taylor series in λ (paper App. A): with δθ_j(λ) = Σ_k θ_j^(k) λ^k/k!, each joint
 contributes ^{i-1}M_i(q) exp(δθ_j(λ) Ŝ_j), whose series follows from
 d^m/dφ^m exp(φ Ŝ) = Ŝ^m exp(φ Ŝ) and Faà di Bruno's formula; the world placement of the last

@@ -137,18 +137,22 @@ class TimeScaler:
             raise LimitsError(f"joint range lower > upper: {self.lower} > {self.upper}")
         self.count_jumps = bool(limits.count_jumps)
         self.period, self.max_rate = period, float(max_rate)
+        self._ranged = np.isfinite(self.upper) & np.isfinite(self.lower)
+        self._braking_accel = self.acceleration[self._ranged & np.isfinite(self.acceleration)]
 
     def velocity_bounds(self, q: np.ndarray, dq: np.ndarray | None = None) -> _Bounds:
         """Bounds on q̇ at joint positions q; with the measured ``dq``, the jump bound too."""
         h, a = self.period or 0.0, self.acceleration
         low, high = -self.velocity.copy(), self.velocity.copy()
         kind = np.zeros(len(q), dtype=int)
-        room_up, room_down = self.upper - q, q - self.lower
-        if np.isfinite(a).any() or h:
-            brake_up, brake_down = _braking(room_up, a, h), _braking(room_down, a, h)
-            kind[brake_up < high] = 1
-            high = np.minimum(high, brake_up)
-            low = np.maximum(low, -brake_down)
+        ranged = self._ranged
+        if ranged.any() and (h or self._braking_accel.size):
+            a_r = a[ranged]
+            brake_up = _braking(self.upper[ranged] - q[ranged], a_r, h)
+            brake_down = _braking(q[ranged] - self.lower[ranged], a_r, h)
+            kind[ranged] = np.where(brake_up < high[ranged], 1, 0)
+            high[ranged] = np.minimum(high[ranged], brake_up)
+            low[ranged] = np.maximum(low[ranged], -brake_down)
         if self.count_jumps and h and dq is not None:
             jump_high, jump_low = dq + a * h, dq - a * h
             kind[jump_high < high] = 2
@@ -173,8 +177,11 @@ class TimeScaler:
             dq: (nv,) measured joint velocities.
         """
         nu, alpha = clock
+        nominal = np.asarray(rates_at(nu, alpha), dtype=float)
+        if self._far_from_limits(n, nominal, q, dq):
+            return Scaling(nominal, nu, alpha, False, "")
         bounds = self.velocity_bounds(q, dq)
-        first = self._try(n, rates_at(nu, alpha), nu, alpha, q, bounds)
+        first = self._try(n, nominal, nu, alpha, q, bounds)
         if first is not None:
             return first
         target = float(rates_at(nu, alpha)[0])
@@ -199,6 +206,36 @@ class TimeScaler:
         return found._replace(
             clock_acceleration=alpha, saturated=True, binding=self._tightest(n, found, bounds)
         )
+
+    def _far_from_limits(self, n, rates, q, dq) -> bool:
+        """A cheap, conservative test: every limit holds with a factor 2 to spare.
+
+        Over the period the velocity stays within |q̇| + |q̈| h (+ |q⃛| h²/2), the joint moves
+        less than that times h, and braking from that speed needs v h + v²/(2a).
+        """
+        h = self.period or 0.0
+        speed = np.abs(n[0] * rates[0])
+        accel = np.abs(n[1] * rates[0] ** 2 + n[0] * rates[1]) if len(rates) > 1 else 0 * speed
+        reach = speed + accel * h
+        if len(rates) > 2 and len(n) > 2:
+            jerk = np.abs(
+                n[0] * rates[2] + 3 * n[1] * rates[0] * rates[1] + n[2] * rates[0] ** 3
+            )
+            accel = accel + jerk * h
+            reach = reach + jerk * h * h / 2
+        if np.any(reach > 0.5 * self.velocity) or np.any(accel > 0.5 * self.acceleration):
+            return False
+        jump = np.abs(n[0] * rates[0] - dq)
+        if self.count_jumps and h and np.any(jump > 0.5 * self.acceleration * h):
+            return False
+        ranged = self._ranged
+        if ranged.any():
+            room = np.minimum(self.upper[ranged] - q[ranged], q[ranged] - self.lower[ranged])
+            v = reach[ranged]
+            stop = 2 * (v * h + v * v / (2 * self.acceleration[ranged])) + RANGE_TOLERANCE
+            if np.any(room < stop):
+                return False
+        return True
 
     def _search(self, n, rates_of, q, bounds: _Bounds, target, most=1.0) -> Scaling | None:
         """The x nearest 1 in [0, most] whose rates fit (λ̇ affine in x), or None.
@@ -316,13 +353,15 @@ def _braking(room: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
 
     Moving one period at v and then braking at a: v h + v²/(2a) <= room.
     """
-    room = np.maximum(room, 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        finite = np.isfinite(accel)
-        stop = np.where(finite, -accel * h + np.sqrt((accel * h) ** 2 + 2 * accel * room), 0)
-        instant = room / h if h else np.full_like(room, np.inf)
-    out = np.where(finite, stop, instant)
-    return np.where(np.isfinite(room), out, np.inf)
+    room = np.maximum(room, 0.0)  # finite: only joints with a range come here
+    finite = np.isfinite(accel)
+    if finite.all():
+        ah = accel * h
+        return np.sqrt(ah * ah + 2 * accel * room) - ah
+    out = room / h if h else np.full_like(room, np.inf)
+    a = accel[finite]
+    out[finite] = np.sqrt((a * h) ** 2 + 2 * a * room[finite]) - a * h
+    return out
 
 
 def _within(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> bool:

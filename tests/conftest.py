@@ -10,7 +10,7 @@ import yourdfpy
 
 from speedratio_pin import Robot
 
-#: The paper's singular start (DESIGN.md §4), in radians.
+#: The paper's singular start (docs/design.md §4), in radians.
 THETA0 = np.deg2rad([0.0, 20.0, 0.0, 40.0, 20.0, -60.0])
 
 

@@ -1,4 +1,4 @@
-"""The paper's robots from their DH tables (DESIGN.md §4)."""
+"""The paper's robots from their DH tables (docs/design.md §4)."""
 
 import numpy as np
 import pytest
@@ -24,7 +24,7 @@ def test_write_paper_robots_writes_the_generated_text(tmp_path):
 
 def test_sixr_wrist_at_the_papers_start_pose():
     robot = Robot.from_example("sixr", points=[[0.0, 0.0, 0.0]])
-    expected = np.array([2.53717, -0.25, 1.92345])  # DESIGN.md §4
+    expected = np.array([2.53717, -0.25, 1.92345])  # docs/design.md §4
     np.testing.assert_allclose(robot.positions(THETA0)[0], expected, atol=1e-5)
     np.testing.assert_allclose(fk_tip(robot, THETA0)[:3, 3], expected, atol=1e-5)
 
