@@ -10,6 +10,7 @@ curve θ(λ) with known derivatives θ', θ'', θ''' (Eq. 9 and App. A).
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.resources
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -28,8 +29,17 @@ from .jets import point_jets
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
+
+def _robots_dir() -> Path:
+    """The shipped URDFs: package data ``speedratio_pin.robots`` (the repository's robots/)."""
+    try:
+        return Path(str(importlib.resources.files("speedratio_pin.robots")))
+    except ModuleNotFoundError:  # a source checkout whose editable install predates the mapping
+        return Path(__file__).resolve().parent.parent / "robots"
+
+
 #: Directory of the URDFs shipped with speedratio-pin (the paper's 6R and 3R).
-ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
+ROBOTS_DIR = _robots_dir()
 
 #: Named robots: (path relative to example-robot-data's ``robots/`` or ours, default tip link).
 EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
