@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from . import series
 from .exceptions import TaskError, TimeDomainError
-from .geometry import PathGeometry
-from .poses import WaypointPath
+from .geometry import Line, PathGeometry
+from .poses import ScrewMotion, WaypointPath
 
 __all__ = ["Curve", "Orientation", "ConstantOrientation", "PolynomialTiming", "Task"]
 
@@ -161,6 +162,80 @@ class Task:
         timing = PolynomialTiming.rest_to_rest(duration, 0.0, path.sigma_end)
         return cls(path.position, timing, offsets, path.orientation)
 
+    @classmethod
+    def line(cls, start, displacement, duration: float, offsets, degree: int = 5) -> Task:
+        """The body translates by ``displacement`` from the pose ``start``, rest to rest.
+
+        Args:
+            start: start pose of the body (``pin.SE3`` or 4×4), e.g. ``robot.tip_pose(q0)``.
+            displacement: (3,) translation of the whole motion, world axes [m].
+            duration: motion time [s].
+            offsets: (K, 3) control points in the body frame [m], e.g. ``robot.points``.
+            degree: 5 (quintic, at rest with zero acceleration at both ends) or 3 (the cubic
+                a start at a singularity needs, see :meth:`PolynomialTiming.rest_to_rest`).
+        """
+        pose = _pose(start)
+        displacement = _vector3(displacement, "displacement")
+        length = float(np.linalg.norm(displacement))
+        curve = Line(pose.translation, displacement / length)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, length, degree)
+        return cls(curve, timing, offsets, ConstantOrientation(pose.rotation))
+
+    @classmethod
+    def circle(
+        cls,
+        start,
+        center,
+        angle: float,
+        duration: float,
+        offsets,
+        normal=(0.0, 0.0, 1.0),
+        degree: int = 5,
+    ) -> Task:
+        """The body origin turns by ``angle`` about an axis, at the orientation of ``start``.
+
+        Args:
+            start: start pose of the body (``pin.SE3`` or 4×4).
+            center: (3,) a point of the axis, from the start position, world axes [m].
+            angle: swept angle [rad], right-handed about ``normal``.
+            duration: motion time [s].
+            offsets: (K, 3) control points in the body frame [m].
+            normal: (3,) axis direction, world axes.
+            degree: timing degree, 5 or 3 (as for :meth:`line`).
+        """
+        pose = _pose(start)
+        normal = _vector3(normal, "normal")
+        normal = normal / np.linalg.norm(normal)
+        axis_point = pose.translation + _vector3(center, "center", nonzero=False)
+        if not (isinstance(angle, (int, float, np.floating)) and np.isfinite(angle) and angle):
+            raise TaskError(f"angle must be a non-zero finite number [rad], got {angle!r}", angle)
+        screw = ScrewMotion(np.concatenate([-np.cross(normal, axis_point), normal]), pose)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, float(angle), degree)
+        return cls(screw.position, timing, offsets, ConstantOrientation(pose.rotation))
+
+    @classmethod
+    def screw(cls, start, twist, duration: float, offsets, degree: int = 5) -> Task:
+        """The body moves along the screw exp(σ ξ) from ``start``, σ from 0 to 1, rest to rest.
+
+        Args:
+            start: start pose of the body (``pin.SE3`` or 4×4).
+            twist: (6,) the whole motion as [v, ω]: v the velocity of the body origin at the
+                start [m], ω the rotation vector [rad], both in world axes (ω = 0: a line).
+            duration: motion time [s].
+            offsets: (K, 3) control points in the body frame [m].
+            degree: timing degree, 5 or 3 (as for :meth:`line`).
+        """
+        pose = _pose(start)
+        twist = np.asarray(twist, dtype=float)
+        if twist.shape != (6,) or not np.all(np.isfinite(twist)) or not twist.any():
+            raise TaskError(f"twist must be 6 finite numbers, not all zero, got {twist!r}")
+        v_origin = twist[:3] - np.cross(twist[3:], pose.translation)  # world-origin velocity
+        motion = ScrewMotion(np.concatenate([v_origin, twist[3:]]), pose)
+        timing = PolynomialTiming.rest_to_rest(duration, 0.0, 1.0, degree)
+        rotating = bool(np.any(twist[3:]))
+        orientation = motion.orientation if rotating else ConstantOrientation(pose.rotation)
+        return cls(motion.position, timing, offsets, orientation)
+
     @property
     def num_points(self) -> int:
         """Number K of control points."""
@@ -207,3 +282,25 @@ class Task:
         sigma = self.timing.derivatives(t, 0)[0]
         derivs = self.path_derivatives(sigma, m)
         return PathGeometry.batch(derivs, self.timing.direction, allow_stationary=True)
+
+
+def _pose(start) -> pin.SE3:
+    """A start pose as ``pin.SE3`` (from an SE3 or a 4×4 homogeneous matrix)."""
+    if isinstance(start, pin.SE3):
+        return pin.SE3(start)
+    matrix = np.asarray(start, dtype=float)
+    if matrix.shape != (4, 4) or not np.all(np.isfinite(matrix)):
+        raise TaskError(f"start pose must be a pin.SE3 or a 4x4 matrix, got shape {matrix.shape}")
+    return pin.SE3(matrix)
+
+
+def _vector3(value, name: str, nonzero: bool = True) -> np.ndarray:
+    """``value`` as 3 finite numbers (not all zero with ``nonzero``), else a TaskError."""
+    try:
+        vector = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        vector = np.full(1, np.nan)
+    if vector.shape != (3,) or not np.all(np.isfinite(vector)) or (nonzero and not vector.any()):
+        need = " not all zero" if nonzero else ""
+        raise TaskError(f"{name} must be 3 finite numbers{need}, got {value!r}", value)
+    return vector
