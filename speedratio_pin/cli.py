@@ -1,78 +1,224 @@
-"""Command line: ``speedratio-pin lamina`` reruns the paper's example (Sec. 4)."""
+"""Command line of speedratio-pin: the paper's run, task files, singular scenarios, replays.
+
+``speedratio-pin --help`` lists the commands; every command's ``--help`` shows its defaults.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.metadata
 import json
+import os
 import sys
+import textwrap
 import warnings
 from pathlib import Path
 
-from .exceptions import LeadDwellWarning, SpeedRatioError
+import numpy as np
+
+from .exceptions import LeadDwellWarning, ModelError, SpeedRatioError
 
 __all__ = ["main"]
 
 SCENARIOS = [f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end")]
 
+ERROR_DEFINITION = (
+    "Position error, in every output: the largest distance |r_i - P_i| between a control point "
+    "and its desired position, over the control points and over 10 sub-samples of every "
+    "feedback interval (Run.max_position_error)."
+)
+
+DESCRIPTION = f"""\
+Speed-ratio trajectory tracking (Ambike, Schmiedeler and Stanisic, ASME J. Mech. Design 2011)
+on Pinocchio: the robot keeps the desired path's geometry, through ordinary singularities.
+
+  speedratio-pin lamina --out out/lamina       the paper's 6R lamina run (Sec. 4)
+  speedratio-pin track --task FILE.toml        a TOML task file on any URDF arm
+  speedratio-pin scenario ur5-singular-start   a UR5 or Panda singular start or end
+  speedratio-pin view out/lamina/run.npz       replay a saved run in the browser
+
+{ERROR_DEFINITION}"""
+
+TRACK_EPILOG = """\
+task file format (TOML). Offsets [m] and rotation vectors [rad] are in world
+axes, from the tool pose at q0, so that the motion starts where the robot is:
+
+  robot = "ur5"          # a known robot name, or a URDF path
+  tip = "tool0"          # optional, like points = [[x, y, z], ...], [locked]
+  q0 = [0.3, -1.4, 1.6, -1.8, -1.57, 0.2]      # start configuration [rad]
+  lead = "auto"          # or a joint name (default auto)
+  rate = 100.0           # [Hz]; kp, kv (default 250, 70), order, hold
+  [timing]
+  duration = 3.0         # [s]; degree = 5 (default) or 3 (singular start)
+  [limits]               # optional: velocity [rad/s], acceleration [rad/s^2]
+  velocity = 3.0
+  [path]
+  type = "line"          # line: direction, length [m]
+                         # circle: center (an offset), normal, angle [rad]
+                         # screw: twist = [v at the tool, omega] in all
+                         # waypoints: [{position = [..], rotation = [..]}]
+  direction = [0.0, 0.0, 1.0]
+  length = 0.1
+
+Examples: examples/*.toml in the repository."""
+
+LAMINA_DWELL_NOTE = (
+    "The paper has theta2 lead the entire motion. Its Fig. 1 is not in the text, and in this "
+    "reconstruction of the arm theta2 and theta3 both reverse at t = 1.75 s. The paper's lead "
+    "is kept; --lead auto switches lead before the dwell, at the same error."
+)
+
+
+def _fill(text: str, width: int = 79) -> str:
+    """Wrap each paragraph of ``text``; indented lines (command examples) stay as they are."""
+    out = []
+    for paragraph in text.split("\n\n"):
+        if paragraph.startswith(" ") or "\n " in paragraph:
+            out.append(paragraph)
+        else:
+            out.append(textwrap.fill(" ".join(paragraph.split()), width))
+    return "\n\n".join(out)
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults in every option's help (none shown when there is no default); raw epilogs."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("speedratio-pin")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - run from a bare tree
+        return "(not installed)"
+
 
 def _branch(text: str):
-    return text if text == "auto" else int(text)
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid branch {text!r}: auto, 1 or -1") from None
 
 
-def _add_run_options(parser: argparse.ArgumentParser, rate: float, kp: float, kv: float) -> None:
-    parser.add_argument("--rate", type=float, default=rate, help="feedback rate [Hz]")
-    parser.add_argument("--kp", type=float, default=kp, help="position gain [1/s^2]")
-    parser.add_argument("--kv", type=float, default=kv, help="velocity gain [1/s]")
+def _add_run_options(
+    parser: argparse.ArgumentParser, defaults: dict | None, source: str = ""
+) -> None:
+    """The simulation options; without ``defaults``, those of ``source`` (the task file)."""
+    own = "" if defaults else f" (default: the {source}'s)"
+    defaults = defaults or {}
+    parser.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        default=defaults.get("rate"),
+        help=f"feedback rate [Hz]{own}",
+    )
+    parser.add_argument(
+        "--kp",
+        type=float,
+        metavar="KP",
+        default=defaults.get("kp"),
+        help=f"position gain k_p [1/s^2]{own}",
+    )
+    parser.add_argument(
+        "--kv",
+        type=float,
+        metavar="KV",
+        default=defaults.get("kv"),
+        help=f"velocity gain k_v [1/s]{own}",
+    )
+    parser.add_argument(
+        "--lead",
+        metavar="JOINT",
+        default=defaults.get("lead"),
+        help=f'leading joint: a joint name, or "auto" to switch as needed (Sec. 2.6){own}',
+    )
     parser.add_argument(
         "--order",
         type=int,
         choices=(2, 3),
         default=2,
-        help="2: the paper's scheme (third order only at singular configurations); 3: jerk too",
+        help="2: the paper's scheme (third order only at singular configurations); "
+        "3: third-order commands with joint jerks",
     )
-    parser.add_argument("--hold", type=int, choices=(2, 3), default=2, help="plant hold order")
+    parser.add_argument(
+        "--hold",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="hold of the simulated servo between feedback instants: 2 (velocity and "
+        "acceleration) or 3 (and jerk)",
+    )
     parser.add_argument(
         "--branch",
         type=_branch,
         choices=("auto", 1, -1),
         default="auto",
-        help="sign of the lead velocity at a singularity (Eq. 32)",
+        help="sign of the lead velocity at a singularity (Eq. 32); auto keeps the measured "
+        "sign, +1 from rest",
     )
     parser.add_argument(
         "--on-dwell",
         choices=("warn", "raise"),
         default="warn",
-        help="a fixed lead that dwells: warn, or fail (Sec. 2.6)",
+        help="a fixed lead whose velocity reverses (dwells, Sec. 2.6): report it, or stop",
     )
-    parser.add_argument("--out", type=Path, help="write plots, run.npz and replay.html here")
-    parser.add_argument("--html", type=Path, help="write the standalone browser replay here")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write position_error.png, joint_velocities.png, run.npz, replay.html, "
+        "summary.json and summary.txt into this folder",
+    )
+    parser.add_argument(
+        "--html", type=Path, metavar="FILE", help="write the standalone browser replay here"
+    )
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
-def _report(run, args) -> None:
-    summary = run.summary()
-    if args.out:
-        from .plots import write_plots
+def _robot_label(robot) -> str:
+    """The known name of the robot's URDF (ur5, sixr, ...), else the URDF file's stem."""
+    from .robot import EXAMPLE_ROBOTS, example_robot_path
 
-        args.out.mkdir(parents=True, exist_ok=True)
-        written = write_plots(run, args.out) + [run.save(args.out / "run.npz")]
-        if not args.html:
-            args.html = args.out / "replay.html"
-        summary["files"] = [str(p) for p in written]
-    if args.html:
-        from .viewer import export_html
+    path = Path(robot.urdf_path or "robot")
+    for name in EXAMPLE_ROBOTS:
+        try:
+            if example_robot_path(name).resolve() == path.resolve():
+                return name
+        except ModelError:  # pragma: no cover - example-robot-data missing
+            continue
+    return path.stem
 
-        summary.setdefault("files", []).append(str(export_html(run, args.html)))
-    if args.json:
-        print(json.dumps(summary))
-        return
-    rows = [
+
+def _rows(summary: dict) -> list[tuple[str, str]]:
+    lead = summary["lead_joint"]
+    first = summary["first_lead_joint"]
+    switches = len(summary["lead_switches"])
+    if summary["lead"] != "auto":
+        how = "fixed"
+    elif switches:
+        how = f"auto, from {first}"
+    else:
+        how = "auto, no switch"
+    return [
+        ("robot", summary["robot"]),
+        ("task", summary["task"]),
+        (
+            "rate [Hz], kp [1/s^2], kv [1/s]",
+            f"{summary['rate']:g}, {summary['kp']:g}, {summary['kv']:g}",
+        ),
         ("max position error", f"{summary['max_position_error']:.3g}"),
         ("final position error", f"{summary['final_position_error']:.3g}"),
         ("max joint velocity [rad/s]", f"{summary['max_joint_velocity']:.3g}"),
         ("max joint acceleration [rad/s^2]", f"{summary['max_joint_acceleration']:.3g}"),
         ("singular at start", str(summary["singular_at_start"])),
-        ("lead joint", summary["lead_joint"]),
+        ("final lead joint", f"{lead} ({how})"),
         ("steps", str(summary["steps"])),
         ("median step time [us]", f"{summary['step_time_median_us']:.0f}"),
         (
@@ -80,18 +226,91 @@ def _report(run, args) -> None:
             " ".join(f"{a:.2f}" for a in summary["final_joint_angles_deg"]),
         ),
     ]
+
+
+def _text(summary: dict, dwell_note: str = "") -> list[str]:
+    """The summary table and its notes, as printed and as written to summary.txt."""
+    rows = _rows(summary)
     width = max(len(name) for name, _ in rows)
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
+    table = [f"{name:<{width}}  {value}" for name, value in rows]
+    lines = []
     for switch in summary["lead_switches"]:
-        print(f"lead switch at t = {switch['t']:.3f} s: {switch['from']} -> {switch['to']}")
+        lines.append(f"lead switch at t = {switch['t']:.3f} s: {switch['from']} -> {switch['to']}")
     for t in summary["lead_dwells"]:
-        print(f"the fixed lead {summary['lead_joint']} dwells at t = {t:.3f} s (Sec. 2.6)")
-    for path in summary.get("files", []):
+        lines.append(
+            f"note: the fixed lead {summary['lead_joint']} dwells at t = {t:.3f} s (Sec. 2.6): "
+            f"its velocity changes sign, so the speed ratios d(theta)/d({summary['lead_joint']})"
+            " peak there while the joint rates stay finite; the errors above include that "
+            "instant."
+        )
+    if summary["lead_dwells"] and dwell_note:
+        lines.append(dwell_note)
+    lines.append(
+        "position error: the largest |r_i - P_i| over the control points and over 10 "
+        "sub-samples of every feedback interval."
+    )
+    return table + [textwrap.fill(line, 79, subsequent_indent="  ") for line in lines]
+    return lines
+
+
+def _limit_list(value, nv: int) -> list:
+    """Per-joint limits as plain floats, None where there is none (for run.meta)."""
+    values = np.broadcast_to(np.asarray(value, dtype=float), nv)
+    return [float(v) if np.isfinite(v) else None for v in values]
+
+
+def _report(run, tracker, scenario, args, dwell_note: str = "") -> None:
+    robot, nv = _robot_label(scenario.robot), len(run.joint_names)
+    run.meta.update(  # for the plots, the replay and run.npz
+        robot=robot,
+        task=scenario.name or "task",
+        limits={
+            "velocity": _limit_list(tracker.limits.velocity, nv),
+            "acceleration": _limit_list(tracker.limits.acceleration, nv),
+        },
+    )
+    summary = run.summary()
+    summary.update(
+        robot=robot,
+        task=run.meta["task"],
+        rate=run.meta["rate"],
+        kp=run.meta["kp"],
+        kv=run.meta["kv"],
+        order=run.meta["order"],
+        hold=run.meta["hold"],
+        lead="auto" if tracker.auto_lead else run.meta["lead"],
+        first_lead_joint=run.joint_names[int(run.lead[0])],
+        position_error_definition=ERROR_DEFINITION,
+    )
+    files = []
+    if args.out:
+        from .plots import write_plots
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        files += write_plots(run, args.out) + [run.save(args.out / "run.npz")]
+        if not args.html:
+            args.html = args.out / "replay.html"
+    if args.html:
+        from .viewer import export_html
+
+        files.append(export_html(run, args.html))
+    lines = _text(summary, dwell_note)
+    if args.out:
+        files += [args.out / "summary.txt", args.out / "summary.json"]
+    summary["files"] = [str(p) for p in files]
+    if args.out:
+        (args.out / "summary.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+        return
+    for line in lines:
+        print(line)
+    for path in summary["files"]:
         print(f"wrote {path}")
 
 
-def _run(scenario, args) -> None:
+def _run(scenario, args, dwell_note: str = "") -> None:
     """Simulate ``scenario`` with the command line's overrides and report it."""
     from .simulate import simulate
 
@@ -105,19 +324,31 @@ def _run(scenario, args) -> None:
     )
     rate = args.rate or scenario.rate
     run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
-    _report(run, args)
+    _report(run, tracker, scenario, args, dwell_note)
 
 
 def _lamina(args) -> None:
     from .example import paper_example
 
-    _run(paper_example(), args)
+    _run(paper_example(), args, LAMINA_DWELL_NOTE)
 
 
 def _track(args) -> None:
+    from .robot import EXAMPLE_ROBOTS
     from .taskfile import load_task_file
 
-    _run(load_task_file(args.task, robot=args.robot), args)
+    try:
+        scenario = load_task_file(args.task, robot=args.robot)
+    except ModelError as exc:  # a robot that is neither a file nor a known name
+        name = exc.value
+        if exc.choices is None and isinstance(name, str) and not Path(name).exists():
+            raise ModelError(
+                f"robot {name!r} is neither a URDF file nor a known robot name",
+                name,
+                sorted(EXAMPLE_ROBOTS),
+            ) from exc
+        raise
+    _run(scenario, args)
 
 
 def _scenario(args) -> None:
@@ -136,38 +367,105 @@ def _view(args) -> None:
         serve(args.runfile, open_browser=args.open)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``speedratio-pin`` command."""
-    parser = argparse.ArgumentParser(prog="speedratio-pin", description=__doc__)
-    commands = parser.add_subparsers(dest="command", required=True)
-    lamina = commands.add_parser("lamina", help="the paper's 6R lamina-following run (Sec. 4)")
-    _add_run_options(lamina, rate=90.0, kp=250.0, kv=70.0)
-    lamina.add_argument("--lead", default="theta2", help='leading joint name, or "auto"')
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, summary: str, description: str, **kwargs):
+        return commands.add_parser(
+            name,
+            help=summary,
+            description=_fill(description),
+            formatter_class=_Formatter,
+            **kwargs,
+        )
+
+    lamina = command(
+        "lamina",
+        "the paper's 6R lamina-following run (Sec. 4)",
+        "Rerun the paper's example (Sec. 4): the 6R starts at rest with its elbow straight (an "
+        "ordinary singularity) and carries a triangular lamina whose corners follow a circle. "
+        "Defaults are the paper's settings. Prints the summary; --out also writes the plots "
+        "(Figs. 3 and 4), the run log, an HTML replay and the summary.\n\n" + ERROR_DEFINITION,
+    )
+    _add_run_options(lamina, {"rate": 90.0, "kp": 250.0, "kv": 70.0, "lead": "theta2"})
     lamina.set_defaults(handler=_lamina)
-    track = commands.add_parser("track", help="track a task file on any URDF arm")
-    track.add_argument("--robot", help="example robot name or URDF path (overrides the file)")
-    track.add_argument("--task", type=Path, required=True, help="TOML task file")
-    _add_run_options(track, rate=None, kp=None, kv=None)
-    track.add_argument("--lead", help='leading joint name or "auto" (overrides the file)')
+
+    track = command(
+        "track",
+        "track a TOML task file on any URDF arm",
+        "Track the motion of a task file from its start pose q0, on a known robot or any "
+        "URDF arm. The file sets the robot, start, lead, gains, rate, limits, timing and path; "
+        "the options below override them.",
+        epilog=TRACK_EPILOG,
+    )
+    track.add_argument(
+        "--task",
+        type=Path,
+        metavar="FILE",
+        required=True,
+        help="TOML task file: robot, q0, lead, rate, gains, [timing], [limits] and a [path] "
+        "of type line, circle, screw or waypoints (format below)",
+    )
+    track.add_argument(
+        "--robot",
+        metavar="NAME|URDF",
+        help="a known robot name (panda, sixr, spatial3r, ur3, ur5, ur10, xarm7) or a URDF "
+        "path; overrides the task file's robot",
+    )
+    _add_run_options(track, None, "task file")
     track.set_defaults(handler=_track)
-    scenario = commands.add_parser("scenario", help="UR5 / Panda singular start and end tasks")
-    scenario.add_argument("name", choices=SCENARIOS)
-    _add_run_options(scenario, rate=None, kp=None, kv=None)
-    scenario.add_argument("--lead", help='leading joint name or "auto" (default)')
+
+    scenario = command(
+        "scenario",
+        "UR5 / Panda singular start and end tasks",
+        "Start at rest in a singular configuration and leave it along the motion the arm "
+        "cannot make at first order (singular-start), or run that motion backwards into the "
+        "singularity (singular-end). The scenario's own settings: 100 Hz, kp 250, kv 70, "
+        "lead auto, the URDF's velocity limits and 15 rad/s^2.",
+    )
+    scenario.add_argument(
+        "name",
+        choices=SCENARIOS,
+        metavar="NAME",
+        help="the scenario: " + ", ".join(SCENARIOS),
+    )
+    _add_run_options(scenario, None, "scenario")
     scenario.set_defaults(handler=_scenario)
-    view = commands.add_parser("view", help="replay a saved run in the browser (meshcat)")
+
+    view = command(
+        "view",
+        "replay a saved run in the browser (meshcat)",
+        "Replay a run.npz written by --out: live on 127.0.0.1 until Ctrl-C, or as a standalone "
+        "HTML file with --html.",
+    )
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
-    view.add_argument("--open", action="store_true", help="open a browser tab")
-    view.add_argument("--html", type=Path, help="write a standalone HTML replay instead")
+    view.add_argument("--open", action="store_true", help="also open a browser tab")
+    view.add_argument(
+        "--html", type=Path, metavar="FILE", help="write a standalone HTML replay instead"
+    )
     view.set_defaults(handler=_view)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``speedratio-pin`` command; returns the exit status."""
+    args = _parser().parse_args(argv)
     try:
         with warnings.catch_warnings():  # the summary reports dwells itself
             warnings.simplefilter("ignore", LeadDwellWarning)
             args.handler(args)
+        sys.stdout.flush()
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader left (| head): the work is done, stop printing
+        with contextlib.suppress(AttributeError, OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # exit flush is safe
+        return 0
     return 0
 
 
