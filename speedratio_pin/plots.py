@@ -44,7 +44,8 @@ def run_names(run: Run, robot: str | None = None, task: str | None = None) -> tu
     """(robot, task) names of a run: the arguments, else ``run.meta``, else the URDF's stem."""
     meta = run.meta
     robot = robot or meta.get("robot") or Path(str(meta.get("urdf") or "robot")).stem
-    return str(robot), str(task or meta.get("task") or "task")
+    duration = float(run.times[-1] - run.times[0]) if len(run.times) else 0.0
+    return str(robot), str(task or meta.get("task") or f"{duration:.3g} s run")
 
 
 def run_title(run: Run, robot: str | None = None, task: str | None = None) -> str:
@@ -60,7 +61,8 @@ def run_title(run: Run, robot: str | None = None, task: str | None = None) -> st
         settings.append(f"k_p {meta['kp']:g} 1/s², k_v {meta['kv']:g} 1/s")
     if "order" in meta:
         settings.append(f"order {meta['order']}")
-    return f"{robot}, {task}: " + ", ".join(settings) + f"; lead {lead}"
+    settings = ", ".join(settings)
+    return f"{robot}, {task}: " + (f"{settings}; " if settings else "") + f"lead {lead}"
 
 
 def _title(what: str, run: Run, robot: str | None, task: str | None) -> str:

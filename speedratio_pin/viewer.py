@@ -2,9 +2,11 @@
 
 The robot is drawn from its URDF visuals (yourdfpy parses the URDF and gives the forward
 kinematics, trimesh reads mesh files), with the control points (the lamina triangle when K = 3),
-the desired paths (blue, translucent) and the generated paths (red); the run plays as a meshcat
-animation with play and scrub controls. The scene is shifted so that its center is the world
-origin, which the camera orbits. Only this module imports meshcat. The meshcat server is a
+the desired paths (blue, translucent) and the generated paths (red); the run plays as a looping
+meshcat animation with play, pause and scrub controls. The scene is shifted so that its center
+is the world origin, which the camera orbits, at a distance that frames everything the robot
+sweeps during the run. The HTML replay opens with its controls shown, a legend and a page title
+naming the robot and the task. Only this module imports meshcat. The meshcat server is a
 subprocess bound to 127.0.0.1 that :func:`meshcat_server` kills on exit (and that exits by
 itself when its parent process dies).
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import math
 import queue
 import re
 import subprocess
@@ -24,6 +27,7 @@ import warnings
 import webbrowser
 from collections.abc import Iterator
 from functools import partial
+from html import escape
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +51,8 @@ __all__ = ["meshcat_server", "draw_run", "export_html", "serve"]
 
 DESIRED_COLOR, TRACED_COLOR, LAMINA_COLOR, DEFAULT_COLOR = 0x2F6FD0, 0xD62828, 0x2A9D5C, 0xA0A0A8
 ROOT = "speedratio"  # the scene's node under /meshcat
+CAMERA_FOV = 40.0  # vertical field of view [deg]
+CAMERA_VIEW = np.array([0.6, -0.8, 1.0])  # from the scene center towards the camera (world)
 # meshcat's own server (web server bound to 127.0.0.1), exiting when its stdin (our pipe) closes.
 _LAUNCHER = """import functools, os, sys, threading, tornado.web as w
 threading.Thread(target=lambda: (sys.stdin.buffer.read(), os._exit(0)), daemon=True).start()
@@ -267,6 +273,88 @@ def _tube(points: np.ndarray, radius: float, sides: int = 10, closed: bool = Fal
     return mg.TriangularMeshGeometry(np.concatenate(rings), faces)
 
 
+def _part_points(shape) -> np.ndarray:
+    """Points on the outside of a meshcat geometry, in its own frame, to frame the camera.
+
+    Box corners; rings of a cylinder; 26 points of a sphere; for a mesh, its extreme vertices
+    along each axis plus up to 300 others.
+    """
+    if isinstance(shape, mg.Box):
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        return signs * np.asarray(shape.lengths, dtype=float) / 2
+    if isinstance(shape, mg.Sphere):
+        directions = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
+        directions = directions[np.any(directions, axis=1)]
+        return float(shape.radius) * directions / np.linalg.norm(directions, axis=1)[:, None]
+    if isinstance(shape, mg.Cylinder):  # along y
+        radius = max(float(shape.radiusTop), float(shape.radiusBottom))
+        angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+        ring = np.column_stack([radius * np.cos(angles), np.zeros(16), radius * np.sin(angles)])
+        return np.concatenate([ring + [0, y, 0] for y in (-shape.height / 2, shape.height / 2)])
+    if isinstance(shape, mg.TriangularMeshGeometry) and len(shape.vertices):
+        vertices = np.asarray(shape.vertices, dtype=float)
+        extremes = np.concatenate([vertices.argmin(axis=0), vertices.argmax(axis=0)])
+        spread = np.linspace(0, len(vertices) - 1, min(len(vertices), 300)).astype(int)
+        return vertices[np.unique(np.concatenate([extremes, spread]))]
+    return np.zeros((1, 3))
+
+
+def _swept_corners(frames: list[dict], link: str, parts: list) -> np.ndarray:
+    """World points on a link's visuals (and its origin) over the animation frames."""
+    local = [np.zeros((1, 3))]
+    for shape, _, transform in parts:
+        corners = _part_points(shape)
+        local.append(corners @ np.asarray(transform)[:3, :3].T + np.asarray(transform)[:3, 3])
+    local = np.concatenate(local)
+    poses = np.array([frame[link] for frame in frames])  # (F, 4, 4)
+    return (np.einsum("fij,pj->fpi", poses[:, :3, :3], local) + poses[:, None, :3, 3]).reshape(
+        -1, 3
+    )
+
+
+def _camera_frame(
+    points: np.ndarray, aspect: float = 1.0, margin: float = 0.9
+) -> tuple[np.ndarray, np.ndarray]:
+    """Camera target and position (world, z up) that keep ``points`` in view.
+
+    The view direction is fixed (from the front right, above). The target is moved in the
+    image plane and the distance is the smallest at which every point lies inside ``margin`` of
+    the vertical field of view, and of the horizontal one for a view of width/height
+    ``aspect`` (or wider), centered.
+
+    Returns:
+        (target, eye): the point looked at and the camera position, both (3,).
+    """
+    view = CAMERA_VIEW / np.linalg.norm(CAMERA_VIEW)
+    right = np.cross(-view, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -view)
+    tan_v = np.tan(np.deg2rad(CAMERA_FOV) / 2) * margin
+    along, x, y = points @ view, points @ right, points @ up
+
+    def offsets(distance: float):
+        """Image-plane target offsets (right, up) that fit at ``distance``, else None."""
+        depth = distance - along
+        if np.any(depth <= 0):
+            return None
+        fits = []
+        for lateral, tan in ((x, tan_v * aspect), (y, tan_v)):
+            low, high = np.max(lateral - tan * depth), np.min(lateral + tan * depth)
+            if low > high:
+                return None
+            fits.append((low + high) / 2)
+        return fits
+
+    near = float(np.max(along)) + 1e-6
+    far = near + 2 * float(np.max(np.abs(np.concatenate([x, y]))) / tan_v) + 1.0
+    for _ in range(60):  # the smallest distance at which the points fit, by bisection
+        middle = (near + far) / 2
+        near, far = (near, middle) if offsets(middle) is not None else (middle, far)
+    ox, oy = offsets(far)
+    target = ox * right + oy * up
+    return target, target + far * view
+
+
 def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | None = None):
     """Draw the robot, control points and paths of ``run`` and return its animation.
 
@@ -301,25 +389,33 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
     times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
     frames = [poses(t) for t in (times if times[-1] >= t1 - 1e-9 else np.r_[times, t1])]
     desired, traced = np.asarray(run.desired), np.asarray(run.positions)
+    colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
+    parts = {
+        link: [
+            (f"visual{i}_{k}", part)
+            for i, visual in enumerate(urdf.link_map[link].visuals)
+            for k, part in enumerate(_visual_parts(visual, colors, urdf_path))
+        ]
+        for link in links
+    }
     corners = np.concatenate(
         [
             desired.reshape(-1, 3),
             traced.reshape(-1, 3),
-            [pose[:3, 3] for frame in frames for pose in frame.values()],
+            *[_swept_corners(frames, link, [p for _, p in parts[link]]) for link in links],
         ]
     )
     low, high = corners.min(axis=0), corners.max(axis=0)
     center, size = (low + high) / 2, max(float(np.linalg.norm(high - low)), 0.1)
 
+    look_at, eye = _camera_frame(corners - center)
     root = vis[ROOT]
     root.delete()
-    root.set_transform(tf.translation_matrix(-center))
-    colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
+    root.set_transform(tf.translation_matrix(-center - look_at))  # the camera orbits the origin
     for link in links:
-        for i, visual in enumerate(urdf.link_map[link].visuals):
-            for k, (shape, rgba, pose) in enumerate(_visual_parts(visual, colors, urdf_path)):
-                root["robot"][link][f"visual{i}_{k}"].set_object(shape, _material(rgba))
-                root["robot"][link][f"visual{i}_{k}"].set_transform(pose)
+        for name, (shape, rgba, pose) in parts[link]:
+            root["robot"][link][name].set_object(shape, _material(rgba))
+            root["robot"][link][name].set_transform(pose)
     points = np.asarray(run.meta.get("points", [[0.0, 0.0, 0.0]]), dtype=float).reshape(-1, 3)
     lamina = root["robot"][tip]["lamina"]  # in the tip frame, so it moves with the robot
     for i, point in enumerate(points):
@@ -350,10 +446,9 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
     vis["/Background"].set_property("bottom_color", [0.84, 0.87, 0.92])
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
-    view = np.array([0.6, -0.8, 1.0]) / np.linalg.norm([0.6, -0.8, 1.0])
-    eye = 1.1 * size * view  # world (x, y, z) is (x, z, -y) in the y-up camera frame
+    eye = eye - look_at  # world (x, y, z) is (x, z, -y) in the y-up camera frame
     camera = vis["/Cameras/default/rotated/<object>"]
-    camera.set_property("fov", 40)
+    camera.set_property("fov", CAMERA_FOV)
     camera.set_property("position", [eye[0], eye[2], -eye[1]])
     return animation
 
@@ -368,19 +463,28 @@ def export_html(
     *,
     fps: float = 30.0,
     play: bool = True,
+    loop: bool = True,
     at: float | None = None,
+    robot: str | None = None,
+    task: str | None = None,
 ) -> Path:
     """Write a standalone HTML replay of ``run`` (a Run or a run file) to ``path``.
 
     The file embeds meshcat's viewer and the whole scene, so it opens from disk without a server
-    or network access. A meshcat server runs only while the scene is built.
+    or network access. A meshcat server runs only while the scene is built. The page opens with
+    the animation controls shown (play, pause, reset, time) and a legend; its title names the
+    robot and the task.
 
     Args:
         run: the run, or the path of a run file.
         path: the HTML file to write (missing parent folders are created).
         fps: animation frames per second.
         play: start the animation when the page opens.
+        loop: repeat the animation until paused (else it plays once and stops at the end).
         at: run time [s] of the pose shown before (or without) playing; default the start.
+        robot: robot name for the title and legend (default ``run.meta["robot"]`` or the
+            URDF's file name).
+        task: task name for the title and legend (default ``run.meta["task"]``).
 
     Returns:
         The path written.
@@ -391,11 +495,72 @@ def export_html(
     """
     run, path = _as_run(run), Path(path)
     with meshcat_server() as vis:
-        vis.set_animation(draw_run(vis, run, fps=fps, at=at), play=play)
-        html = vis.static_html()
+        animation = draw_run(vis, run, fps=fps, at=at)
+        vis.set_animation(animation, play=play, repetitions=math.inf if loop else 1)
+        html = _decorate(vis.static_html(), run, robot, task)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")
     return path
+
+
+#: Width of meshcat's controls (dat.GUI) [px]: the 3D view sits left of them, beside the legend.
+PANEL_WIDTH = 245
+_PAGE_STYLE = f"""
+body {{ background: #e9ecf2; }}
+#meshcat-pane {{ width: calc(100vw - {PANEL_WIDTH}px); }}
+#speedratio-legend {{ position: fixed; right: 0; bottom: 0; width: {PANEL_WIDTH}px;
+  box-sizing: border-box; padding: 10px 12px; background: #ffffff;
+  border-top: 1px solid #b8bcc6; font: 13px/1.45 system-ui, sans-serif; color: #1d2330; }}
+#speedratio-legend .title {{ font-weight: 600; font-size: 14px; }}
+#speedratio-legend .settings {{ color: #4a5262; font-size: 12px; margin-bottom: 6px; }}
+#speedratio-legend .key {{ display: inline-block; width: 26px; height: 7px; margin-right: 8px;
+  border-radius: 4px; vertical-align: middle; }}
+#speedratio-legend .dot {{ width: 11px; height: 11px; border-radius: 6px;
+  margin: 0 15px 0 7px; }}
+#speedratio-legend .hint {{ color: #4a5262; font-size: 12px; margin-top: 6px; }}
+"""
+
+
+def _hex(color: int) -> str:
+    return f"#{color:06x}"
+
+
+def _decorate(html: str, run: Run, robot: str | None, task: str | None) -> str:
+    """The static meshcat page with a title, a legend and the controls opened."""
+    from .plots import run_names, run_title
+
+    robot, task = run_names(run, robot, task)
+    title = escape(f"{robot}, {task}: speedratio-pin replay")
+    count = int(run.meta.get("num_points", np.asarray(run.positions).shape[1]))
+    points = "control points (the lamina)" if count == 3 else "control point"
+    legend = f"""<div id="speedratio-legend">
+  <div class="title">{escape(f"{robot}, {task}")}</div>
+  <div class="settings">{escape(run_title(run, robot, task).split(": ", 1)[-1])}<br>
+    max position error {run.max_position_error:.3g}</div>
+  <div><span class="key" style="background:{_hex(DESIRED_COLOR)};opacity:0.55"></span>desired
+    paths</div>
+  <div><span class="key" style="background:{_hex(TRACED_COLOR)};height:3px"></span>generated
+    paths</div>
+  <div><span class="key dot" style="background:{_hex(LAMINA_COLOR)}"></span>{points}</div>
+  <div class="hint">Above: Animations, default: play, pause, reset and the time
+    slider. Drag the view to orbit, scroll to zoom.</div>
+</div>
+<style>{_PAGE_STYLE}</style>
+<script>
+  // meshcat's controls open (closed by default; the Animations folder is open), Scene closed
+  if (typeof viewer !== "undefined" && viewer.gui) {{
+    viewer.gui.open();
+    if (viewer.scene_tree && viewer.scene_tree.folder) {{ viewer.scene_tree.folder.close(); }}
+  }}
+</script>
+"""
+    html, titled = re.subn(r"<title>.*?</title>", f"<title>{title}</title>", html, count=1)
+    if not titled:
+        html = html.replace("<head>", f"<head><title>{title}</title>", 1)
+    head, body_end, tail = html.rpartition("</body>")
+    if not body_end:
+        raise ViewerError("meshcat's static HTML has no </body>; cannot add the legend")
+    return head + legend + body_end + tail
 
 
 def serve(
@@ -421,7 +586,7 @@ def serve(
     """
     run = _as_run(run)
     with meshcat_server() as vis:
-        vis.set_animation(draw_run(vis, run, fps=fps), play=True)
+        vis.set_animation(draw_run(vis, run, fps=fps), play=True, repetitions=math.inf)
         print(f"replay at {vis.url()} (Ctrl-C to stop)", flush=True)
         if open_browser:
             webbrowser.open(vis.url(), new=2)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
+import math
 import os
 import re
 import shutil
@@ -71,7 +73,7 @@ def html_dir(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def replay_html(short_run, html_dir) -> Path:
-    return viewer.export_html(short_run, html_dir / "replay.html")
+    return viewer.export_html(short_run, html_dir / "replay.html", robot="sixr", task="lamina")
 
 
 def _commands(html: str) -> list[dict]:
@@ -107,7 +109,7 @@ def _fake_run(urdf: Path | str, joints, tip: str, steps: int = 11) -> Run:
     )
 
 
-def _screenshot(html: Path, png: Path, size=(800, 600), budget_ms: int = 5000) -> np.ndarray:
+def _screenshot(html: Path, png: Path, size=(1000, 640), budget_ms: int = 5000) -> np.ndarray:
     """Render ``html`` in headless chromium; the RGB screenshot as floats in [0, 1]."""
     profile = png.with_suffix(".profile")
     command = [
@@ -134,7 +136,13 @@ def _screenshot(html: Path, png: Path, size=(800, 600), budget_ms: int = 5000) -
     return image
 
 
+def _canvas(image: np.ndarray) -> np.ndarray:
+    """The 3D view: the screenshot left of the controls and legend column."""
+    return image[:, : image.shape[1] - viewer.PANEL_WIDTH]
+
+
 def _center(image: np.ndarray) -> np.ndarray:
+    image = _canvas(image)
     h, w = image.shape[:2]
     return image[h // 8 : h - h // 8, w // 8 : w - w // 8]
 
@@ -181,6 +189,7 @@ def test_export_is_standalone_with_animation(replay_html, short_run):
         assert f"{root}/{expected}" in objects
     (animation,) = [c for c in commands if c["type"] == "set_animation"]
     assert animation["options"]["play"] is True
+    assert animation["options"]["repetitions"] == math.inf  # loops until paused
     clips = {a["path"]: a["clip"] for a in animation["animations"]}
     assert f"{root}/robot/link3" in clips
     frames = int(np.floor((short_run.sample_times[-1] - short_run.sample_times[0]) * 30 + 1e-9)) + 1
@@ -214,6 +223,26 @@ def test_export_from_run_file_and_paused_pose(short_run, tmp_path):
     (animation,) = [c for c in commands if c["type"] == "set_animation"]
     assert animation["options"]["play"] is False
     assert animation["animations"][0]["clip"]["fps"] == 10
+    once = viewer.export_html(short_run, tmp_path / "once.html", loop=False)
+    (animation,) = [c for c in _commands(once.read_text()) if c["type"] == "set_animation"]
+    assert animation["options"]["repetitions"] == 1
+
+
+def test_page_names_robot_and_task_and_has_a_legend(short_run, tmp_path):
+    path = viewer.export_html(short_run, tmp_path / "r.html", robot="sixr", task="lamina")
+    html = path.read_text(encoding="utf-8")
+    assert re.search(r"<title>sixr, lamina: speedratio-pin replay</title>", html)
+    assert html.count("<title>") == 1 and html.find("MeshCat</title>") < 0
+    legend = html[html.index('<div id="speedratio-legend">') :]
+    for text in ("desired", "generated", "control points (the lamina)", "90 Hz", "k_p 250"):
+        assert text in legend
+    for color in (viewer.DESIRED_COLOR, viewer.TRACED_COLOR, viewer.LAMINA_COLOR):
+        assert f"#{color:06x}" in legend  # the legend's keys are the scene's colors
+    assert html.find("viewer.gui.open()") > 0
+    meta = {**short_run.meta, "robot": "my-6r", "task": "circle"}
+    named = viewer.export_html(dataclasses.replace(short_run, meta=meta), tmp_path / "m.html")
+    title = re.search(r"<title>(.*?)</title>", named.read_text(encoding="utf-8"))
+    assert title and title[1] == "my-6r, circle: speedratio-pin replay"
 
 
 # ---------------------------------------------------------------- real browser
@@ -225,13 +254,14 @@ def _export_without(run, path: Path, *nodes: str) -> Path:
         viewer.draw_run(vis, run)  # same camera and background, fewer objects
         for node in nodes:
             vis[viewer.ROOT][node].delete()
-        path.write_text(vis.static_html(), encoding="utf-8")
+        html = viewer._decorate(vis.static_html(), run, None, None)  # same page layout
+        path.write_text(html, encoding="utf-8")
     return path
 
 
 @pytest.fixture(scope="session")
 def browser_shots(short_run, html_dir):
-    """Screenshots: empty scene, paths only, start and end poses (paused), the played replay."""
+    """Screenshots: empty scene, paths only, start and end poses (paused), played replays."""
     if CHROMIUM is None:
         pytest.skip("chromium is not installed")
     _export_without(short_run, html_dir / "empty.html", "robot", "paths")
@@ -239,11 +269,16 @@ def browser_shots(short_run, html_dir):
     t_end = float(short_run.sample_times[-1])
     viewer.export_html(short_run, html_dir / "start.html", play=False)
     viewer.export_html(short_run, html_dir / "end.html", play=False, at=t_end)
-    viewer.export_html(short_run, html_dir / "played.html", play=True)
-    return {
+    viewer.export_html(short_run, html_dir / "played.html", play=True)  # loops
+    viewer.export_html(short_run, html_dir / "once.html", play=True, loop=False)
+    shots = {
         name: _screenshot(html_dir / f"{name}.html", html_dir / f"{name}.png")
-        for name in ("empty", "paths", "start", "end", "played")
+        for name in ("empty", "paths", "start", "end", "played", "once")
     }
+    shots["played_late"] = _screenshot(  # half an animation later
+        html_dir / "played.html", html_dir / "played_late.png", budget_ms=5500
+    )
+    return shots
 
 
 @needs_chromium
@@ -259,12 +294,121 @@ def test_browser_draws_robot_and_paths(browser_shots):
 
 
 @needs_chromium
-def test_browser_poses_differ_and_animation_plays(browser_shots):
+def test_browser_poses_differ_and_animation_loops(browser_shots):
     start, end = _center(browser_shots["start"]), _center(browser_shots["end"])
-    played = _center(browser_shots["played"])
+    once = _center(browser_shots["once"])
     assert _changed(start, end) > 0.01, "start and end poses look the same"
-    # the virtual-time budget (5 s) outlasts the 1 s animation, which stops at its last frame
-    assert _changed(played, end) < 0.2 * _changed(start, end)
+    # the virtual-time budget (5 s) outlasts the 1 s animation: played once, it stops at the end
+    assert _changed(once, end) < 0.2 * _changed(start, end)
+    # looping, it is not held at the end: 5 s and 5.5 s in, at least one is far from it
+    away = [_changed(_center(browser_shots[k]), end) for k in ("played", "played_late")]
+    assert max(away) > 0.5 * _changed(start, end), away
+
+
+def _dom(html: Path, size=(1000, 640), budget_ms: int = 3000) -> str:
+    """The page's DOM after its scripts ran, from headless chromium."""
+    profile = html.with_suffix(".dom-profile")
+    command = [
+        CHROMIUM,
+        "--headless=new",
+        "--no-sandbox",
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--disable-gpu-sandbox",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={profile}",
+        f"--window-size={size[0]},{size[1]}",
+        f"--virtual-time-budget={budget_ms}",
+        "--dump-dom",
+        html.resolve().as_uri(),
+    ]
+    result = subprocess.run(command, capture_output=True, timeout=BROWSER_TIMEOUT, check=False)
+    dom = result.stdout.decode(errors="replace")
+    assert "</html>" in dom, result.stderr.decode(errors="replace")[-2000:]
+    return dom
+
+
+@needs_chromium
+def test_browser_opens_with_controls_legend_and_title(replay_html):
+    dom = _dom(replay_html)  # 2.7 MB: test booleans, so that pytest never diffs the page
+    title = re.search(r"<title>(.*?)</title>", dom)
+    assert title and title[1] == "sixr, lamina: speedratio-pin replay"
+    # meshcat's controls: the root open, Animations and default open with a play button, the
+    # Scene tree closed
+    button = re.search(r'<div class="close-button[^"]*"[^>]*>(\w+) Controls</div>', dom)
+    assert button and button[1] == "Close", "the controls are closed"
+    assert re.search(r'<div class="dg main"[^>]*><ul>', dom) is not None
+    assert re.search(r'<ul><li class="title">Animations</li>', dom) is not None
+    default = dom.find('<ul><li class="title">default</li>')
+    has_play = '<span class="property-name">play</span>' in dom[default : default + 3000]
+    assert default > 0 and has_play, "no open default animation folder with a play button"
+    assert re.search(r'<ul class="closed"><li class="title">Scene</li>', dom) is not None
+    legend = dom[dom.find('<div id="speedratio-legend">') :][:3000]
+    missing = [t for t in ("desired", "generated", "control points") if t not in legend]
+    assert legend and not missing, missing
+
+
+def _without_overlays(html: Path, path: Path) -> Path:
+    """A copy of a replay page with the controls and legend hidden (the 3D view unchanged)."""
+    text = html.read_text(encoding="utf-8")
+    hide = "<style>.dg.main, #speedratio-legend { display: none !important; }</style>"
+    path.write_text(text.replace("</body>", hide + "</body>"), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="session")
+def ur5_run() -> Run:
+    from speedratio_pin import Limits, Robot, Task, Tracker
+
+    robot = Robot.from_example("ur5")
+    q0 = [0.3, -1.4, 1.6, -1.8, -1.57, 0.2]
+    task = Task.line(robot.tip_pose(q0), [0.0, 0.1, 0.1], 0.6, robot.points)
+    tracker = Tracker(robot, task, lead="auto", kp=250.0, kv=70.0, limits=Limits(3.14, 15.0))
+    return simulate(tracker, q0, rate=100)
+
+
+@needs_chromium
+@pytest.mark.parametrize("which", ["lamina", "ur5", "kinova"])
+def test_browser_camera_frames_the_whole_motion(which, short_run, ur5_run, tmp_path):
+    """At the start and the end pose, robot and paths lie inside the view, and fill it."""
+    from speedratio_pin.robot import Robot, _example_robot_data_dir
+
+    if which == "kinova":  # a larger arm (continuous joints, .dae meshes) on a fake run
+        urdf = _example_robot_data_dir() / "kinova_description/robots/kinova.urdf"
+        robot = Robot.from_urdf(urdf, tip="j2s6s200_end_effector")
+        run = _fake_run(urdf, robot.joint_names, robot.tip)
+        run.positions[:] = run.desired[:] = [[0.3, 0.0, 0.6]]  # a point path in its reach
+    else:
+        run = short_run if which == "lamina" else ur5_run
+    t_end = float(run.sample_times[-1])
+    empty = _export_without(run, tmp_path / "empty.html", "robot", "paths")
+    pages = [
+        viewer.export_html(run, tmp_path / "start.html", play=False),
+        viewer.export_html(run, tmp_path / "end.html", play=False, at=t_end),
+    ]
+    shot = {
+        name: _canvas(
+            _screenshot(
+                _without_overlays(page, tmp_path / f"{name}.bare.html"),
+                tmp_path / f"{name}.png",
+                budget_ms=2000,
+            )
+        )
+        for name, page in (("empty", empty), ("start", pages[0]), ("end", pages[1]))
+    }
+    spans = []
+    for name in ("start", "end"):
+        drawn = np.abs(shot[name] - shot["empty"]).max(axis=-1) > 0.1
+        rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+        h, w = drawn.shape
+        border = 4
+        assert rows.min() >= border and rows.max() < h - border, (name, rows.min(), rows.max())
+        assert cols.min() >= border and cols.max() < w - border, (name, cols.min(), cols.max())
+        spans.append(max((rows.max() - rows.min()) / h, (cols.max() - cols.min()) / w))
+    assert max(spans) > 0.5, f"the scene fills too little of the view: {spans}"
 
 
 # ---------------------------------------------------------------- meshes and errors
