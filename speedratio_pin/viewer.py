@@ -532,7 +532,7 @@ def _decorate(html: str, run: Run, robot: str | None, task: str | None) -> str:
     robot, task = run_names(run, robot, task)
     title = escape(f"{robot}, {task}: speedratio-pin replay")
     count = int(run.meta.get("num_points", np.asarray(run.positions).shape[1]))
-    points = "control points (the lamina)" if count == 3 else "control point"
+    points = "control points and their triangle" if count == 3 else "control point"
     legend = f"""<div id="speedratio-legend">
   <div class="title">{escape(f"{robot}, {task}")}</div>
   <div class="settings">{escape(run_title(run, robot, task).split(": ", 1)[-1])}<br>

@@ -234,7 +234,7 @@ def test_page_names_robot_and_task_and_has_a_legend(short_run, tmp_path):
     assert re.search(r"<title>sixr, lamina: speedratio-pin replay</title>", html)
     assert html.count("<title>") == 1 and html.find("MeshCat</title>") < 0
     legend = html[html.index('<div id="speedratio-legend">') :]
-    for text in ("desired", "generated", "control points (the lamina)", "90 Hz", "k_p 250"):
+    for text in ("desired", "generated", "control points and their triangle", "90 Hz", "k_p 250"):
         assert text in legend
     for color in (viewer.DESIRED_COLOR, viewer.TRACED_COLOR, viewer.LAMINA_COLOR):
         assert f"#{color:06x}" in legend  # the legend's keys are the scene's colors
