@@ -10,6 +10,7 @@ import contextlib
 import importlib.metadata
 import json
 import os
+import re
 import sys
 import textwrap
 import warnings
@@ -249,8 +250,13 @@ def _text(summary: dict, dwell_note: str = "") -> list[str]:
         "position error: the largest |r_i - P_i| over the control points and over 10 "
         "sub-samples of every feedback interval."
     )
-    return table + [textwrap.fill(line, 79, subsequent_indent="  ") for line in lines]
-    return lines
+    return table + [_wrap(line) for line in lines]
+
+
+def _wrap(line: str) -> str:
+    """``line`` filled to 79 columns, never breaking inside "t = 1.756 s"."""
+    keep = re.sub(r"t = [-\d.e]+ s\b", lambda m: m[0].replace(" ", "\0"), line)
+    return textwrap.fill(keep, 79, subsequent_indent="  ").replace("\0", " ")
 
 
 def _limit_list(value, nv: int) -> list:
