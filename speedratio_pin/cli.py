@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import LeadDwellWarning, ModelError, SpeedRatioError
+from .feedback import FEEDBACK_LAWS
 
 __all__ = ["main"]
 
@@ -144,18 +145,49 @@ def _add_run_options(
         "--order",
         type=int,
         choices=(2, 3),
-        default=2,
+        default=defaults.get("order"),
         help="2: the paper's scheme (third order only at singular configurations); "
-        "3: third-order commands with joint jerks",
+        f"3: third-order commands with joint jerks{own}",
     )
     parser.add_argument(
         "--hold",
         type=int,
         choices=(2, 3),
-        default=2,
+        default=defaults.get("hold"),
         help="hold of the simulated servo between feedback instants: 2 (velocity and "
-        "acceleration) or 3 (and jerk)",
+        f"acceleration) or 3 (and jerk){own}",
     )
+    parser.add_argument(
+        "--feedback",
+        choices=FEEDBACK_LAWS,
+        default="reference",
+        help="feedback law: reference (the command aims at a reference that converges to the "
+        "task at the gains' fastest rate) or paper (Sec. 4: P'' - kv e' - kp e only; unstable "
+        "once kv/rate is about 1); docs/design.md §7",
+    )
+    parser.add_argument(
+        "--count-jumps",
+        action=argparse.BooleanOptionalAction,
+        default=defaults.get("count_jumps"),
+        help="count a jump from the measured to the commanded joint velocity as dq/h against "
+        "the acceleration limit: the singular start then ramps up along the path and the task "
+        f"clock slips (docs/design.md §8){own}",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        metavar="M",
+        default=1e-3,
+        help="tracking tolerance [m]: a run with a larger error fails (exit status 3)",
+    )
+    parser.add_argument(
+        "--noise",
+        type=float,
+        metavar="RAD",
+        default=0.0,
+        help="standard deviation of Gaussian encoder noise on every measured joint position",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the encoder noise")
     parser.add_argument(
         "--branch",
         type=_branch,
@@ -207,7 +239,9 @@ def _rows(summary: dict) -> list[tuple[str, str]]:
         how = f"auto, from {first}"
     else:
         how = "auto, no switch"
+    violations = sum(summary["limit_violations"].values())
     return [
+        ("status", summary["status"]),
         ("robot", summary["robot"]),
         ("task", summary["task"]),
         (
@@ -215,7 +249,10 @@ def _rows(summary: dict) -> list[tuple[str, str]]:
             f"{summary['rate']:g}, {summary['kp']:g}, {summary['kv']:g}",
         ),
         ("max position error", f"{summary['max_position_error']:.3g}"),
+        ("max path error", f"{summary['max_path_error']:.3g}"),
         ("final position error", f"{summary['final_position_error']:.3g}"),
+        ("max delay [s]", f"{summary['max_delay']:.3g}"),
+        ("samples outside the limits", str(violations)),
         ("max joint velocity [rad/s]", f"{summary['max_joint_velocity']:.3g}"),
         ("max joint acceleration [rad/s^2]", f"{summary['max_joint_acceleration']:.3g}"),
         ("singular at start", str(summary["singular_at_start"])),
@@ -234,7 +271,7 @@ def _text(summary: dict, dwell_note: str = "") -> list[str]:
     rows = _rows(summary)
     width = max(len(name) for name, _ in rows)
     table = [f"{name:<{width}}  {value}" for name, value in rows]
-    lines = []
+    lines = [f"failed: {summary['failure']}"] if summary["failure"] else []
     for switch in summary["lead_switches"]:
         lines.append(f"lead switch at t = {switch['t']:.3f} s: {switch['from']} -> {switch['to']}")
     for t in summary["lead_dwells"]:
@@ -316,30 +353,49 @@ def _report(run, tracker, scenario, args, dwell_note: str = "") -> None:
         print(f"wrote {path}")
 
 
-def _run(scenario, args, dwell_note: str = "") -> None:
-    """Simulate ``scenario`` with the command line's overrides and report it."""
+def _run(scenario, args, dwell_note: str = "") -> int:
+    """Simulate ``scenario`` with the command line's overrides, report it; the exit status."""
+    from dataclasses import replace
+
     from .simulate import simulate
 
     gains = {k: getattr(args, k) for k in ("kp", "kv") if getattr(args, k) is not None}
+    limits = scenario.limits
+    if args.count_jumps is not None:
+        limits = replace(limits, count_jumps=args.count_jumps)
+    rate = args.rate if args.rate is not None else scenario.rate
     tracker = scenario.tracker(
         lead=args.lead or scenario.lead,
-        order=args.order,
+        order=args.order if args.order is not None else getattr(scenario, "order", 2),
         branch=args.branch,
         on_dwell=args.on_dwell,
+        feedback=args.feedback,
+        limits=limits,
+        period=1.0 / rate if rate > 0 else rate,
         **gains,
     )
-    rate = args.rate or scenario.rate
-    run = simulate(tracker, scenario.q0, scenario.duration, rate=rate, hold=args.hold)
+    hold = args.hold if args.hold is not None else getattr(scenario, "hold", tracker.order)
+    run = simulate(
+        tracker,
+        scenario.q0,
+        scenario.duration,
+        rate=rate,
+        hold=hold,
+        tolerance=args.tolerance,
+        noise=args.noise,
+        seed=args.seed,
+    )
     _report(run, tracker, scenario, args, dwell_note)
+    return 3 if run.status == "failed" else 0
 
 
-def _lamina(args) -> None:
+def _lamina(args) -> int:
     from .example import paper_example
 
-    _run(paper_example(), args, LAMINA_DWELL_NOTE)
+    return _run(paper_example(), args, LAMINA_DWELL_NOTE)
 
 
-def _track(args) -> None:
+def _track(args) -> int:
     from .robot import EXAMPLE_ROBOTS
     from .taskfile import load_task_file
 
@@ -354,14 +410,14 @@ def _track(args) -> None:
                 sorted(EXAMPLE_ROBOTS),
             ) from exc
         raise
-    _run(scenario, args)
+    return _run(scenario, args)
 
 
-def _scenario(args) -> None:
+def _scenario(args) -> int:
     from .scenarios import singular_end, singular_start
 
     robot, _, which = args.name.partition("-singular-")
-    _run((singular_start if which == "start" else singular_end)(robot), args)
+    return _run((singular_start if which == "start" else singular_end)(robot), args)
 
 
 def _view(args) -> None:
@@ -397,7 +453,13 @@ def _parser() -> argparse.ArgumentParser:
         "Defaults are the paper's settings. Prints the summary; --out also writes the plots "
         "(Figs. 3 and 4), the run log, an HTML replay and the summary.\n\n" + ERROR_DEFINITION,
     )
-    _add_run_options(lamina, {"rate": 90.0, "kp": 250.0, "kv": 70.0, "lead": "theta2"})
+    _add_run_options(
+        lamina,
+        {
+            "rate": 90.0, "kp": 250.0, "kv": 70.0, "lead": "theta2", "order": 2, "hold": 2,
+            "count_jumps": False,
+        },
+    )
     lamina.set_defaults(handler=_lamina)
 
     track = command(
@@ -463,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():  # the summary reports dwells itself
             warnings.simplefilter("ignore", LeadDwellWarning)
-            args.handler(args)
+            code = args.handler(args) or 0
         sys.stdout.flush()
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -472,7 +534,10 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.suppress(AttributeError, OSError, ValueError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # exit flush is safe
         return 0
-    return 0
+    except OSError as exc:  # an output folder that cannot be written, a file that vanished
+        print(f"speedratio-pin: error: {exc}", file=sys.stderr)
+        return 2
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

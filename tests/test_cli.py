@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+import speedratio_pin as srp
 from speedratio_pin import Run
 from speedratio_pin.cli import main
 from speedratio_pin.robot import EXAMPLE_ROBOTS
@@ -128,7 +129,10 @@ def test_the_table_labels_the_final_lead_and_explains_the_dwell(lamina_out):
     assert "final lead joint                  theta2 (fixed)" in printed
     assert "the fixed lead theta2 dwells at t = 1.756 s" in printed
     assert "The paper has theta2 lead the entire motion" in printed
-    assert "max position error                3.55e-06" in printed
+    example = srp.paper_example()
+    run = srp.simulate(example.tracker(), example.q0, rate=example.rate)
+    assert f"max position error                {run.max_position_error:.3g}" in printed
+    assert "status                            succeeded" in printed
 
 
 def test_auto_lead_shows_where_it_started(capsys):
@@ -149,7 +153,7 @@ def test_closed_pipe_exits_cleanly():
     first = proc.stdout.readline()
     proc.stdout.close()  # like head -1
     _, err = proc.communicate(timeout=300)
-    assert first.startswith(b"robot")
+    assert first.startswith(b"status")
     assert proc.returncode == 0, err.decode()
     assert b"Traceback" not in err and b"BrokenPipe" not in err, err.decode()
 

@@ -116,7 +116,7 @@ def test_readme_loop_prints_the_clis_max_position_error(tmp_path, capsys):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", srp.LeadDwellWarning)
         run = srp.simulate(ex.tracker(), ex.q0, rate=ex.rate)
-    assert printed.strip() == f"{run.max_position_error:.3g}" == "3.55e-06"
+    assert printed.strip() == f"{run.max_position_error:.3g}"
     table = re.search(r"max position error\s+(\S+)", README)[1]  # the README's CLI output
     assert table == printed.strip()
     assert main(["lamina", "--json"]) == 0
