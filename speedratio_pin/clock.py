@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from .exceptions import TimeDomainError
 
 __all__ = ["ClockState", "TaskClock"]
@@ -84,3 +86,33 @@ class TaskClock:
     def commit(self, t: float, state: ClockState, rate: float, acceleration: float) -> None:
         """Record the rate and acceleration the step's command stands for."""
         self._last = (float(t), state.time, max(float(rate), 0.0), float(acceleration))
+
+    def commit_progress(self, t, state: ClockState, rates, curve, base, period: float) -> None:
+        """Advance the clock by the progress a limited command makes along the path.
+
+        The command moves the lead by Δλ = Σ λ^(k) h^k / k! over the period and the temporal
+        point by Δr = Σ r_λ^(k) Δλ^k / k! (``curve``: d^k r / dλ^k); Δs = Δr·T is the progress
+        along the path's tangent T. The clock advances by the Δτ over which the task covers
+        the same arc length, Δs = |P'| Δτ + (P''·T) Δτ²/2 (``base``: P, P', P'' at τ).
+        """
+        h = period
+        step = sum(r * h ** (k + 1) / math.factorial(k + 1) for k, r in enumerate(rates))
+        powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(curve))])
+        speed = float(np.linalg.norm(base[1]))
+        along = base[1] if speed > 1e-12 else base[2]  # from rest, the path leaves along P''
+        tangent = along / max(float(np.linalg.norm(along)), 1e-300)
+        progress = max(float((powers @ curve) @ tangent), 0.0)
+        advance = _arc_to_time(progress, speed, float(base[2] @ tangent))
+        self.commit(t, state, min(advance / h, self.max_rate), 0.0)
+
+
+def _arc_to_time(arc: float, speed: float, curving: float) -> float:
+    """The Δτ >= 0 with speed Δτ + curving Δτ²/2 = arc (the task's arc length over Δτ)."""
+    if arc <= 0.0:
+        return 0.0
+    if abs(curving) * arc < 1e-12 * speed * speed:
+        return arc / speed if speed > 0 else 0.0
+    disc = speed * speed + 2.0 * curving * arc
+    if disc < 0.0:  # the task stops before covering that arc: go to where it stops
+        return speed / -curving
+    return (math.sqrt(disc) - speed) / curving if curving else arc / speed

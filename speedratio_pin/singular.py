@@ -20,7 +20,13 @@ from .exceptions import LeadJointError, SingularityError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
 
-__all__ = ["Singularity", "classify", "coordinate_nonordinary", "near_singular"]
+__all__ = [
+    "Singularity",
+    "check_leavable",
+    "classify",
+    "coordinate_nonordinary",
+    "near_singular",
+]
 
 RANK_TOLERANCE = 1e-8
 #: Over one period, a first-order arc length below this fraction of the second-order one
@@ -85,6 +91,26 @@ def near_singular(
         return False
     rate = np.sqrt(accel[i] / u2[i]) if u2[i] > 0 else 0.0
     return bool(u1[i] <= FIRST_ORDER_FRACTION * u2[i] * rate * period)
+
+
+def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) -> None:
+    """A :class:`SingularityError` for a start the three-point method cannot leave.
+
+    At a non-ordinary singularity (App. C) the desired tangents lie in the column space of the
+    rank-deficient Jacobian, and the speed ratios are not unique; App. C is implemented for one
+    point on a 3-DOF arm only (:func:`coordinate_nonordinary`).
+    """
+    if robot.num_points == 1 or robot.nv > robot.task_rank:
+        return
+    if classify(robot, state, geometries) is Singularity.NON_ORDINARY:
+        raise SingularityError(
+            f"the start at t = {t} is a non-ordinary singularity (App. C): the path's "
+            "tangents lie in the column space of the rank-deficient Jacobian, so the speed "
+            "ratios are not unique; App. C is implemented for one point on a 3-DOF arm. Start "
+            "away from the singular pose, or move along a direction the singular arm cannot "
+            "make (an ordinary singularity, Eq. 37)",
+            t,
+        )
 
 
 def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:

@@ -8,12 +8,20 @@ follow from the speed ratios by Faà di Bruno's formula (Eqs. 23-25, App. B).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import series
 from .exceptions import SingularityError
 
-__all__ = ["lead_rates", "singular_lead_rates", "joint_derivatives", "lead_ratios_for"]
+__all__ = [
+    "lead_rates",
+    "singular_lead_rates",
+    "joint_derivatives",
+    "checked_joint_derivatives",
+    "lead_ratios_for",
+]
 
 
 def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
@@ -97,6 +105,32 @@ def joint_derivatives(n: np.ndarray, rates: np.ndarray) -> np.ndarray:
         (P, nv): q̇, q̈, q⃛, ...
     """
     return series.chain_matrix(rates)[1:, 1:] @ n
+
+
+def checked_joint_derivatives(
+    n: np.ndarray, rates: np.ndarray, t: float, max_joint_rate: float
+) -> np.ndarray:
+    """:func:`joint_derivatives`, finite and with |q̇| <= ``max_joint_rate``, else a typed error.
+
+    Raises:
+        SingularityError: a non-finite command, or a joint rate above ``max_joint_rate``
+            (the desired path passes through or near a singularity at non-zero speed).
+    """
+    joint = joint_derivatives(n, rates)
+    if not math.isfinite(joint.sum()):
+        raise SingularityError(
+            f"non-finite joint command at t = {t} (speed ratios {n[0]}): the leading joint "
+            "may dwell or the singularity is not ordinary"
+        )
+    fastest = float(np.abs(joint[0]).max())
+    if fastest > max_joint_rate:
+        raise SingularityError(
+            f"joint rate {fastest:.3g} rad/s at t = {t:.4g} s exceeds max_joint_rate "
+            f"({max_joint_rate:g}): the desired path passes through or near a singularity at "
+            "non-zero speed; slow the timing there, or set joint limits",
+            fastest,
+        )
+    return joint
 
 
 def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:

@@ -19,13 +19,11 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 
 from __future__ import annotations
 
-import math
-from typing import NamedTuple
-
 import numpy as np
 
 from . import series
 from .clock import TaskClock
+from .commands import Command, StepInfo
 from .coordination import Coordination, solve
 from .exceptions import LimitsError, SingularityError, TaskError
 from .feedback import Feedback, Stability, default_gains
@@ -35,62 +33,19 @@ from .lead import LeadSelector, check_dwell, initial_lead, resolve_lead
 from .limits import Limits, TimeScaler
 from .robot import Robot
 from .settings import check_settings, positive
-from .singular import Singularity, classify, coordinate_nonordinary, near_singular
+from .singular import (
+    Singularity,
+    check_leavable,
+    classify,
+    coordinate_nonordinary,
+    near_singular,
+)
 from .task import Task
-from .temporal import joint_derivatives, lead_rates, singular_lead_rates
+from .temporal import checked_joint_derivatives, lead_rates, singular_lead_rates
 
 __all__ = ["StepInfo", "Command", "Tracker"]
 
 _ONES3 = np.ones(3)
-
-
-class StepInfo(NamedTuple):
-    """What one step saw and decided.
-
-    Attributes:
-        lead: leading joint index (velocity coordinate); lead_name its name.
-        singularity: "nonsingular", "ordinary" or "non-ordinary" (Sec. 2.5, App. C).
-        singular: True at a singular configuration (ordinary or not).
-        errors: (K, 3) position errors e_i = r_i - P_i(τ) [m]; error_rates: (K, 3) ė_i [m/s].
-        coordination: speed ratios and arc-length derivatives (Eq. 39).
-        lead_rates: λ̇, λ̈ (, λ⃛) after limits.
-        saturated: True when a limit slowed the task clock or clipped a rate.
-        temporal_point: index of the control point that timed the lead.
-        dwell: True when a fixed lead passed through a dwell at this step (Sec. 2.6).
-        task_time: τ, the task time followed [s]; delay: t - τ [s].
-        clock_rate: dτ/dt over the coming period; binding: the limit that bound, or "".
-    """
-
-    lead: int
-    lead_name: str
-    singularity: str
-    singular: bool
-    errors: np.ndarray
-    error_rates: np.ndarray
-    coordination: Coordination
-    lead_rates: np.ndarray
-    saturated: bool
-    temporal_point: int
-    dwell: bool
-    task_time: float
-    delay: float
-    clock_rate: float
-    binding: str
-
-
-class Command(NamedTuple):
-    """Joint command for the interval until the next feedback instant.
-
-    Attributes:
-        dq: (nv,) joint velocities [rad/s]; ddq: (nv,) accelerations [rad/s²];
-        dddq: (nv,) jerks [rad/s³] at order 3, else None.
-        info: a :class:`StepInfo`.
-    """
-
-    dq: np.ndarray
-    ddq: np.ndarray
-    dddq: np.ndarray | None
-    info: StepInfo
 
 
 class Tracker:
@@ -294,48 +249,19 @@ class Tracker:
         return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
 
     def _advance_clock(self, t, clock, scaling, coordination, base) -> None:
-        """Commit the clock: nominal, or, when a limit bound, by the progress commanded.
-
-        A limited command moves the temporal point by Δr = Σ r_λ^(k) Δλ^k / k! over the
-        period (Δλ from the limited lead rates, r_λ^(k) from the coordination); its component
-        Δs along the path's tangent is the progress made. The clock advances by the Δτ over
-        which the task covers the same arc length, Δs = |P'| Δτ + (P''·T) Δτ²/2.
-        """
-        h = self._period
-        if not scaling.saturated or not h:
+        """Commit the clock: nominal, or, when a limit bound, by the progress commanded."""
+        if not scaling.saturated or not self._period:
             self.clock.commit(t, clock, scaling.clock_rate, scaling.clock_acceleration)
             return
-        rates = scaling.rates
-        step = sum(r * h ** (k + 1) / math.factorial(k + 1) for k, r in enumerate(rates))
-        curve = coordination.curve[: len(rates), self._point]  # d^k r / dλ^k
-        powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(curve))])
-        speed = float(np.linalg.norm(base[1]))
-        along = base[1] if speed > 1e-12 else base[2]  # from rest, the path leaves along P''
-        tangent = along / max(float(np.linalg.norm(along)), 1e-300)
-        progress = max(float((powers @ curve) @ tangent), 0.0)
-        advance = _arc_to_time(progress, speed, float(base[2] @ tangent))
-        self.clock.commit(t, clock, min(advance / h, self.clock.max_rate), 0.0)
+        curve = coordination.curve[: len(scaling.rates), self._point]  # d^k r / dλ^k
+        self.clock.commit_progress(t, clock, scaling.rates, curve, base, self._period)
 
     def _joint_command(self, t: float, coordination: Coordination, rates) -> np.ndarray:
         """q̇, q̈ (, q⃛) from the ratios and the limited lead rates (Eqs. 23-25)."""
         ratios = coordination.n[: self.order]
         if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
             ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), self.robot.nv))])
-        joint = joint_derivatives(ratios, rates)
-        if not math.isfinite(joint.sum()):
-            raise SingularityError(
-                f"non-finite joint command at t = {t} (speed ratios {coordination.n[0]}): the "
-                "leading joint may dwell or the singularity is not ordinary"
-            )
-        fastest = float(np.abs(joint[0]).max())
-        if fastest > self.max_joint_rate:
-            raise SingularityError(
-                f"joint rate {fastest:.3g} rad/s at t = {t:.4g} s exceeds max_joint_rate "
-                f"({self.max_joint_rate:g}): the desired path passes through or near a "
-                "singularity at non-zero speed; slow the timing there, or set joint limits",
-                fastest,
-            )
-        return joint
+        return checked_joint_derivatives(ratios, rates, t, self.max_joint_rate)
 
     def _lead_rates(self, singularity, curve, targets, dq) -> np.ndarray:
         """λ̇, λ̈ (, λ⃛) for the temporal point's corrected motion (Eqs. 20-22 or 32-33)."""
@@ -362,18 +288,7 @@ class Tracker:
                 f"{self.start_tolerance:g} m): move the robot onto the path first",
                 worst,
             )
-        robot = self.robot
-        if robot.num_points > 1 and robot.nv <= robot.task_rank:
-            geometries = self.task.path_geometries(tau, 3)
-            if classify(robot, state, geometries) is Singularity.NON_ORDINARY:
-                raise SingularityError(
-                    f"the start at t = {t} is a non-ordinary singularity (App. C): the path's "
-                    "tangents lie in the column space of the rank-deficient Jacobian, so the "
-                    "speed ratios are not unique; App. C is implemented for one point on a "
-                    "3-DOF arm. Start away from the singular pose, or move along a direction "
-                    "the singular arm cannot make (an ordinary singularity, Eq. 37)",
-                    t,
-                )
+        check_leavable(self.robot, state, self.task.path_geometries(tau, 3), t)
         self._started = True
 
     def _coordinate(self, state, arcs, corrected, desired, dq) -> tuple[Coordination, Singularity]:
@@ -438,18 +353,6 @@ class Tracker:
         if self.branch != "auto":
             return int(self.branch)
         return -1 if dq[self.lead] < 0 else 1
-
-
-def _arc_to_time(arc: float, speed: float, curving: float) -> float:
-    """The Δτ >= 0 with speed Δτ + curving Δτ²/2 = arc (the task's arc length over Δτ)."""
-    if arc <= 0.0:
-        return 0.0
-    if abs(curving) * arc < 1e-12 * speed * speed:
-        return arc / speed if speed > 0 else 0.0
-    disc = speed * speed + 2.0 * curving * arc
-    if disc < 0.0:  # the task stops before covering that arc: go to where it stops
-        return speed / -curving
-    return (math.sqrt(disc) - speed) / curving if curving else arc / speed
 
 
 def _timed(base: np.ndarray, rate: float, acceleration: float) -> np.ndarray:

@@ -1,0 +1,60 @@
+"""What one tracker step returns: the joint command and what the step saw and decided."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .coordination import Coordination
+
+__all__ = ["StepInfo", "Command"]
+
+
+class StepInfo(NamedTuple):
+    """What one step saw and decided.
+
+    Attributes:
+        lead: leading joint index (velocity coordinate); lead_name its name.
+        singularity: "nonsingular", "ordinary" or "non-ordinary" (Sec. 2.5, App. C).
+        singular: True at a singular configuration (ordinary or not).
+        errors: (K, 3) position errors e_i = r_i - P_i(τ) [m]; error_rates: (K, 3) ė_i [m/s].
+        coordination: speed ratios and arc-length derivatives (Eq. 39).
+        lead_rates: λ̇, λ̈ (, λ⃛) after limits.
+        saturated: True when a limit slowed the task clock or clipped a rate.
+        temporal_point: index of the control point that timed the lead.
+        dwell: True when a fixed lead passed through a dwell at this step (Sec. 2.6).
+        task_time: τ, the task time followed [s]; delay: t - τ [s].
+        clock_rate: dτ/dt over the coming period; binding: the limit that bound, or "".
+    """
+
+    lead: int
+    lead_name: str
+    singularity: str
+    singular: bool
+    errors: np.ndarray
+    error_rates: np.ndarray
+    coordination: Coordination
+    lead_rates: np.ndarray
+    saturated: bool
+    temporal_point: int
+    dwell: bool
+    task_time: float
+    delay: float
+    clock_rate: float
+    binding: str
+
+
+class Command(NamedTuple):
+    """Joint command for the interval until the next feedback instant.
+
+    Attributes:
+        dq: (nv,) joint velocities [rad/s]; ddq: (nv,) accelerations [rad/s²];
+        dddq: (nv,) jerks [rad/s³] at order 3, else None.
+        info: a :class:`StepInfo`.
+    """
+
+    dq: np.ndarray
+    ddq: np.ndarray
+    dddq: np.ndarray | None
+    info: StepInfo
