@@ -13,10 +13,10 @@ motion exactly (to the order of the coordination).
   desired one at the rate k_e: Ṗ* = Ṗ - k_e e, P̈* = P̈ + k_e² e, P⃛* = P⃛ - k_e³ e. Its tangent
   leans towards the path, so the velocity command carries the correction too. Per feedback
   period the error is multiplied by 1 - k_e h + (k_e h)²/2 (- (k_e h)³/6 with a third-order
-  hold), which is stable for k_e h < 2 and decays at k_e. k_e is the real part of the fastest
-  root of s² + k_v s + k_p that the period allows (k_e h ≤ 1), which for the paper's gains at
-  90 Hz is k_v / 2 = 35 /s: faster than the slow root (3.78 /s) the issue of a knock recovery
-  was measured against.
+  hold), which is stable for k_e h < 2 and decays at k_e. k_e is the fastest root of
+  s² + k_v s + k_p (the real part where they are complex), capped at 1/h: the error then
+  follows one solution of the gains' own error ODE, ë + k_v ė + k_p e = 0. For the paper's
+  gains that is 66.2 /s (the slow root is 3.78 /s); at 30 Hz the cap makes it 30 /s.
 """
 
 from __future__ import annotations

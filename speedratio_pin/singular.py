@@ -29,10 +29,9 @@ __all__ = [
 ]
 
 RANK_TOLERANCE = 1e-8
-#: Over one period, a first-order arc length below this fraction of the second-order one
-#: makes a configuration singular for the temporal solution (Eqs. 32-33 instead of 20-22).
-FIRST_ORDER_FRACTION = 0.05
-INTERVAL_TEST = False
+#: "At rest" along the path: a speed below this fraction of the speed the desired
+#: acceleration reaches in one period.
+REST_FRACTION = 0.05
 
 
 class Singularity(str, enum.Enum):
@@ -63,15 +62,14 @@ def near_singular(
     Exactly at an ordinary singularity u_1 = 0; a configuration a little off it (encoder
     noise, a start "near" the singular pose) has a tiny u_1, and the nonsingular temporal
     solution (Eqs. 20-22) then needs λ̈ = s̈/u_1, a Taylor series in t whose radius is far below
-    one period. Both the desired and the measured (``dq``) motion must be at rest along the
-    path and the desired one speeding up (Eq. 32 starts from rest); then either test suffices:
+    one period. So the singular branch (Eqs. 32-33) is taken when
 
-    - noise: |u_1| <= ``tolerance`` · |∂r/∂λ|, about ``tolerance`` radians from the singular
-      pose (u_1 grows like the lever arm times the distance in joint space);
-    - one period: the point is (nearly) at rest and speeding up along its path (leaving it,
-      not arriving: arriving at rest is the regular end of a motion), and the first-order arc
-      length u_1 λ̇ h is below :data:`FIRST_ORDER_FRACTION` of the second-order one
-      u_2 (λ̇ h)² at the lead rate of Eq. 32, λ̇ = sqrt(s̈ / u_2).
+    - the desired and the measured (``dq``) motion are at rest along the path (below
+      :data:`REST_FRACTION` of the speed the desired acceleration reaches in one period), and
+      the desired one speeds up: Eq. 32 leaves from rest; arriving at rest is the regular end
+      of a motion;
+    - |u_1| <= ``tolerance`` · |∂r/∂λ| for every point: about ``tolerance`` radians from the
+      singular pose (u_1 grows like the lever arm times the distance in joint space).
     """
     if coordination.order < 2 or not period:
         return False
@@ -80,17 +78,12 @@ def near_singular(
     moving = np.abs(np.einsum("ij,ij->i", np.einsum("kab,b->ka", state.jacobians, dq), tangents))
     accel = np.einsum("ij,ij->i", desired[:, 2], tangents)  # > 0: speeding up along T
     i = int(np.argmax(accel))
-    rest = FIRST_ORDER_FRACTION * accel[i] * period
+    rest = REST_FRACTION * accel[i] * period
     if accel[i] <= 0.0 or max(speed[i], moving[i]) > rest:
         return False  # moving along the path, or arriving at rest: Eqs. 20-22 hold
-    u1, u2 = np.abs(coordination.u[0]), np.abs(coordination.u[1])
+    u1 = np.abs(coordination.u[0])
     scale = np.linalg.norm(state.jacobians[:, :, coordination.lead], axis=1)
-    if np.all(u1 <= tolerance * scale):
-        return True
-    if not INTERVAL_TEST:
-        return False
-    rate = np.sqrt(accel[i] / u2[i]) if u2[i] > 0 else 0.0
-    return bool(u1[i] <= FIRST_ORDER_FRACTION * u2[i] * rate * period)
+    return bool(np.all(u1 <= tolerance * scale))
 
 
 def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) -> None:
