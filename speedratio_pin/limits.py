@@ -166,6 +166,7 @@ class TimeScaler:
         clock: tuple[float, float],
         q: np.ndarray,
         dq: np.ndarray,
+        nominal: np.ndarray | None = None,
     ) -> Scaling:
         """Rates within the limits, and the clock rate and acceleration they stand for.
 
@@ -175,16 +176,17 @@ class TimeScaler:
             clock: nominal (ν, α).
             q: (nv,) joint positions [rad or m].
             dq: (nv,) measured joint velocities.
+            nominal: ``rates_at(*clock)`` if already computed.
         """
         nu, alpha = clock
-        nominal = np.asarray(rates_at(nu, alpha), dtype=float)
+        nominal = np.asarray(rates_at(nu, alpha) if nominal is None else nominal, dtype=float)
         if self._far_from_limits(n, nominal, q, dq):
             return Scaling(nominal, nu, alpha, False, "")
         bounds = self.velocity_bounds(q, dq)
         first = self._try(n, nominal, nu, alpha, q, bounds)
         if first is not None:
             return first
-        target = float(rates_at(nu, alpha)[0])
+        target = float(nominal[0])
 
         def slowed(x: float) -> np.ndarray:  # the clock at x ν
             return rates_at(x * nu, alpha)

@@ -225,7 +225,7 @@ class Tracker:
         rates = rates_at(clock.rate, clock.acceleration)
         dwell = self._check_dwell(t, coordination, singularity, rates)
         scaling = self.scaler.apply(
-            coordination.n, rates_at, clock[1:3], self.joints.positions(q), dq
+            coordination.n, rates_at, clock[1:3], self.joints.positions(q), dq, rates
         )
         self._advance_clock(t, clock, scaling, coordination, base[point])
         joint = self._joint_command(t, coordination, scaling.rates)
