@@ -27,6 +27,31 @@ def _is_real(x: Any) -> bool:
     )
 
 
+def _to_float_array(
+    value: Any, what: str, error: type[Exception], type_error: type[Exception]
+) -> np.ndarray:
+    """``value`` (not yet a float64 array) converted to one, or ``error`` / ``type_error``."""
+    if value is None or isinstance(value, (str, bytes, dict, set)) or hasattr(value, "keys"):
+        raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:  # ragged nesting
+        raise error(
+            f"{what} must be a rectangular array of numbers, got {_short(value)}", value
+        ) from exc
+    kind = arr.dtype.kind
+    if kind == "O":
+        if not all(_is_real(x) for x in arr.ravel().tolist()):
+            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+        try:
+            arr = arr.astype(float)
+        except (TypeError, ValueError) as exc:
+            raise type_error(f"{what} must be real numbers, got {_short(value)}", value) from exc
+    elif kind not in "iuf":
+        raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+    return np.asarray(arr, dtype=float)
+
+
 def real_array(
     value: Any,
     what: str,
@@ -48,27 +73,7 @@ def real_array(
     if isinstance(value, np.ndarray) and value.dtype == np.float64:
         arr = value
     else:
-        if value is None or isinstance(value, (str, bytes, dict, set)) or hasattr(value, "keys"):
-            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
-        try:
-            arr = np.asarray(value)
-        except (ValueError, TypeError) as exc:  # ragged nesting
-            raise error(
-                f"{what} must be a rectangular array of numbers, got {_short(value)}", value
-            ) from exc
-        kind = arr.dtype.kind
-        if kind == "O":
-            if not all(_is_real(x) for x in arr.ravel().tolist()):
-                raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
-            try:
-                arr = arr.astype(float)
-            except (TypeError, ValueError) as exc:
-                raise type_error(
-                    f"{what} must be real numbers, got {_short(value)}", value
-                ) from exc
-        elif kind not in "iuf":
-            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
-        arr = np.asarray(arr, dtype=float)
+        arr = _to_float_array(value, what, error, type_error)
     if shape is not None and (
         arr.ndim != len(shape) or any(s is not None and n != s for n, s in zip(arr.shape, shape))
     ):
