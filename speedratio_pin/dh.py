@@ -84,6 +84,60 @@ def _segment_visual(start: np.ndarray, end: np.ndarray, radius: float) -> yourdf
     return yourdfpy.Visual(origin=_clean(origin), geometry=geometry, material=_GREY)
 
 
+def _base_link(radius: float) -> yourdfpy.Link:
+    """The fixed ``base`` link: a flat box just below the first joint."""
+    base = yourdfpy.Link(name="base")
+    base.visuals.append(
+        yourdfpy.Visual(
+            origin=_translation([0.0, 0.0, -radius]),
+            geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([8, 8, 2.0]) * radius)),
+            material=_GREY,
+        )
+    )
+    return base
+
+
+def _moving_link(
+    name: str, row: DHRow, radius: float, joint_geometry: yourdfpy.Geometry
+) -> yourdfpy.Link:
+    """Link ``name``, moved by the joint before it: its cylinder, then bars along d and a."""
+    link = yourdfpy.Link(name=name)
+    link.visuals.append(yourdfpy.Visual(geometry=joint_geometry, material=_ORANGE))
+    elbow = np.array([0.0, 0.0, row.d])
+    for start, end in ((np.zeros(3), elbow), (elbow, elbow + [row.a, 0.0, 0.0])):
+        visual = _segment_visual(start, end, radius)
+        if visual is not None:
+            link.visuals.append(visual)
+    return link
+
+
+def _revolute_joint(
+    name: str, parent: str, child: str, origin: np.ndarray, velocity_limit: float
+) -> yourdfpy.Joint:
+    """A revolute joint at ``origin`` in ``parent``, about its z axis, within [-pi, pi]."""
+    return yourdfpy.Joint(
+        name=name,
+        type="revolute",
+        parent=parent,
+        child=child,
+        origin=_clean(origin),
+        axis=np.array([0.0, 0.0, 1.0]),
+        limit=yourdfpy.Limit(effort=100.0, velocity=velocity_limit, lower=-np.pi, upper=np.pi),
+    )
+
+
+def _tip_link(name: str, radius: float) -> yourdfpy.Link:
+    """The fixed tip link ``name``: a sphere."""
+    tip_link = yourdfpy.Link(name=name)
+    tip_link.visuals.append(
+        yourdfpy.Visual(
+            geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=1.2 * radius)),
+            material=_ORANGE,
+        )
+    )
+    return tip_link
+
+
 def dh_to_urdf(
     rows: tuple[DHRow, ...],
     name: str,
@@ -102,48 +156,15 @@ def dh_to_urdf(
     joint_geometry = yourdfpy.Geometry(
         cylinder=yourdfpy.Cylinder(radius=1.6 * radius, length=5 * radius)
     )
-    links = [yourdfpy.Link(name="base")]
-    links[0].visuals.append(
-        yourdfpy.Visual(
-            origin=_translation([0.0, 0.0, -radius]),
-            geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([8, 8, 2.0]) * radius)),
-            material=_GREY,
-        )
-    )
+    links = [_base_link(radius)]
     joints = []
     parent, origin = "base", np.eye(4)
     for i, (row, joint_name) in enumerate(zip(rows, joint_names)):
         child = f"link{i + 1}"
-        link = yourdfpy.Link(name=child)
-        link.visuals.append(yourdfpy.Visual(geometry=joint_geometry, material=_ORANGE))
-        elbow = np.array([0.0, 0.0, row.d])
-        for start, end in ((np.zeros(3), elbow), (elbow, elbow + [row.a, 0.0, 0.0])):
-            visual = _segment_visual(start, end, radius)
-            if visual is not None:
-                link.visuals.append(visual)
-        links.append(link)
-        joints.append(
-            yourdfpy.Joint(
-                name=joint_name,
-                type="revolute",
-                parent=parent,
-                child=child,
-                origin=_clean(origin),
-                axis=np.array([0.0, 0.0, 1.0]),
-                limit=yourdfpy.Limit(
-                    effort=100.0, velocity=velocity_limit, lower=-np.pi, upper=np.pi
-                ),
-            )
-        )
+        links.append(_moving_link(child, row, radius, joint_geometry))
+        joints.append(_revolute_joint(joint_name, parent, child, origin, velocity_limit))
         parent, origin = child, _dh_transform(row)
-    tip_link = yourdfpy.Link(name=tip)
-    tip_link.visuals.append(
-        yourdfpy.Visual(
-            geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=1.2 * radius)),
-            material=_ORANGE,
-        )
-    )
-    links.append(tip_link)
+    links.append(_tip_link(tip, radius))
     joints.append(
         yourdfpy.Joint(
             name=f"{tip}_fixed", type="fixed", parent=parent, child=tip, origin=_clean(origin)
