@@ -206,6 +206,36 @@ def _draw_limits(ax, limit: np.ndarray, peak: float, unit: str, names) -> None:
         )
 
 
+def _plot_joint_curves(ax, run: Run, values: np.ndarray, every: int) -> None:
+    """One curve per joint of ``values`` (samples x joints), markers every ``every`` samples."""
+    for j, name in enumerate(run.joint_names):
+        ax.plot(
+            run.sample_times,
+            values[:, j],
+            color=COLORS[j % len(COLORS)],
+            lw=1.6,
+            marker=JOINT_MARKERS[j % len(JOINT_MARKERS)],
+            markevery=(j * every // max(len(run.joint_names), 1), every),
+            ms=5,
+            mfc="none",
+            label=name,
+        )
+
+
+def _legends_beside(axes, joint_names) -> None:
+    """Legends right of the axes; the joints are listed in the first one only."""
+    for k, ax in enumerate(axes):  # beside the axes, so that no curve hides behind a legend
+        handles, labels = ax.get_legend_handles_labels()
+        keep = [i for i, label in enumerate(labels) if k == 0 or label not in joint_names]
+        ax.legend(
+            [handles[i] for i in keep],
+            [labels[i] for i in keep],
+            fontsize="x-small",
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+        )
+
+
 def plot_joint_velocities(
     run: Run,
     path: str | Path,
@@ -231,18 +261,7 @@ def plot_joint_velocities(
         (axes[0], run.sample_dq, "velocity", "rad/s"),
         (axes[1], run.sample_ddq, "acceleration", "rad/s²"),
     ):
-        for j, name in enumerate(run.joint_names):
-            ax.plot(
-                run.sample_times,
-                values[:, j],
-                color=COLORS[j % len(COLORS)],
-                lw=1.6,
-                marker=JOINT_MARKERS[j % len(JOINT_MARKERS)],
-                markevery=(j * every // max(len(run.joint_names), 1), every),
-                ms=5,
-                mfc="none",
-                label=name,
-            )
+        _plot_joint_curves(ax, run, values, every)
         peak = float(np.abs(values).max()) if values.size else 0.0
         _draw_limits(ax, _limits(run, limits, kind), max(peak, 1e-12), unit, run.joint_names)
         _mark_events(ax, run, label_start=kind == "velocity")
@@ -252,16 +271,7 @@ def plot_joint_velocities(
         _title("Joint velocities and accelerations", run, robot, task), fontsize="medium"
     )
     axes[1].set_xlabel("time [s]")
-    for k, ax in enumerate(axes):  # beside the axes, so that no curve hides behind a legend
-        handles, labels = ax.get_legend_handles_labels()
-        keep = [i for i, label in enumerate(labels) if k == 0 or label not in run.joint_names]
-        ax.legend(
-            [handles[i] for i in keep],
-            [labels[i] for i in keep],
-            fontsize="x-small",
-            loc="upper left",
-            bbox_to_anchor=(1.01, 1.0),
-        )
+    _legends_beside(axes, run.joint_names)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
