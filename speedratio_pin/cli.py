@@ -78,6 +78,14 @@ def _add_run_options(
     """The simulation options; without ``defaults``, those of ``source`` (the task file)."""
     own = "" if defaults else f" (default: the {source}'s)"
     defaults = defaults or {}
+    _add_controller_options(parser, defaults, own)
+    _add_simulation_options(parser, defaults, own)
+    _add_singularity_options(parser)
+    _add_output_options(parser)
+
+
+def _add_controller_options(parser: argparse.ArgumentParser, defaults: dict, own: str) -> None:
+    """Rate, gains, lead, order and hold, each help ending in ``own``."""
     parser.add_argument(
         "--rate",
         type=float,
@@ -121,6 +129,10 @@ def _add_run_options(
         help="hold of the simulated servo between feedback instants: 2 (velocity and "
         f"acceleration) or 3 (and jerk){own}",
     )
+
+
+def _add_simulation_options(parser: argparse.ArgumentParser, defaults: dict, own: str) -> None:
+    """Feedback law, counting of velocity jumps (help ending in ``own``), tolerance, noise."""
     parser.add_argument(
         "--feedback",
         choices=FEEDBACK_LAWS,
@@ -152,6 +164,10 @@ def _add_run_options(
         help="standard deviation of Gaussian encoder noise on every measured joint position",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the encoder noise")
+
+
+def _add_singularity_options(parser: argparse.ArgumentParser) -> None:
+    """The lead's sign at a singularity, and what a dwelling fixed lead does."""
     parser.add_argument(
         "--branch",
         type=_branch,
@@ -166,6 +182,10 @@ def _add_run_options(
         default="warn",
         help="a fixed lead whose velocity reverses (dwells, Sec. 2.6): report it, or stop",
     )
+
+
+def _add_output_options(parser: argparse.ArgumentParser) -> None:
+    """The output folder, the HTML replay and the JSON summary."""
     parser.add_argument(
         "--out",
         type=Path,
@@ -393,26 +413,21 @@ def _view(args) -> None:
         serve(args.runfile, open_browser=args.open)
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+def _add_command(commands, name: str, summary: str, description: str, **kwargs):
+    """A new command's parser: ``summary`` in the command list, ``description`` atop its help."""
+    return commands.add_parser(
+        name,
+        help=summary,
+        description=_fill(description),
+        formatter_class=_Formatter,
+        **kwargs,
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def command(name: str, summary: str, description: str, **kwargs):
-        return commands.add_parser(
-            name,
-            help=summary,
-            description=_fill(description),
-            formatter_class=_Formatter,
-            **kwargs,
-        )
 
-    lamina = command(
-        "lamina",
-        "the paper's 6R lamina-following run (Sec. 4)",
-        LAMINA_DESCRIPTION,
+def _add_lamina_command(commands) -> None:
+    """``lamina``: the paper's run; the paper's settings are the defaults."""
+    lamina = _add_command(
+        commands, "lamina", "the paper's 6R lamina-following run (Sec. 4)", LAMINA_DESCRIPTION
     )
     _add_run_options(
         lamina,
@@ -423,7 +438,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     lamina.set_defaults(handler=_lamina)
 
-    track = command(
+
+def _add_track_command(commands) -> None:
+    """``track``: a task file on any arm; its settings are the defaults."""
+    track = _add_command(
+        commands,
         "track",
         "track a TOML task file on any URDF arm",
         TRACK_DESCRIPTION,
@@ -446,10 +465,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_run_options(track, None, "task file")
     track.set_defaults(handler=_track)
 
-    scenario = command(
-        "scenario",
-        "UR5 / Panda singular start and end tasks",
-        SCENARIO_DESCRIPTION,
+
+def _add_scenario_command(commands) -> None:
+    """``scenario``: a singular start or end; its settings are the defaults."""
+    scenario = _add_command(
+        commands, "scenario", "UR5 / Panda singular start and end tasks", SCENARIO_DESCRIPTION
     )
     scenario.add_argument(
         "name",
@@ -460,10 +480,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_run_options(scenario, None, "scenario")
     scenario.set_defaults(handler=_scenario)
 
-    view = command(
-        "view",
-        "replay a saved run in the browser (meshcat)",
-        VIEW_DESCRIPTION,
+
+def _add_view_command(commands) -> None:
+    """``view``: replay a run.npz live or as a standalone HTML file."""
+    view = _add_command(
+        commands, "view", "replay a saved run in the browser (meshcat)", VIEW_DESCRIPTION
     )
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
     view.add_argument("--open", action="store_true", help="also open a browser tab")
@@ -471,6 +492,18 @@ def _parser() -> argparse.ArgumentParser:
         "--html", type=Path, metavar="FILE", help="write a standalone HTML replay instead"
     )
     view.set_defaults(handler=_view)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_lamina_command(commands)
+    _add_track_command(commands)
+    _add_scenario_command(commands)
+    _add_view_command(commands)
     return parser
 
 
