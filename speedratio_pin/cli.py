@@ -18,58 +18,22 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_text import (
+    DESCRIPTION,
+    ERROR_DEFINITION,
+    LAMINA_DESCRIPTION,
+    LAMINA_DWELL_NOTE,
+    SCENARIO_DESCRIPTION,
+    TRACK_DESCRIPTION,
+    TRACK_EPILOG,
+    VIEW_DESCRIPTION,
+)
 from .exceptions import LeadDwellWarning, ModelError, SpeedRatioError
 from .feedback import FEEDBACK_LAWS
 
 __all__ = ["main"]
 
 SCENARIOS = [f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end")]
-
-ERROR_DEFINITION = (
-    "Position error, in every output: the largest distance |r_i - P_i| between a control point "
-    "and its desired position, over the control points and over 10 sub-samples of every "
-    "feedback interval (Run.max_position_error)."
-)
-
-DESCRIPTION = f"""\
-Speed-ratio trajectory tracking (Ambike, Schmiedeler and Stanisic, ASME J. Mech. Design 2011)
-on Pinocchio: the robot keeps the desired path's geometry, through ordinary singularities.
-
-  speedratio-pin lamina --out out/lamina       the paper's 6R lamina run (Sec. 4)
-  speedratio-pin track --task FILE.toml        a TOML task file on any URDF arm
-  speedratio-pin scenario ur5-singular-start   a UR5 or Panda singular start or end
-  speedratio-pin view out/lamina/run.npz       replay a saved run in the browser
-
-{ERROR_DEFINITION}"""
-
-TRACK_EPILOG = """\
-task file format (TOML). Offsets [m] and rotation vectors [rad] are in world
-axes, from the tool pose at q0, so that the motion starts where the robot is:
-
-  robot = "ur5"          # a known robot name, or a URDF path
-  tip = "tool0"          # optional, like points = [[x, y, z], ...], [locked]
-  q0 = [0.3, -1.4, 1.6, -1.8, -1.57, 0.2]      # start configuration [rad]
-  lead = "auto"          # or a joint name (default auto)
-  rate = 100.0           # [Hz]; kp, kv (default 250, 70), order, hold
-  [timing]
-  duration = 3.0         # [s]; degree = 5 (default) or 3 (singular start)
-  [limits]               # optional: velocity [rad/s], acceleration [rad/s^2]
-  velocity = 3.0
-  [path]
-  type = "line"          # line: direction, length [m]
-                         # circle: center (an offset), normal, angle [rad]
-                         # screw: twist = [v at the tool, omega] in all
-                         # waypoints: [{position = [..], rotation = [..]}]
-  direction = [0.0, 0.0, 1.0]
-  length = 0.1
-
-Examples: examples/*.toml in the repository."""
-
-LAMINA_DWELL_NOTE = (
-    "The paper has theta2 lead the entire motion. Its Fig. 1 is not in the text, and in this "
-    "reconstruction of the arm theta2 and theta3 both reverse at t = 1.75 s. The paper's lead "
-    "is kept; --lead auto switches lead before the dwell, at the same error."
-)
 
 
 def _fill(text: str, width: int = 79) -> str:
@@ -114,6 +78,14 @@ def _add_run_options(
     """The simulation options; without ``defaults``, those of ``source`` (the task file)."""
     own = "" if defaults else f" (default: the {source}'s)"
     defaults = defaults or {}
+    _add_controller_options(parser, defaults, own)
+    _add_simulation_options(parser, defaults, own)
+    _add_singularity_options(parser)
+    _add_output_options(parser)
+
+
+def _add_controller_options(parser: argparse.ArgumentParser, defaults: dict, own: str) -> None:
+    """Rate, gains, lead, order and hold, each help ending in ``own``."""
     parser.add_argument(
         "--rate",
         type=float,
@@ -157,6 +129,10 @@ def _add_run_options(
         help="hold of the simulated servo between feedback instants: 2 (velocity and "
         f"acceleration) or 3 (and jerk){own}",
     )
+
+
+def _add_simulation_options(parser: argparse.ArgumentParser, defaults: dict, own: str) -> None:
+    """Feedback law, counting of velocity jumps (help ending in ``own``), tolerance, noise."""
     parser.add_argument(
         "--feedback",
         choices=FEEDBACK_LAWS,
@@ -188,6 +164,10 @@ def _add_run_options(
         help="standard deviation of Gaussian encoder noise on every measured joint position",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the encoder noise")
+
+
+def _add_singularity_options(parser: argparse.ArgumentParser) -> None:
+    """The lead's sign at a singularity, and what a dwelling fixed lead does."""
     parser.add_argument(
         "--branch",
         type=_branch,
@@ -202,6 +182,10 @@ def _add_run_options(
         default="warn",
         help="a fixed lead whose velocity reverses (dwells, Sec. 2.6): report it, or stop",
     )
+
+
+def _add_output_options(parser: argparse.ArgumentParser) -> None:
+    """The output folder, the HTML replay and the JSON summary."""
     parser.add_argument(
         "--out",
         type=Path,
@@ -429,29 +413,21 @@ def _view(args) -> None:
         serve(args.runfile, open_browser=args.open)
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+def _add_command(commands, name: str, summary: str, description: str, **kwargs):
+    """A new command's parser: ``summary`` in the command list, ``description`` atop its help."""
+    return commands.add_parser(
+        name,
+        help=summary,
+        description=_fill(description),
+        formatter_class=_Formatter,
+        **kwargs,
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def command(name: str, summary: str, description: str, **kwargs):
-        return commands.add_parser(
-            name,
-            help=summary,
-            description=_fill(description),
-            formatter_class=_Formatter,
-            **kwargs,
-        )
 
-    lamina = command(
-        "lamina",
-        "the paper's 6R lamina-following run (Sec. 4)",
-        "Rerun the paper's example (Sec. 4): the 6R starts at rest with its elbow straight (an "
-        "ordinary singularity) and carries a triangular lamina whose corners follow a circle. "
-        "Defaults are the paper's settings. Prints the summary; --out also writes the plots "
-        "(Figs. 3 and 4), the run log, an HTML replay and the summary.\n\n" + ERROR_DEFINITION,
+def _add_lamina_command(commands) -> None:
+    """``lamina``: the paper's run; the paper's settings are the defaults."""
+    lamina = _add_command(
+        commands, "lamina", "the paper's 6R lamina-following run (Sec. 4)", LAMINA_DESCRIPTION
     )
     _add_run_options(
         lamina,
@@ -462,12 +438,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     lamina.set_defaults(handler=_lamina)
 
-    track = command(
+
+def _add_track_command(commands) -> None:
+    """``track``: a task file on any arm; its settings are the defaults."""
+    track = _add_command(
+        commands,
         "track",
         "track a TOML task file on any URDF arm",
-        "Track the motion of a task file from its start pose q0, on a known robot or any "
-        "URDF arm. The file sets the robot, start, lead, gains, rate, limits, timing and path; "
-        "the options below override them.",
+        TRACK_DESCRIPTION,
         epilog=TRACK_EPILOG,
     )
     track.add_argument(
@@ -487,13 +465,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_run_options(track, None, "task file")
     track.set_defaults(handler=_track)
 
-    scenario = command(
-        "scenario",
-        "UR5 / Panda singular start and end tasks",
-        "Start at rest in a singular configuration and leave it along the motion the arm "
-        "cannot make at first order (singular-start), or run that motion backwards into the "
-        "singularity (singular-end). The scenario's own settings: 100 Hz, kp 250, kv 70, "
-        "lead auto, the URDF's velocity limits and 15 rad/s^2.",
+
+def _add_scenario_command(commands) -> None:
+    """``scenario``: a singular start or end; its settings are the defaults."""
+    scenario = _add_command(
+        commands, "scenario", "UR5 / Panda singular start and end tasks", SCENARIO_DESCRIPTION
     )
     scenario.add_argument(
         "name",
@@ -504,11 +480,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_run_options(scenario, None, "scenario")
     scenario.set_defaults(handler=_scenario)
 
-    view = command(
-        "view",
-        "replay a saved run in the browser (meshcat)",
-        "Replay a run.npz written by --out: live on 127.0.0.1 until Ctrl-C, or as a standalone "
-        "HTML file with --html.",
+
+def _add_view_command(commands) -> None:
+    """``view``: replay a run.npz live or as a standalone HTML file."""
+    view = _add_command(
+        commands, "view", "replay a saved run in the browser (meshcat)", VIEW_DESCRIPTION
     )
     view.add_argument("runfile", type=Path, help="a run.npz written by --out")
     view.add_argument("--open", action="store_true", help="also open a browser tab")
@@ -516,6 +492,18 @@ def _parser() -> argparse.ArgumentParser:
         "--html", type=Path, metavar="FILE", help="write a standalone HTML replay instead"
     )
     view.set_defaults(handler=_view)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_lamina_command(commands)
+    _add_track_command(commands)
+    _add_scenario_command(commands)
+    _add_view_command(commands)
     return parser
 
 
