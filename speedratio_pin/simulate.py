@@ -196,28 +196,42 @@ def simulate(
     tracker.set_period(h, hold)
     tracker.reset()
     log = _Log(robot.nv, q, dq)
+    measure = _encoder(robot, _check_noise(noise), seed)
+    failure, error = _closed_loop(tracker, log, steps, h, substeps, hold, measure)
+    run = _finish(tracker, log, rate, hold, substeps, tolerance, failure)
+    run.error = error  # the typed error that ended the run (not saved to run files)
+    return run
+
+
+def _closed_loop(tracker, log: _Log, steps, h, substeps, hold, measure) -> tuple:
+    """Step the tracker and the plant; go on past ``steps`` while the task clock is behind.
+
+    Returns the failure message and the typed error that ended the run ("" and None).
+    """
+    robot, task = tracker.robot, tracker.task
     taus = h * np.arange(1, substeps + 1) / substeps
     extra = int(np.ceil(OVERTIME * steps))
-    k, failure, error = 0, "", None
-    rng = np.random.default_rng(seed)
-    noise = _check_noise(noise)
+    k = 0
     while k < steps or (extra and log.delay and log.delay[-1] > 0 and k < steps + extra):
         t = task.t_start + h * k
         start = time.perf_counter()
         try:
-            reading = rng.normal(0.0, noise, robot.nv) if noise else 0.0 * log.dq[-1]
-            measured = robot.integrate(log.q[-1], reading)  # encoder noise
-            command = tracker.step(t, measured, log.dq[-1])
+            command = tracker.step(t, measure(log.q[-1]), log.dq[-1])
         except SpeedRatioError as exc:
             if k == 0:
                 raise  # refused at the start: nothing was commanded
-            failure, error = f"{type(exc).__name__} at t = {t:.4g} s: {exc}", exc
-            break
+            return f"{type(exc).__name__} at t = {t:.4g} s: {exc}", exc
         log.step(robot, t, command, time.perf_counter() - start, taus, hold)
         k += 1
-    run = _finish(tracker, log, rate, hold, substeps, tolerance, failure)
-    run.error = error  # the typed error that ended the run (not saved to run files)
-    return run
+    return "", None
+
+
+def _encoder(robot, noise: float, seed: int):
+    """Q ↦ the measured q: Gaussian noise of ``noise`` on every coordinate (none if 0)."""
+    if not noise:
+        return lambda q: q
+    rng = np.random.default_rng(seed)
+    return lambda q: robot.integrate(q, rng.normal(0.0, noise, robot.nv))
 
 
 def _check_noise(noise) -> float:

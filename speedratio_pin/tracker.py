@@ -209,19 +209,11 @@ class Tracker:
         arcs = self._arcs(clock.time, corrected, desired)
         coordination, singularity = self._coordinate(state, arcs, corrected, desired, dq)
         point = self._point = self._temporal_point(coordination)
-        curve = coordination.curve[:, point]
         velocity = state.jacobians[point] @ dq
-
-        def rates_at(rate: float, acceleration: float) -> np.ndarray:
-            timed = _timed(base[point : point + 1], rate, acceleration)
-            own = self.feedback.correct(timed, errors[point : point + 1], velocity - timed[:, 1])
-            try:
-                return self._lead_rates(singularity, curve, own[0, 1:], dq)
-            except SingularityError:
-                if rate < clock.rate:  # a slowed clock at a singular rest pose: hold still
-                    return np.zeros(self.order)
-                raise
-
+        rates_at = self._rates_function(
+            singularity, coordination.curve[:, point], base[point], errors[point], velocity, dq,
+            clock.rate,
+        )
         rates = rates_at(clock.rate, clock.acceleration)
         dwell = self._check_dwell(t, coordination, singularity, rates)
         scaling = self.scaler.apply(
@@ -230,23 +222,32 @@ class Tracker:
         self._advance_clock(t, clock, scaling, coordination, base[point])
         joint = self._joint_command(t, coordination, scaling.rates)
         info = StepInfo(
-            coordination.lead,
-            self._names[coordination.lead],
-            singularity.value,
-            singularity is not Singularity.NONSINGULAR,
-            errors,
-            error_rates,
-            coordination,
-            scaling.rates,
-            scaling.saturated,
-            point,
-            dwell,
-            clock.time,
-            clock.delay,
-            scaling.clock_rate,
-            scaling.binding,
-        )
+            coordination.lead, self._names[coordination.lead], singularity.value,
+            singularity is not Singularity.NONSINGULAR, errors, error_rates, coordination,
+            scaling.rates, scaling.saturated, point, dwell, clock.time, clock.delay,
+            scaling.clock_rate, scaling.binding,
+        )  # fmt: skip
         return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+
+    def _rates_function(self, singularity, curve, base, error, velocity, dq, nominal_rate):
+        """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.
+
+        ``curve``: (order, 3) d^k r/dλ^k of the point; ``base``: (4, 3) its P and τ-derivatives
+        in task time; ``error``, ``velocity``: its e and measured ṙ.
+        """
+        base, error = base[None], error[None]
+
+        def rates_at(rate: float, acceleration: float) -> np.ndarray:
+            timed = _timed(base, rate, acceleration)
+            own = self.feedback.correct(timed, error, velocity - timed[:, 1])
+            try:
+                return self._lead_rates(singularity, curve, own[0, 1:], dq)
+            except SingularityError:
+                if rate < nominal_rate:  # a slowed clock at a singular rest pose: hold still
+                    return np.zeros(self.order)
+                raise
+
+        return rates_at
 
     def _advance_clock(self, t, clock, scaling, coordination, base) -> None:
         """Commit the clock: nominal, or, when a limit bound, by the progress commanded."""
