@@ -256,7 +256,8 @@ class _StackedSolver:
         rank = cols
         self.null = np.zeros((0, cols))
         if pinv is None:
-            left, values, right_t = np.linalg.svd(matrix, full_matrices=False)
+            # full V when 𝕁 is wide (nv > 2K + 1: 8+ joints and 3 points), so null 𝕁 is complete
+            left, values, right_t = np.linalg.svd(matrix, full_matrices=cols > matrix.shape[0])
             # keep at most the rank that redundancy and stationary points leave: a tiny extra
             # singular value only comes from tangents that no rigid motion fits exactly
             rank = min(int(np.sum(values > RANK_TOLERANCE * values[0])), expected)
