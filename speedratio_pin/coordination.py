@@ -8,6 +8,12 @@ paths r_i(λ) and the desired paths R_i(s_i(λ)) of K control points reads (Eq. 
 which is linear in the p-th order speed ratios n̄_p and in u_{ip}. Moving the unknowns left
 gives 𝕁 x_p = Ψ_{p-1} (Eq. 39) with the same 3K × (nv-1+K) matrix 𝕁 = [J_i* | -T_i] at every
 order: it is factored once per call and solved by pseudoinverse for p = 1..order.
+
+A redundant arm (more joints than :attr:`Robot.task_rank`) leaves x_p free along null 𝕁. The
+free part is chosen by :class:`.redundancy.SelfMotion`: at first order the joint motion of
+least Σ (θ'_j / s_j)², s_j the joint's speed scale (its URDF velocity limit, so prismatic and
+revolute joints compare and fast joints are preferred), and above it the λ-derivatives of that
+rule along the joint curve, so that the self-motion is continuous from step to step.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 from .exceptions import GeometryError, OrderError
 from .geometry import PathGeometry, known_terms
 from .lead import resolve_lead
+from .redundancy import SelfMotion
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
 
 __all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
@@ -117,6 +124,9 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         arcs: (K, >= order, 3) arc-length derivatives d^jR_i/ds^j of the point paths.
         lead: leading joint index.
         order: highest order p.
+
+    A redundant arm's ratios follow :mod:`.redundancy` (metric ``robot.speed_scale``); no state
+    is kept between calls: that rule is continuous along the path by construction.
     """
     jac = state.jacobians
     k_points, _, nv = jac.shape
@@ -133,6 +143,7 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
     others, split = solver.others, nv - 1
     phi[0] = jac[:, :, lead]
     rhs[0] = -phi[0].reshape(-1)  # Ψ_0 = -Φ_0 (Eq. 14)
+    resolver = SelfMotion(state, solver.null, lead, others, rank) if solver.redundant else None
     for p in range(1, order + 1):
         if p > 1:
             phi[p - 1] = state.curve_derivative([*n[: p - 1], _zeros(nv)])
@@ -142,10 +153,9 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         else:
             known_t = 0.0
         x[p - 1] = pinv @ rhs[p - 1]
+        if resolver is not None and resolver.active:  # the self-motion rule (R_p), .redundancy
+            x[p - 1] = resolver.adjust(x[p - 1], n, p)
         n[p - 1, others] = x[p - 1, :split]
-        if p == 1 and solver.redundant:
-            x[0] = _without_self_motion(jac, n[0], x[0], lead, others, solver.null, rank)
-            n[0, others] = x[0, :split]
         s[p - 1] = x[p - 1, split:] - known_t
     u = x[:, split:]
     misfit = x @ solver.matrix.T - rhs
@@ -162,40 +172,6 @@ _ONES3 = np.ones(3)
 _OTHERS: dict[tuple[int, int], np.ndarray] = {}
 _ZEROS: dict[int, np.ndarray] = {}
 _SLOTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _without_self_motion(jac, n1, x1, lead, others, null, full) -> np.ndarray:
-    """First-order ratios of a redundant arm from its minimum-norm joint motion.
-
-    Fixing n_lead = 1 and taking the minimum-norm x of Eq. 39 trades joint motion against the
-    u's: null 𝕁 holds the motion made without the lead. The joint motion that produces the
-    desired tangents with least norm is n̄_1 minus its self-motion component (self-motion
-    keeps every point still, so the tangents stay matched); rescaling its lead entry to 1
-    gives the ratios (and u_1, scaled alike). With one redundant joint the self-motion is the
-    combination of n̄_1 and the null vector of 𝕁 whose u's cancel. Left as is at a singular
-    J', whose null space then also holds the Eq. 28 motion.
-    """
-    k_points, _, nv = jac.shape
-    if len(null) == 1:
-        n_null = np.zeros(nv)
-        n_null[others] = null[0, : nv - 1]
-        u_p, u_null = x1[nv - 1 :], null[0, nv - 1 :]
-        along = u_p if u_p @ u_p >= u_null @ u_null else u_null  # the common direction of u
-        self_motion = ((u_null @ along) * n1 - (u_p @ along) * n_null)[None]
-        self_motion /= max(np.linalg.norm(self_motion), 1e-300)
-    else:
-        _, values, right_t = np.linalg.svd(jac.reshape(3 * k_points, nv))
-        if values[full - 1] <= 1e-8 * values[0]:
-            return x1
-        self_motion = right_t[full:]
-    if np.abs(jac @ self_motion.T).max() > 1e-8 * max(1.0, np.abs(jac).max()):
-        return x1  # not a self-motion (singular J'): keep the minimum-norm x
-    motion = n1 - self_motion.T @ (self_motion @ n1)
-    if abs(motion[lead]) <= 1e-9 * np.abs(motion).max():
-        return x1  # the lead dwells in the minimum-norm motion; the selector will switch
-    out = x1 / motion[lead]
-    out[: nv - 1] = motion[others] / motion[lead]
-    return out
 
 
 def _tangent_slots(k_points: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -218,9 +194,12 @@ class _StackedSolver:
     """𝕁 = [J_i* | -T_i] of Eq. 39, factored once into its pseudoinverse ``pinv``.
 
     With full column rank (the nonredundant case) the pseudoinverse is (𝕁ᵀ𝕁)⁻¹𝕁ᵀ. Otherwise it
-    comes from a truncated SVD, the minimum-norm solution: for redundant arms (9×9 with a null
-    space) and for control points whose tangent vanishes (a point on the screw axis of a pure
-    rotation, Sec. 3), whose zero column then gets u_ip = 0, as deleting it would.
+    comes from a truncated SVD, the minimum-norm solution, and ``null`` holds an orthonormal
+    basis of null 𝕁 (one row per self-motion, plus one per stationary point): for redundant
+    arms (9×9 for 7 joints, wider than tall from 8 joints on) and for control points whose
+    tangent vanishes (a point on the screw axis of a pure rotation, Sec. 3), whose zero column
+    then gets u_ip = 0, as deleting it would. :func:`solve` moves a redundant arm's x_p along
+    ``null`` by the self-motion rule of :mod:`.redundancy`.
     ``deficient`` tells that the rank is below what these cases explain: all J* are singular,
     which happens near a non-ordinary singularity (Sec. 2.6, App. C).
     """

@@ -7,7 +7,8 @@ lead's largest ratio passes ``switch_ratio``, which gives hysteresis: right afte
 the largest ratio is 1. At the start, the lead is the largest component of the joint motion
 that produces the desired tangents with the least joint motion: a null vector of
 [J' | -T_1 ⊕ ... ⊕ -T_K] (for a redundant arm, the one with the smallest joint motion per unit
-path speed, so that self-motion does not pick the lead).
+path speed in the speed-scale metric of :mod:`.redundancy`, so that self-motion does not pick
+the lead).
 
 Leads are velocity coordinates (:attr:`Robot.velocity_names`): a continuous joint has one, a
 planar base three (``base_x``, ``base_y``, ``base_theta``); :func:`resolve_lead` maps a name to
@@ -58,7 +59,9 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
 
     The motions (θ', u) with J θ' = T_i u_i for every point span the null space of
     [J' | -T_1 ⊕ ... ⊕ -T_K]; one dimension for a nonredundant arm. With more (self-motion),
-    the one that maximizes |u|² / |θ'|², the least joint motion per unit path speed, is taken.
+    the one that maximizes |u|² / |θ'|²_W, the least joint motion per unit path speed in the
+    metric of :mod:`.redundancy` (|θ'|²_W = Σ (θ'_j / s_j)², s = ``robot.speed_scale``), is
+    taken: the motion whose ratios :func:`.coordination.solve` then gives.
     """
     jac = state.jacobians
     k_points, _, nv = jac.shape
@@ -74,7 +77,8 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
         motion = right_t[-1, :nv]  # smallest right singular vector
     else:
         joints, speeds = null[:, :nv], null[:, nv:]
-        a_joint, a_speed = joints @ joints.T, speeds @ speeds.T
+        scaled = joints / state.robot.speed_scale
+        a_joint, a_speed = scaled @ scaled.T, speeds @ speeds.T
         try:
             lower = np.linalg.cholesky(a_joint)
         except np.linalg.LinAlgError:

@@ -32,6 +32,7 @@ from .exceptions import (
     UnknownFrameError,
 )
 from .jets import point_jets
+from .redundancy import default_speed_scale, linear_coordinates
 from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
@@ -215,6 +216,10 @@ class Robot:
             free-flyer).
         velocity_limit: (nv,) URDF velocity limits [rad/s or m/s]; inf where the URDF gives
             none or 0 (which URDFs write for "unspecified").
+        linear: (nv,) True where a velocity coordinate translates [m] (prismatic, base x/y).
+        speed_scale: (nv,) the speed of each coordinate [rad/s or m/s] that the speed ratios of
+            a redundant arm are measured against (:mod:`.redundancy`): the URDF velocity limit,
+            else the median limit of its kind (translations, rotations), else 1. Settable.
         locked: values of the locked joints by name [rad or m]: one number for a 1-DOF joint
             (an angle for a continuous one), a list of angles for a multi-DOF joint; a mimic
             joint held with its master appears with its derived value.
@@ -333,10 +338,17 @@ class Robot:
         self.velocity_joint = np.array(velocity_joint, dtype=int)
         lower[lower <= -1e300], upper[upper >= 1e300] = -np.inf, np.inf  # Pinocchio: ±max float
         self.lower, self.upper = lower, upper
-        limit = np.array(model.velocityLimit, dtype=float)
-        self.velocity_limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
+        self._speeds(model)
         self._multi_dof = any(model.joints[j].nv > 1 for j in range(1, model.njoints))
         self._has_mimic = bool(self.mimic)
+
+    def _speeds(self, model: pin.Model) -> None:
+        """Velocity limits, translation flags and speed scales per velocity coordinate."""
+        limit = np.array(model.velocityLimit, dtype=float)
+        given = np.isfinite(limit) & (limit > 0) & (limit < 1e300)  # Pinocchio: max float
+        self.velocity_limit = np.where(given, limit, np.inf)
+        self.linear = linear_coordinates(model)  # (nv,) True for translations [m]
+        self._speed_scale = default_speed_scale(self.velocity_limit, self.linear)
 
     @staticmethod
     def _check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
@@ -508,6 +520,18 @@ class Robot:
                 rank = max(rank, int(np.sum(values > 1e-9 * max(values[0], 1e-300))))
             self._task_rank = rank
         return self._task_rank
+
+    @property
+    def speed_scale(self) -> np.ndarray:
+        """(nv,) speed scales s_j of the redundancy metric Σ (θ'_j / s_j)² [rad/s or m/s]."""
+        return self._speed_scale
+
+    @speed_scale.setter
+    def speed_scale(self, value) -> None:
+        scale = real_array(value, "speed_scale", StateError, StateTypeError, shape=(self.nv,))
+        if not np.all(scale > 0):
+            raise StateError(f"speed_scale must be positive, got {scale.tolist()}", value)
+        self._speed_scale = scale.copy()
 
     @property
     def num_points(self) -> int:
@@ -834,6 +858,28 @@ class KinematicState:
             order,
             list(range(1, MAX_CURVE_ORDER + 1)),
         )
+
+    def jacobian_rate(self, velocity: np.ndarray) -> np.ndarray:
+        """dJ_i/dλ along θ' = ``velocity``: (K, 3, nv), so that d²r_i/dλ² = J_i θ'' + (dJ_i/dλ) θ'.
+
+        Pinocchio's LOCAL_WORLD_ALIGNED Jacobian time variation (its linear rows are the
+        derivative of the point Jacobians of Eq. 8). Pinocchio does not apply it to mimic
+        joints; with one, each column comes from the classical acceleration by polarization,
+        (dJ/dλ) e_j = (r''(θ' + e_j) - r''(θ' - e_j)) / 4 with r'' at θ'' = 0.
+        """
+        robot = self.robot
+        if robot._has_mimic:
+            zero, second = np.zeros(robot.nv), self.curve_derivative
+            columns = [
+                second([velocity + e, zero]) - second([velocity - e, zero])
+                for e in np.eye(robot.nv)
+            ]
+            return np.stack(columns, axis=-1) / 4.0
+        model, data = robot.model, robot.data
+        pin.computeJointJacobiansTimeVariation(model, data, self.q, velocity)
+        return np.array(
+            [pin.getFrameJacobianTimeVariation(model, data, f, _LWA)[:3] for f in robot.frame_ids]
+        ).reshape(robot.num_points, 3, robot.nv)
 
     def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
         """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""

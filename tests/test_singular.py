@@ -299,7 +299,8 @@ def test_redundant_system_is_square_with_a_one_dimensional_null_space(panda):
 
 
 def test_redundant_first_order_is_the_minimum_norm_joint_motion(panda):
-    """n̄_1 solves Eq. 14 with n_lead = 1 and has no self-motion: it lies in the row space of J'."""
+    """n̄_1 solves Eq. 14 with n_lead = 1 and has no self-motion in the metric of the joints'
+    speed scales S (redundancy.py): S⁻¹ n̄_1 lies in the row space of J' S."""
     for q, geometries, lead, _ in _panda_cases(panda, 62):
         result = coordinate(panda, q, geometries, lead, 1)
         n1 = result.n[0]
@@ -307,11 +308,14 @@ def test_redundant_first_order_is_the_minimum_norm_joint_motion(panda):
         tangents = np.concatenate([result.u[0, i] * g.T for i, g in enumerate(geometries)])
         np.testing.assert_allclose(jac @ n1, tangents, atol=1e-10)  # J' n̄_1 = [u_i T_i]
         assert n1[lead] == 1.0
-        np.testing.assert_allclose(np.linalg.pinv(jac) @ (jac @ n1), n1, atol=1e-10)
+        scale = np.diag(panda.speed_scale)  # the URDF velocity limits
+        np.testing.assert_allclose(scale @ np.linalg.pinv(jac @ scale) @ (jac @ n1), n1, atol=1e-10)
 
 
-def test_redundant_second_order_is_the_pseudoinverse_solution(panda):
-    """Ψ_1 of Eq. 13 built here: Φ_1 by finite differences, known term κ N s_1²."""
+def test_redundant_second_order_solves_eq_39(panda):
+    """Ψ_1 of Eq. 13 built here: Φ_1 by finite differences, known term κ N s_1²; x_2 solves
+    𝕁 x_2 = Ψ_1 (its component along null 𝕁 is the self-motion rule's, checked by
+    tests/test_redundancy.py against derivatives of the first-order ratios)."""
     for q, geometries, lead, _ in _panda_cases(panda, 63):
         result = coordinate(panda, q, geometries, lead, 2)
         n1, h = result.n[0], 1e-3
@@ -325,19 +329,15 @@ def test_redundant_second_order_is_the_pseudoinverse_solution(panda):
         for i, g in enumerate(geometries):
             known = g.arc_derivatives[1] * result.s[0, i] ** 2  # R_ss s_1²
             psi.append(known - (known @ g.T) * g.T - phi1[i])
-        expected = np.linalg.pinv(result.stacked) @ np.concatenate(psi)
-        np.testing.assert_allclose(_unknowns(result, 2, lead), expected, atol=1e-7)
+        x2 = _unknowns(result, 2, lead)
+        np.testing.assert_allclose(result.stacked @ x2, np.concatenate(psi), atol=1e-7)
 
 
 @pytest.mark.parametrize("p", [1, 2, 3])
-def test_redundant_solution_is_minimum_norm_with_contact_of_order_p(panda, p):
+def test_redundant_solution_has_contact_of_order_p(panda, p):
     for q, geometries, lead, desired in _panda_cases(panda, 64):
         result = coordinate(panda, q, geometries, lead, p)
         np.testing.assert_allclose(result.residual, 0.0, atol=1e-10)
-        null = np.linalg.svd(result.stacked)[2][-1]
-        for k in range(2, p + 1):  # above order 1: no component along the null space of 𝕁
-            x = _unknowns(result, k, lead)
-            assert abs(null @ x) <= 1e-10 * max(1.0, np.linalg.norm(x))
 
         def gap(h, result=result, q=q, desired=desired):
             generated = fk_points(panda, joint_curve(q, result.n, h))
