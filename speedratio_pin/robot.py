@@ -476,8 +476,9 @@ class Robot:
             joint_name, kind = full.names[j], _joint_kind(full.joints[j])
             if kind == "mimic":
                 master, scaling, offset = mimics[j]
-                if master is not None:
-                    values[joint_name] = float(scaling * values[master] + offset)
+                if master is not None:  # a kept master is held here at its reference value
+                    held = values.get(master, reference[full.joints[full.getJointId(master)].idx_q])
+                    values[joint_name] = float(scaling * held + offset)
                 continue
             if joint_name not in values:  # off the chain, at neutral
                 joint = full.joints[j]

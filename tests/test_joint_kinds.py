@@ -9,6 +9,7 @@ the acceleration (Δq̇/h), lead "auto". "On time" means the task clock never fe
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from speedratio_pin import Limits, PolynomialTiming, Robot, Task, Tracker, simulate
@@ -146,3 +147,23 @@ def test_planar_5r_point_near_its_reach():
     robot = _robot(PLANAR, points=[[0.0, 0.0, 0.0]])
     run = _line_run(robot, [0.3, 0.5, -0.4, 0.6, 0.2], [1, 1, 0], length=0.05)
     _assert_tracked(run)
+
+
+# --- a mimic held with a kept master -------------------------------------------------------
+
+
+def test_panda_left_finger_tip_holds_the_mimic_of_its_kept_master():
+    """Tip on the left finger: its joint (the master) is on the chain, its mimic off it."""
+    robot = Robot.from_example("panda", tip="panda_leftfinger")
+    assert robot.velocity_names[-1] == "panda_finger_joint1" and robot.nv == 8
+    assert robot.locked == {"panda_finger_joint2": 0.0}  # held at the master's neutral
+    full = pin.buildModelFromUrdf(str(robot.urdf_path))  # no mimic: every joint free
+    data = full.createData()
+    angles = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.5, 0.03])
+    q = np.zeros(full.nq)
+    q[:8] = angles  # joints 1-7, finger 1; finger 2 held at 0
+    pin.framesForwardKinematics(full, data, q)
+    expected = data.oMf[full.getFrameId("panda_leftfinger")]
+    np.testing.assert_allclose(
+        robot.tip_pose(robot.configuration(angles)).homogeneous, expected.homogeneous, atol=1e-12
+    )
