@@ -636,8 +636,8 @@ class Robot:
         return pin.integrate(self.model, q, v)
 
     def with_points(self, points) -> Robot:
-        """The same arm with other control points (tip frame) [m]."""
-        return Robot(
+        """The same arm with other control points (tip frame) [m] and the same speed scales."""
+        robot = Robot(
             self._chain_model,
             self.tip,
             points,
@@ -646,6 +646,8 @@ class Robot:
             root_joint=self.root_joint,
             parser_output=self.parser_output,
         )
+        robot.speed_scale = self.speed_scale
+        return robot
 
     def tip_pose(self, q) -> pin.SE3:
         """World pose of the tip frame at ``q``."""

@@ -138,6 +138,7 @@ def test_pr2_speed_scale_is_its_urdf_limits_and_can_be_set():
     other = Robot.from_urdf(*CHAINS["pr2"][:2])
     other.speed_scale = np.ones(other.nv)
     np.testing.assert_array_equal(other.speed_scale, 1.0)
+    np.testing.assert_array_equal(other.with_points([[0.0, 0.0, 0.0]]).speed_scale, 1.0)
     with pytest.raises(StateError, match="positive"):
         other.speed_scale = -np.ones(other.nv)
     with pytest.raises(StateError):
