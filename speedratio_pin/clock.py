@@ -110,7 +110,7 @@ def _arc_to_time(arc: float, speed: float, curving: float) -> float:
     """The Δτ >= 0 with speed Δτ + curving Δτ²/2 = arc (the task's arc length over Δτ)."""
     if arc <= 0.0:
         return 0.0
-    if abs(curving) * arc < 1e-12 * speed * speed:
+    if abs(curving) * arc <= 1e-12 * speed * speed:
         return arc / speed if speed > 0 else 0.0
     disc = speed * speed + 2.0 * curving * arc
     if disc < 0.0:  # the task stops before covering that arc: go to where it stops
