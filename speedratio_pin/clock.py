@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import TimeDomainError
+from .exceptions import TimeDomainError, TimeDomainTypeError
 
 __all__ = ["ClockState", "TaskClock"]
 
@@ -58,6 +58,8 @@ class TaskClock:
 
     def at(self, t: float) -> ClockState:
         """The clock at wall time t, with the nominal rate for this step."""
+        if isinstance(t, (bool, str)) or not isinstance(t, (int, float, np.integer, np.floating)):
+            raise TimeDomainTypeError(f"time t must be a real number [s], got {t!r}", t)
         t = float(t)
         if not math.isfinite(t) or t < self.t_start - 1e-12:
             raise TimeDomainError(

@@ -123,3 +123,11 @@ class LeadJointTypeError(LeadJointError, TypeError):
 
 class TaskTypeError(TaskError, TypeError):
     """Pose or path parameters that are not of the expected type."""
+
+
+class TimeDomainTypeError(TimeDomainError, TypeError):
+    """A time that is not a real number (``tracker.step("x", ...)``)."""
+
+
+class RunFileTypeError(RunFileError, TypeError):
+    """A run-file path that is not a str or a Path (``Run.load(None)``)."""

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import RunFileError
+from .exceptions import RunFileError, RunFileTypeError
 
 __all__ = ["RunFile"]
 
@@ -69,7 +69,7 @@ class RunFile:
             RunFileError: the path is not a file, or the file is not a run file.
         """
         if not isinstance(path, (str, Path)):
-            raise RunFileError(f"run file path must be a str or Path, got {path!r}", path)
+            raise RunFileTypeError(f"run file path must be a str or Path, got {path!r}", path)
         path = Path(path)
         if not path.is_file():
             raise RunFileError(f"run file not found: {str(path)!r}", str(path))

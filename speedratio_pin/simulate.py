@@ -257,7 +257,10 @@ def _check_run(task, duration, rate, hold, substeps, tolerance) -> tuple[int, fl
         raise TaskError(f"tolerance must be a positive number [m], got {tolerance!r}", tolerance)
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise TaskError(f"substeps must be an integer >= 1, got {substeps!r}", substeps)
-    duration = task.timing.duration if duration is None else float(duration)
+    try:
+        duration = task.timing.duration if duration is None else float(duration)
+    except (TypeError, ValueError) as exc:
+        raise TaskError(f"duration must be a number [s], got {duration!r}", duration) from exc
     if not (1.0 / rate <= duration <= task.timing.duration * (1 + 1e-9)):
         raise TaskError(
             f"duration must lie in [1/rate, {task.timing.duration:g}] s (the task's timing), "

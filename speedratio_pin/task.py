@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from . import series
-from .exceptions import TaskError, TimeDomainError
+from .checks import real_array
+from .exceptions import TaskError, TaskTypeError, TimeDomainError
 from .geometry import Line, PathGeometry
 from .poses import ScrewMotion, WaypointPath
 
@@ -40,7 +41,14 @@ class ConstantOrientation:
     """A fixed orientation R (default identity): the body translates only (the lamina)."""
 
     def __init__(self, rotation=None):
-        self.rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+        if rotation is None:
+            rotation = np.eye(3)
+        rotation = real_array(rotation, "rotation", TaskError, TaskTypeError, shape=(3, 3))
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(
+            rotation
+        ) <= 0:
+            raise TaskError(f"rotation must be a rotation matrix, got {rotation.tolist()}")
+        self.rotation = rotation
 
     def derivatives(self, sigma: float, m: int) -> np.ndarray:
         """(m+1, 3, 3): R, then zeros."""
@@ -63,12 +71,15 @@ class PolynomialTiming:
     t_end: float
 
     def __post_init__(self):
-        if (
-            not (np.isfinite(self.t_start) and np.isfinite(self.t_end))
-            or self.t_end <= self.t_start
-        ):
-            raise TaskError(f"timing domain [{self.t_start}, {self.t_end}] is empty or not finite")
-        coefficients, table = [float(c) for c in self.coefficients], []
+        ends = real_array([self.t_start, self.t_end], "timing domain", TaskError, TaskTypeError)
+        if ends[1] <= ends[0]:
+            raise TaskError(f"timing domain [{self.t_start}, {self.t_end}] is empty")
+        object.__setattr__(self, "t_start", float(ends[0]))
+        object.__setattr__(self, "t_end", float(ends[1]))
+        values = real_array(self.coefficients, "timing coefficients", TaskError, TaskTypeError)
+        if values.ndim != 1 or values.size == 0:
+            raise TaskError(f"timing coefficients must be a list of numbers, got {values}")
+        coefficients, table = values.tolist(), []
         while coefficients:  # highest power first, for Horner
             table.append(tuple(reversed(coefficients)))
             coefficients = [i * c for i, c in enumerate(coefficients)][1:]
@@ -137,7 +148,7 @@ class Task:
     def __init__(self, curve: Curve, timing: PolynomialTiming, offsets, orientation=None):
         self.curve = curve
         self.timing = timing
-        self.offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
+        self.offsets = np.atleast_2d(real_array(offsets, "offsets", TaskError, TaskTypeError))
         if self.offsets.shape[1] != 3:
             raise TaskError(f"offsets must have shape (K, 3), got {self.offsets.shape}")
         self.orientation = orientation or ConstantOrientation()

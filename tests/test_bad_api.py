@@ -212,3 +212,46 @@ def test_good_arguments_still_pass(ur5):
     assert ur5.state(np.asarray(q, dtype=np.float32)).positions.shape == (3, 3)
     assert Circle([0, 0, 0], 1).radius == 1.0
     assert AxisRotation([0, 0, 1], [0, 1]).derivatives(0.5, 1).shape == (2, 3, 3)
+
+
+def _control_cases():
+    """Task, tracker, simulate and run-file arguments: (call, is a type error)."""
+    import speedratio_pin as srp
+
+    ex = srp.paper_example()
+    q0, rest = ex.q0, np.zeros(6)
+    return {
+        "timing NaN coefficient": (lambda: srp.PolynomialTiming((0, np.nan), 0, 1), False),
+        "timing string coefficient": (lambda: srp.PolynomialTiming(("a",), 0, 1), True),
+        "timing empty domain": (lambda: srp.PolynomialTiming((0, 1), 1, 1), False),
+        "orientation not a rotation": (lambda: srp.ConstantOrientation(2 * np.eye(3)), False),
+        "orientation string": (lambda: srp.ConstantOrientation("abc"), True),
+        "task offsets string": (lambda: srp.Task(ex.task.curve, ex.task.timing, "abc"), True),
+        "limits empty": (lambda: srp.Limits(velocity=[]), False),
+        "limits string": (lambda: srp.Limits(velocity="fast"), False),
+        "limits count_jumps string": (lambda: srp.Limits(count_jumps="yes"), False),
+        "tracker kp string": (lambda: ex.tracker(kp="250"), False),
+        "tracker branch True": (lambda: ex.tracker(branch=True), False),
+        "tracker order 2.0": (lambda: ex.tracker(order=2.0), False),
+        "tracker feedback unknown": (lambda: ex.tracker(feedback="pid"), False),
+        "tracker limits dict": (lambda: ex.tracker(limits={"velocity": 1.0}), False),
+        "tracker period 0": (lambda: ex.tracker(period=0.0), False),
+        "tracker task string": (lambda: srp.Tracker(ex.robot, "lamina"), False),
+        "step time string": (lambda: ex.tracker().step("x", q0, rest), True),
+        "step time NaN": (lambda: ex.tracker().step(np.nan, q0, rest), False),
+        "step q string": (lambda: ex.tracker().step(0.0, "abc", rest), True),
+        "step dq complex": (lambda: ex.tracker().step(0.0, q0, rest + 1j), True),
+        "simulate rate string": (lambda: srp.simulate(ex.tracker(), q0, rate="x"), False),
+        "simulate rate 0": (lambda: srp.simulate(ex.tracker(), q0, rate=0), False),
+        "simulate rate 1e9": (lambda: srp.simulate(ex.tracker(), q0, rate=1e9), False),
+        "simulate duration list": (lambda: srp.simulate(ex.tracker(), q0, duration=[1]), False),
+        "simulate hold 2.5": (lambda: srp.simulate(ex.tracker(), q0, hold=2.5), False),
+        "simulate noise -1": (lambda: srp.simulate(ex.tracker(), q0, noise=-1), False),
+        "simulate tolerance 0": (lambda: srp.simulate(ex.tracker(), q0, tolerance=0), False),
+        "run file None": (lambda: srp.Run.load(None), True),
+        "run file README": (lambda: srp.Run.load("README.md"), False),
+    }
+
+
+def test_tracker_simulate_and_run_file_bad_arguments():
+    assert _check(_control_cases()) >= 29
