@@ -126,6 +126,120 @@ def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity
     return Singularity.NON_ORDINARY if produces_tangent else Singularity.ORDINARY
 
 
+def _c1_line(
+    robot: Robot, jac: np.ndarray, tangent: np.ndarray, lead: int, others: list[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The line n̄_p + ξ d of first-order ratios that Eq. C1, [T]× J n̄_1 = 0, leaves.
+
+    Args:
+        robot: the robot (for the joint names of the error).
+        jac: the point Jacobian J (3, 3), rank-deficient.
+        tangent: the path's unit tangent T.
+        lead: the leading joint, whose ratio is 1 in n̄_p and 0 in d.
+        others: the other two joints.
+
+    Returns:
+        (particular, direction): n̄_p and d, both (3,).
+
+    Raises:
+        LeadJointError: Eq. C1 has no solution with ``lead`` leading (it dwells).
+    """
+    cross = np.cross(tangent, jac.T).T  # [T]× J, rank 1 at a non-ordinary singularity
+    a_part = cross[:, others]
+    particular = np.zeros(3)
+    particular[lead] = 1.0
+    particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
+    if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
+        raise LeadJointError(
+            f"joint {robot.velocity_names[lead]!r} dwells at this non-ordinary singularity "
+            "(Eq. C1 has no solution with it leading); use another leading joint",
+            robot.velocity_names[lead],
+            [robot.velocity_names[j] for j in others],
+        )
+    _, _, right_t = np.linalg.svd(a_part)
+    direction = np.zeros(3)
+    direction[others] = right_t[-1]
+    return particular, direction
+
+
+def _c3_first_order(
+    jac: np.ndarray, geometry: PathGeometry, phi, particular: np.ndarray, direction: np.ndarray
+) -> np.ndarray:
+    """The first-order ratios n̄_1 = n̄_p + ξ d whose ξ solves the quadratic of Eq. C3.
+
+    Args:
+        jac: the point Jacobian J (3, 3), rank-deficient.
+        geometry: the path's geometry at the point (T, N, κ).
+        phi: Φ_1 as a function of the first-order ratios (d²r/dλ² along them).
+        particular: n̄_p of :func:`_c1_line`.
+        direction: d of :func:`_c1_line`.
+
+    Returns:
+        n̄_1 (3,): of the real roots with u_1 > 0, the one with the smallest joint rates.
+
+    Raises:
+        SingularityError: no real root gives u_1 > 0.
+    """
+    tangent, normal, kappa = geometry.T, geometry.N, geometry.kappa
+    column_normal = np.linalg.svd(jac)[0][:, -1]  # e ⊥ col J
+    a0, a2 = phi(particular), phi(direction)
+    a1 = phi(particular + direction) - a0 - a2
+    u_p, u_d = tangent @ jac @ particular, tangent @ jac @ direction
+    c = kappa * (column_normal @ normal)
+    coefficients = [
+        column_normal @ a2 - c * u_d**2,
+        column_normal @ a1 - 2 * c * u_p * u_d,
+        column_normal @ a0 - c * u_p**2,
+    ]
+    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < 1e-9 * (1 + abs(r))]
+    candidates = [r for r in roots if u_p + r * u_d > 0]
+    if not candidates:
+        raise SingularityError(
+            f"no real first-order solution with u_1 > 0 at the non-ordinary singularity "
+            f"(quadratic coefficients {np.round(coefficients, 6).tolist()})",
+            coefficients,
+        )
+    xi = min(candidates, key=lambda r: np.linalg.norm(particular + r * direction))
+    return particular + xi * direction
+
+
+def _c3_second_order(
+    jac: np.ndarray,
+    geometry: PathGeometry,
+    n1: np.ndarray,
+    phi1: np.ndarray,
+    lead: int,
+    others: list[int],
+) -> Coordination:
+    """The :class:`Coordination` with the minimum-norm second-order ratios (App. C).
+
+    Args:
+        jac: the point Jacobian J (3, 3), rank-deficient.
+        geometry: the path's geometry at the point (T, N, κ).
+        n1: the first-order ratios n̄_1 of :func:`_c3_first_order`.
+        phi1: Φ_1 along ``n1``.
+        lead: the leading joint (second-order ratio 0).
+        others: the other two joints.
+
+    Returns:
+        The ratios, with ``singular`` False (u_1 ≠ 0).
+    """
+    tangent, normal, kappa = geometry.T, geometry.N, geometry.kappa
+    u1 = float(tangent @ jac @ n1)
+    stacked = np.column_stack([jac[:, others], -tangent])
+    rhs = kappa * u1**2 * normal - phi1
+    x = np.linalg.pinv(stacked) @ rhs
+    n2 = np.zeros(3)
+    n2[others] = x[:2]
+    n = np.array([n1, n2])
+    u = np.array([[u1], [x[2]]])
+    curve = np.array([[jac @ n1], [phi1 + jac @ n2]])
+    residual = np.array(
+        [np.linalg.norm(np.cross(tangent, jac @ n1)), np.linalg.norm(stacked @ x - rhs)]
+    )
+    return Coordination(n, u, u.copy(), curve, False, residual, lead, stacked)
+
+
 def coordinate_nonordinary(
     robot: Robot, q, geometry: PathGeometry, lead: int | str
 ) -> Coordination:
@@ -147,59 +261,12 @@ def coordinate_nonordinary(
     lead = resolve_lead(robot, lead)
     state = q if isinstance(q, KinematicState) else robot.state(q)
     jac = state.jacobians[0]
-    tangent, normal, kappa = geometry.T, geometry.N, geometry.kappa
     others = [j for j in range(3) if j != lead]
-    cross = np.cross(tangent, jac.T).T  # [T]× J, rank 1 at a non-ordinary singularity
-    a_part = cross[:, others]
-    particular = np.zeros(3)
-    particular[lead] = 1.0
-    particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
-    if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
-        raise LeadJointError(
-            f"joint {robot.velocity_names[lead]!r} dwells at this non-ordinary singularity "
-            "(Eq. C1 has no solution with it leading); use another leading joint",
-            robot.velocity_names[lead],
-            [robot.velocity_names[j] for j in others],
-        )
-    _, _, right_t = np.linalg.svd(a_part)
-    direction = np.zeros(3)
-    direction[others] = right_t[-1]
-    column_normal = np.linalg.svd(jac)[0][:, -1]  # e ⊥ col J
+    particular, direction = _c1_line(robot, jac, geometry.T, lead, others)
     zero = np.zeros(3)
 
     def phi(v):
         return state.curve_derivative([v, zero])[0]
 
-    a0, a2 = phi(particular), phi(direction)
-    a1 = phi(particular + direction) - a0 - a2
-    u_p, u_d = tangent @ jac @ particular, tangent @ jac @ direction
-    c = kappa * (column_normal @ normal)
-    coefficients = [
-        column_normal @ a2 - c * u_d**2,
-        column_normal @ a1 - 2 * c * u_p * u_d,
-        column_normal @ a0 - c * u_p**2,
-    ]
-    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < 1e-9 * (1 + abs(r))]
-    candidates = [r for r in roots if u_p + r * u_d > 0]
-    if not candidates:
-        raise SingularityError(
-            f"no real first-order solution with u_1 > 0 at the non-ordinary singularity "
-            f"(quadratic coefficients {np.round(coefficients, 6).tolist()})",
-            coefficients,
-        )
-    xi = min(candidates, key=lambda r: np.linalg.norm(particular + r * direction))
-    n1 = particular + xi * direction
-    u1 = float(tangent @ jac @ n1)
-    phi1 = phi(n1)
-    stacked = np.column_stack([jac[:, others], -tangent])
-    rhs = kappa * u1**2 * normal - phi1
-    x = np.linalg.pinv(stacked) @ rhs
-    n2 = np.zeros(3)
-    n2[others] = x[:2]
-    n = np.array([n1, n2])
-    u = np.array([[u1], [x[2]]])
-    curve = np.array([[jac @ n1], [phi1 + jac @ n2]])
-    residual = np.array(
-        [np.linalg.norm(np.cross(tangent, jac @ n1)), np.linalg.norm(stacked @ x - rhs)]
-    )
-    return Coordination(n, u, u.copy(), curve, False, residual, lead, stacked)
+    n1 = _c3_first_order(jac, geometry, phi, particular, direction)
+    return _c3_second_order(jac, geometry, n1, phi(n1), lead, others)
