@@ -304,6 +304,84 @@ def _limit(table: dict, key: str, nv: int):
     return np.array(value, dtype=float) if isinstance(value, list) else float(value)
 
 
+def _waypoints_task(
+    path: dict, pose: pin.SE3, duration: float, degree: int, offsets: np.ndarray
+) -> Task:
+    """``type = "waypoints"``: the start pose, then the offset and rotated waypoints."""
+    waypoints = path.get("waypoints")
+    if not isinstance(waypoints, list) or not 1 <= len(waypoints) <= MAX_WAYPOINTS:
+        raise TaskError(
+            f"task file: '[path].waypoints' must be a list of 1 to {MAX_WAYPOINTS} tables "
+            f"{{position = [...], rotation = [...]}}, got {waypoints!r}",
+            waypoints,
+        )
+    poses = [pose]
+    for i, waypoint in enumerate(waypoints):
+        if not isinstance(waypoint, dict):
+            raise TaskError(f"task file: waypoint {i} must be a table, got {waypoint!r}")
+        _check_keys(waypoint, "waypoint", _KEYS["waypoint"])
+        rotation = _vector(waypoint, "rotation", default=[0, 0, 0], section="waypoint")
+        offset = _vector(waypoint, "position", default=[0, 0, 0], section="waypoint")
+        poses.append(pin.SE3(pin.exp3(rotation) @ pose.rotation, pose.translation + offset))
+    if degree != 5:
+        raise TaskError("task file: waypoint tasks use the quintic timing (degree = 5)")
+    return Task.from_waypoints(poses, duration, offsets)
+
+
+def _line_task(
+    path: dict, pose: pin.SE3, duration: float, degree: int, offsets: np.ndarray
+) -> Task:
+    """``type = "line"``: ``length`` along ``direction`` from the tool, orientation fixed."""
+    direction = _vector(path, "direction", nonzero=True)
+    curve = Line(pose.translation, direction / np.linalg.norm(direction))
+    length = _number(path, "length", section="path", nonzero=True,
+                     low=-MAX_MAGNITUDE, high=MAX_MAGNITUDE)  # fmt: skip
+    timing = PolynomialTiming.rest_to_rest(duration, 0.0, length, degree)
+    return Task(curve, timing, offsets, ConstantOrientation(pose.rotation))
+
+
+def _circle_task(
+    path: dict, pose: pin.SE3, duration: float, degree: int, offsets: np.ndarray
+) -> Task:
+    """``type = "circle"``: ``angle`` about the axis through ``center``, orientation fixed."""
+    offset = _vector(path, "center")
+    normal = _vector(path, "normal", default=[0, 0, 1], nonzero=True)
+    normal = normal / np.linalg.norm(normal)  # σ is then the angle swept [rad]
+    radius = float(np.linalg.norm(offset - (offset @ normal) * normal))
+    if not radius > 1e-9:
+        raise TaskError(
+            f"task file: the circle's axis passes through the tool (radius {radius:g} m): "
+            "'[path].center' must be off the tool along a direction not parallel to 'normal'",
+            offset.tolist(),
+        )
+    center = pose.translation + offset
+    screw = ScrewMotion(np.concatenate([-np.cross(normal, center), normal]), pose)
+    angle = _number(path, "angle", section="path", nonzero=True,
+                    low=-MAX_MAGNITUDE, high=MAX_MAGNITUDE)  # fmt: skip
+    timing = PolynomialTiming.rest_to_rest(duration, 0.0, angle, degree)
+    return Task(screw.position, timing, offsets, ConstantOrientation(pose.rotation))
+
+
+def _screw_task(
+    path: dict, pose: pin.SE3, duration: float, degree: int, offsets: np.ndarray
+) -> Task:
+    """``type = "screw"``: the tool pose moved by ``twist`` (at the tool) through σ ∈ [0, 1]."""
+    twist = _vector(path, "twist", size=6, nonzero=True)
+    v_origin = twist[:3] - np.cross(twist[3:], pose.translation)
+    screw = ScrewMotion(np.concatenate([v_origin, twist[3:]]), pose)
+    timing = PolynomialTiming.rest_to_rest(duration, 0.0, 1.0, degree)
+    orientation = screw.orientation if np.any(twist[3:]) else ConstantOrientation(pose.rotation)
+    return Task(screw.position, timing, offsets, orientation)
+
+
+_PATH_TASKS = {
+    "waypoints": _waypoints_task,
+    "line": _line_task,
+    "circle": _circle_task,
+    "screw": _screw_task,
+}
+
+
 def _task(path: dict, pose: pin.SE3, timing_spec: dict, offsets: np.ndarray) -> Task:
     kind = path.get("type")
     if kind not in PATH_TYPES:
@@ -311,55 +389,7 @@ def _task(path: dict, pose: pin.SE3, timing_spec: dict, offsets: np.ndarray) -> 
     _check_keys(path, "path", ("type", *_PATH_KEYS[kind]))
     duration = _number(timing_spec, "duration", section="timing", positive=True)
     degree = _integer(timing_spec, "degree", 5, (3, 5), section="timing")
-    if kind == "waypoints":
-        waypoints = path.get("waypoints")
-        if not isinstance(waypoints, list) or not 1 <= len(waypoints) <= MAX_WAYPOINTS:
-            raise TaskError(
-                f"task file: '[path].waypoints' must be a list of 1 to {MAX_WAYPOINTS} tables "
-                f"{{position = [...], rotation = [...]}}, got {waypoints!r}",
-                waypoints,
-            )
-        poses = [pose]
-        for i, waypoint in enumerate(waypoints):
-            if not isinstance(waypoint, dict):
-                raise TaskError(f"task file: waypoint {i} must be a table, got {waypoint!r}")
-            _check_keys(waypoint, "waypoint", _KEYS["waypoint"])
-            rotation = _vector(waypoint, "rotation", default=[0, 0, 0], section="waypoint")
-            offset = _vector(waypoint, "position", default=[0, 0, 0], section="waypoint")
-            poses.append(pin.SE3(pin.exp3(rotation) @ pose.rotation, pose.translation + offset))
-        if degree != 5:
-            raise TaskError("task file: waypoint tasks use the quintic timing (degree = 5)")
-        return Task.from_waypoints(poses, duration, offsets)
-    if kind == "line":
-        direction = _vector(path, "direction", nonzero=True)
-        curve = Line(pose.translation, direction / np.linalg.norm(direction))
-        length = _number(path, "length", section="path", nonzero=True,
-                         low=-MAX_MAGNITUDE, high=MAX_MAGNITUDE)  # fmt: skip
-        timing = PolynomialTiming.rest_to_rest(duration, 0.0, length, degree)
-        return Task(curve, timing, offsets, ConstantOrientation(pose.rotation))
-    if kind == "circle":
-        offset = _vector(path, "center")
-        normal = _vector(path, "normal", default=[0, 0, 1], nonzero=True)
-        normal = normal / np.linalg.norm(normal)  # σ is then the angle swept [rad]
-        radius = float(np.linalg.norm(offset - (offset @ normal) * normal))
-        if not radius > 1e-9:
-            raise TaskError(
-                f"task file: the circle's axis passes through the tool (radius {radius:g} m): "
-                "'[path].center' must be off the tool along a direction not parallel to 'normal'",
-                offset.tolist(),
-            )
-        center = pose.translation + offset
-        screw = ScrewMotion(np.concatenate([-np.cross(normal, center), normal]), pose)
-        angle = _number(path, "angle", section="path", nonzero=True,
-                        low=-MAX_MAGNITUDE, high=MAX_MAGNITUDE)  # fmt: skip
-        timing = PolynomialTiming.rest_to_rest(duration, 0.0, angle, degree)
-        return Task(screw.position, timing, offsets, ConstantOrientation(pose.rotation))
-    twist = _vector(path, "twist", size=6, nonzero=True)
-    v_origin = twist[:3] - np.cross(twist[3:], pose.translation)
-    screw = ScrewMotion(np.concatenate([v_origin, twist[3:]]), pose)
-    timing = PolynomialTiming.rest_to_rest(duration, 0.0, 1.0, degree)
-    orientation = screw.orientation if np.any(twist[3:]) else ConstantOrientation(pose.rotation)
-    return Task(screw.position, timing, offsets, orientation)
+    return _PATH_TASKS[kind](path, pose, duration, degree, offsets)
 
 
 def _read(path: Path) -> dict:
