@@ -355,6 +355,124 @@ def _camera_frame(
     return target, target + far * view
 
 
+def _tip_link(urdf: yourdfpy.URDF, run: Run, urdf_path: Path) -> str:
+    """The link that carries the control points: ``run.meta["tip"]`` or its joint's child."""
+    tip = str(run.meta.get("tip", ""))
+    tip = urdf.joint_map[tip].child if tip in urdf.joint_map else tip
+    if tip not in urdf.link_map:
+        raise ModelError(f"tip {tip!r} is not a link of {str(urdf_path)!r}", tip)
+    return tip
+
+
+def _pose_function(run: Run, urdf: yourdfpy.URDF):
+    """The link poses (base frame) at a run time, ``poses(t) -> {link: (4, 4)}``."""
+    angles, links, names = _joint_angles(run, urdf), list(urdf.link_map), run.joint_names
+    locked = dict(run.meta.get("locked", {}))
+
+    def poses(t: float) -> dict[str, np.ndarray]:
+        cfg = dict.fromkeys(urdf.actuated_joint_names, 0.0)
+        cfg.update({k: v for k, v in locked.items() if k in cfg})  # locked joints as locked
+        cfg.update({n: np.interp(t, run.times, angles[:, j]) for j, n in enumerate(names)})
+        urdf.update_cfg(cfg)
+        return {link: urdf.get_transform(link, urdf.base_link) for link in links}
+
+    return poses
+
+
+def _frame_times(run: Run, fps: float) -> np.ndarray:
+    """Animation frame times: every 1/``fps`` from the first sample, and the last sample."""
+    t0, t1 = float(run.sample_times[0]), float(run.sample_times[-1])
+    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
+    return times if times[-1] >= t1 - 1e-9 else np.r_[times, t1]
+
+
+def _link_parts(urdf: yourdfpy.URDF, urdf_path: Path) -> dict[str, list]:
+    """Per link, its ``(node name, (geometry, rgba or None, transform))`` visual parts."""
+    colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
+    return {
+        link: [
+            (f"visual{i}_{k}", part)
+            for i, visual in enumerate(urdf.link_map[link].visuals)
+            for k, part in enumerate(_visual_parts(visual, colors, urdf_path))
+        ]
+        for link in urdf.link_map
+    }
+
+
+def _framing(frames: list[dict], parts: dict, desired: np.ndarray, traced: np.ndarray):
+    """Scene center and size, and the camera (target, eye) around the centered scene.
+
+    Returns:
+        (center, size, look_at, eye): the center (3,) of everything drawn over the run, its
+        diagonal (at least 0.1), and :func:`_camera_frame` of the points about the center.
+    """
+    corners = np.concatenate(
+        [
+            desired.reshape(-1, 3),
+            traced.reshape(-1, 3),
+            *[_swept_corners(frames, link, [p for _, p in named]) for link, named in parts.items()],
+        ]
+    )
+    low, high = corners.min(axis=0), corners.max(axis=0)
+    center, size = (low + high) / 2, max(float(np.linalg.norm(high - low)), 0.1)
+    look_at, eye = _camera_frame(corners - center)
+    return center, size, look_at, eye
+
+
+def _draw_robot(robot: meshcat.Visualizer, parts: dict) -> None:
+    """The links' visual parts, each under ``robot/<link>/<part>`` in its link frame."""
+    for link, named in parts.items():
+        for name, (shape, rgba, pose) in named:
+            robot[link][name].set_object(shape, _material(rgba))
+            robot[link][name].set_transform(pose)
+
+
+def _draw_lamina(lamina: meshcat.Visualizer, run: Run, size: float) -> None:
+    """The control points (spheres) and, for three, their triangle with its edges."""
+    points = np.asarray(run.meta.get("points", [[0.0, 0.0, 0.0]]), dtype=float).reshape(-1, 3)
+    for i, point in enumerate(points):
+        lamina[f"point{i}"].set_object(mg.Sphere(0.012 * size), _material(color=LAMINA_COLOR))
+        lamina[f"point{i}"].set_transform(tf.translation_matrix(point))
+    if len(points) == 3:
+        face = mg.TriangularMeshGeometry(points, [[0, 1, 2]])
+        lamina["face"].set_object(face, _material(color=LAMINA_COLOR, opacity=0.55))
+        edges = _tube(points, 0.003 * size, 6, closed=True)
+        lamina["edges"].set_object(edges, _material(color=LAMINA_COLOR))
+
+
+def _draw_paths(paths: meshcat.Visualizer, desired, traced, size: float) -> None:
+    """Per control point, its desired path (thick, translucent) and generated path (thin)."""
+    for i in range(desired.shape[1]):
+        for name, path, radius, color, opacity in (
+            ("desired", desired[:, i], 0.006, DESIRED_COLOR, 0.45),
+            ("traced", traced[:, i], 0.0028, TRACED_COLOR, 1.0),
+        ):
+            if (tube := _tube(path, radius * size)) is not None:
+                paths[f"{name}{i}"].set_object(tube, _material(None, color, opacity))
+
+
+def _animation(robot: meshcat.Visualizer, frames: list[dict], fps: float) -> Animation:
+    """The animation of the link poses under ``robot``, one frame per entry of ``frames``."""
+    animation = Animation(default_framerate=fps)
+    for k, frame in enumerate(frames):
+        with animation.at_frame(robot, k) as target:
+            for link, pose in frame.items():
+                target[link].set_transform(pose)
+    return animation
+
+
+def _set_view(vis: meshcat.Visualizer, eye: np.ndarray) -> None:
+    """Background, no grid or axes, and the camera at ``eye`` (world, from the target)."""
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [0.84, 0.87, 0.92])
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    # world (x, y, z) is (x, z, -y) in the y-up camera frame
+    camera = vis["/Cameras/default/rotated/<object>"]
+    camera.set_property("fov", CAMERA_FOV)
+    camera.set_property("position", [eye[0], eye[2], -eye[1]])
+
+
 def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | None = None):
     """Draw the robot, control points and paths of ``run`` and return its animation.
 
@@ -371,85 +489,23 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
         ModelError: the run's URDF is missing or does not match the run.
     """
     urdf, urdf_path = _load_urdf(run)
-    tip = str(run.meta.get("tip", ""))
-    tip = urdf.joint_map[tip].child if tip in urdf.joint_map else tip
-    if tip not in urdf.link_map:
-        raise ModelError(f"tip {tip!r} is not a link of {str(urdf_path)!r}", tip)
-    angles, links, names = _joint_angles(run, urdf), list(urdf.link_map), run.joint_names
-    locked = dict(run.meta.get("locked", {}))
-
-    def poses(t: float) -> dict[str, np.ndarray]:
-        cfg = dict.fromkeys(urdf.actuated_joint_names, 0.0)
-        cfg.update({k: v for k, v in locked.items() if k in cfg})  # locked joints as locked
-        cfg.update({n: np.interp(t, run.times, angles[:, j]) for j, n in enumerate(names)})
-        urdf.update_cfg(cfg)
-        return {link: urdf.get_transform(link, urdf.base_link) for link in links}
-
-    t0, t1 = float(run.sample_times[0]), float(run.sample_times[-1])
-    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
-    frames = [poses(t) for t in (times if times[-1] >= t1 - 1e-9 else np.r_[times, t1])]
+    tip = _tip_link(urdf, run, urdf_path)
+    poses = _pose_function(run, urdf)
+    frames = [poses(t) for t in _frame_times(run, fps)]
     desired, traced = np.asarray(run.desired), np.asarray(run.positions)
-    colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
-    parts = {
-        link: [
-            (f"visual{i}_{k}", part)
-            for i, visual in enumerate(urdf.link_map[link].visuals)
-            for k, part in enumerate(_visual_parts(visual, colors, urdf_path))
-        ]
-        for link in links
-    }
-    corners = np.concatenate(
-        [
-            desired.reshape(-1, 3),
-            traced.reshape(-1, 3),
-            *[_swept_corners(frames, link, [p for _, p in parts[link]]) for link in links],
-        ]
-    )
-    low, high = corners.min(axis=0), corners.max(axis=0)
-    center, size = (low + high) / 2, max(float(np.linalg.norm(high - low)), 0.1)
+    parts = _link_parts(urdf, urdf_path)
+    center, size, look_at, eye = _framing(frames, parts, desired, traced)
 
-    look_at, eye = _camera_frame(corners - center)
     root = vis[ROOT]
     root.delete()
     root.set_transform(tf.translation_matrix(-center - look_at))  # the camera orbits the origin
-    for link in links:
-        for name, (shape, rgba, pose) in parts[link]:
-            root["robot"][link][name].set_object(shape, _material(rgba))
-            root["robot"][link][name].set_transform(pose)
-    points = np.asarray(run.meta.get("points", [[0.0, 0.0, 0.0]]), dtype=float).reshape(-1, 3)
-    lamina = root["robot"][tip]["lamina"]  # in the tip frame, so it moves with the robot
-    for i, point in enumerate(points):
-        lamina[f"point{i}"].set_object(mg.Sphere(0.012 * size), _material(color=LAMINA_COLOR))
-        lamina[f"point{i}"].set_transform(tf.translation_matrix(point))
-    if len(points) == 3:
-        face = mg.TriangularMeshGeometry(points, [[0, 1, 2]])
-        lamina["face"].set_object(face, _material(color=LAMINA_COLOR, opacity=0.55))
-        edges = _tube(points, 0.003 * size, 6, closed=True)
-        lamina["edges"].set_object(edges, _material(color=LAMINA_COLOR))
-    for i in range(desired.shape[1]):
-        for name, path, radius, color, opacity in (
-            ("desired", desired[:, i], 0.006, DESIRED_COLOR, 0.45),
-            ("traced", traced[:, i], 0.0028, TRACED_COLOR, 1.0),
-        ):
-            if (tube := _tube(path, radius * size)) is not None:
-                root["paths"][f"{name}{i}"].set_object(tube, _material(None, color, opacity))
-
-    for link, pose in poses(t0 if at is None else float(at)).items():
+    _draw_robot(root["robot"], parts)
+    _draw_lamina(root["robot"][tip]["lamina"], run, size)  # in the tip frame: moves with it
+    _draw_paths(root["paths"], desired, traced, size)
+    for link, pose in poses(float(run.sample_times[0]) if at is None else float(at)).items():
         root["robot"][link].set_transform(pose)
-    animation = Animation(default_framerate=fps)
-    for k, frame in enumerate(frames):
-        with animation.at_frame(root["robot"], k) as target:
-            for link, pose in frame.items():
-                target[link].set_transform(pose)
-
-    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
-    vis["/Background"].set_property("bottom_color", [0.84, 0.87, 0.92])
-    vis["/Grid"].set_property("visible", False)
-    vis["/Axes"].set_property("visible", False)
-    eye = eye - look_at  # world (x, y, z) is (x, z, -y) in the y-up camera frame
-    camera = vis["/Cameras/default/rotated/<object>"]
-    camera.set_property("fov", CAMERA_FOV)
-    camera.set_property("position", [eye[0], eye[2], -eye[1]])
+    animation = _animation(root["robot"], frames, fps)
+    _set_view(vis, eye - look_at)
     return animation
 
 
