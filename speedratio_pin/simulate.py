@@ -163,10 +163,8 @@ def simulate(
 ) -> Run:
     """Run ``tracker`` in closed loop with the ideal servo plant from ``q0`` (docs/design.md §5).
 
-    A typed error the tracker raises mid-run ends the run, which is returned with
-    ``status == "failed"``, the message in ``failure`` and the exception in ``run.error``;
-    errors in the arguments, and a start the tracker refuses (off the path, at a
-    non-ordinary singularity, outside the limits), raise.
+    A typed error the tracker raises mid-run ends the run: ``status == "failed"``, the message
+    in ``failure``, the exception in ``run.error``. Bad arguments and a refused start raise.
 
     Args:
         tracker: the tracker (its task sets the start time); its period is set to 1/rate.
