@@ -177,7 +177,7 @@ def _case_file(record: dict) -> str:
         f"{record.get('max_path_error')!r} m, tolerance {settings.get('tolerance', 1e-3)} m",
         f"# message: {record.get('message', '')}",
         f"# reproduce: {command}",
-        "#   or: python -m speedratio_pin.sweep replay THIS.toml",
+        "#   or: python -m speedratio_pin.sweep campaign --replay THIS.toml",
     ]
     return "\n".join(lines) + "\n" + record["task_file"]
 

@@ -84,6 +84,19 @@ def local_client(workers: int | None = None, address: str | None = None):
         yield client
 
 
+def _append(path: Path):
+    """``path`` open for appending, after a newline if an interruption cut its last line."""
+    cut = False
+    if path.is_file() and path.stat().st_size:
+        with path.open("rb") as old:
+            old.seek(-1, os.SEEK_END)
+            cut = old.read(1) != b"\n"
+    file = path.open("a", encoding="utf-8")
+    if cut:
+        file.write("\n")
+    return file
+
+
 def _chunks(specs: list[dict], size: int) -> list[list[dict]]:
     return [specs[i : i + size] for i in range(0, len(specs), size)]
 
@@ -138,7 +151,7 @@ def run(
     unique = {k: s for k, s in zip(keys, specs) if k not in done}
     todo = list(unique.values())
     bar = _bar(len(set(keys)), len(set(keys)) - len(todo), progress and bool(todo))
-    file = Path(out).open("a", encoding="utf-8") if out else None
+    file = _append(Path(out)) if out else None
 
     def write(records: list[dict], bar) -> None:
         for record in records:

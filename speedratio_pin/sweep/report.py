@@ -36,7 +36,8 @@ def _task_label(task: dict) -> str:
 def group_label(key: tuple) -> str:
     """A file-name-safe label of a group key."""
     task, settings = key
-    parts = [task] + [f"{k}{v}" if k not in ("feedback",) else str(v) for k, v in settings]
+    shown = [(k, v) for k, v in settings if not (k == "gain_check" and not v)]
+    parts = [task] + [str(v) if k in ("feedback", "lead") else f"{k}{v}" for k, v in shown]
     return "_".join(p.replace("/", "-").replace(" ", "") for p in parts)
 
 

@@ -1,0 +1,8 @@
+"""``python -m speedratio_pin.sweep``: the sweep and campaign commands."""
+
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

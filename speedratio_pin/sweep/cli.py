@@ -1,0 +1,205 @@
+"""Command line of the sweeps: ``speedratio-pin sweep`` and ``speedratio-pin campaign``.
+
+Also ``python -m speedratio_pin.sweep sweep ...`` / ``... campaign ...``. Each command writes
+JSON-lines records as runs finish (rerun the same command to resume after an interruption)
+and a report folder; ``sweep --compare-serial`` also runs every spec serially in the same call,
+times both and checks that the records are bit-identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..exceptions import SpeedRatioError, TaskError
+from . import campaign as campaigns
+from . import engine, report
+from .runner import run_one
+from .specs import grid, make_spec, parse_axis, sample, task_spec
+
+__all__ = ["add_commands", "main"]
+
+_SWEEP_AXES = ("kp", "kv", "rate", "hold", "order", "lead", "feedback", "noise")
+
+
+def _add_engine_options(parser: argparse.ArgumentParser, out: str) -> None:
+    parser.add_argument("--out", type=Path, default=Path(out),
+                        help="JSON-lines records file, appended to; a rerun resumes from it")
+    parser.add_argument("--report", type=Path, help="write the report (markdown, PNGs) here")
+    parser.add_argument("--scheduler", help="'local' (a LocalCluster on 127.0.0.1, the default), "
+                        "'serial', or a Dask scheduler address; default $DASK_SCHEDULER_ADDRESS")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    parser.add_argument("--chunk", type=int, default=1, help="runs per Dask task")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _sweep_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", action="append", help="'lamina' (default), a scenario "
+                        "(ur5-singular-start, ...) or a TOML task file; repeat for a family")
+    defaults = {"kp": "1:3000:12:log", "kv": "0.5:300:12:log", "rate": "10,30,90", "hold": "2,3"}
+    for name in _SWEEP_AXES:
+        parser.add_argument(f"--{name}", default=defaults.get(name), help=f"{name} values: a,b,c"
+                            " or lo:hi:n[:log] (with --sample: lo:hi[:log] ranges)")
+    parser.add_argument("--seeds", type=int, default=1, help="noise seeds per setting")
+    parser.add_argument("--sample", type=int, help="N random settings per task, not a grid")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --sample")
+    parser.add_argument("--tolerance", type=float, help="tracking tolerance of a run [m]")
+    parser.add_argument("--gain-check", action="store_true", help="keep the tracker's gain "
+                        "check: predicted-unstable gains end as GainsError instead of running")
+    parser.add_argument("--compare-serial", action="store_true", help="also run serially in "
+                        "this call (records in OUT.serial.jsonl): wall times, bit-identity")
+    _add_engine_options(parser, "sweep.jsonl")
+    parser.set_defaults(func=_sweep)
+
+
+def _range(text: str):
+    """A --sample range: "lo:hi" or "lo:hi:log" (a list of values otherwise)."""
+    parts = text.split(":")
+    if len(parts) in (2, 3) and parts[2:] in ([], ["log"]):
+        try:
+            return [float(parts[0]), float(parts[1]), *parts[2:]]
+        except ValueError:
+            pass
+    return parse_axis(text)
+
+
+def sweep_specs(args) -> list[dict]:
+    """The specs of a ``sweep`` command line."""
+    tasks = [task_spec(t) for t in (args.task or ["lamina"])]
+    fixed = {"gain_check": bool(args.gain_check)}
+    if args.tolerance is not None:
+        fixed["tolerance"] = args.tolerance
+    given = {n: getattr(args, n) for n in _SWEEP_AXES if getattr(args, n) is not None}
+    if args.sample:
+        ranges = {n: _range(v) for n, v in given.items()}
+        return sample(tasks, ranges, args.sample, args.seed, fixed)
+    axes = {n: parse_axis(v) for n, v in given.items()}
+    axes.update({k: [v] for k, v in fixed.items()})
+    return grid(tasks, axes, seeds=args.seeds)
+
+
+def _run(specs, args, out=None, scheduler=None):
+    return engine.timed(specs, out=out or args.out, scheduler=scheduler or args.scheduler,
+                        workers=args.workers, chunk=args.chunk,
+                        progress=not args.no_progress)
+
+
+def _compare(specs, args) -> tuple[list[dict], bool]:
+    serial_out = args.out.with_suffix(".serial.jsonl")
+    for path in (args.out, serial_out):
+        if path.exists():
+            raise TaskError(f"--compare-serial times fresh runs: {path} exists; move it away")
+    start = time.perf_counter()
+    with engine.local_client(args.workers) as client:
+        started = time.perf_counter() - start
+        records, seconds = engine.timed(specs, out=args.out, client=client,
+                                        progress=not args.no_progress)
+    total = time.perf_counter() - start
+    serial, serial_seconds = _run(specs, args, out=serial_out, scheduler="serial")
+    same = sum(engine.comparable(a) == engine.comparable(b) for a, b in zip(records, serial))
+    workers = len({r["worker"] for r in records})
+    print(f"{len(specs)} runs: serial {serial_seconds:.1f} s; {workers}-worker LocalCluster "
+          f"{seconds:.1f} s running, {total:.1f} s with its start ({started:.1f} s) and stop: "
+          f"speed-up {serial_seconds / seconds:.2f}x ({serial_seconds / total:.2f}x with start)")
+    print(f"records identical to serial (all fields but {', '.join(engine.TIMING_FIELDS)}): "
+          f"{same} / {len(specs)}")
+    return records, same == len(specs)
+
+
+def _sweep(args) -> int:
+    """Run a grid (or a random sample) of settings over the tasks; report it."""
+    specs = sweep_specs(args)
+    print(f"{len(specs)} runs -> {args.out}", file=sys.stderr)
+    identical = True
+    if args.compare_serial:
+        records, identical = _compare(specs, args)
+    else:
+        records, seconds = _run(specs, args)
+        print(f"{len(records)} records in {args.out} ({seconds:.1f} s)")
+    print(report.table(records))
+    if args.report:
+        written = report.write_report(records, args.report)
+        for path in [written["report"], *written["figures"]]:
+            print(f"wrote {path}")
+    return 0 if identical else 1
+
+
+def _campaign_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robots", nargs="+", default=["sixr", "ur5", "panda"],
+                        help="registry names or URDF paths")
+    parser.add_argument("--tasks", type=int, default=100, help="random tasks per robot")
+    parser.add_argument("--seed", type=int, default=0, help="campaign seed")
+    parser.add_argument("--shapes", nargs="+", default=["line", "screw", "waypoints"],
+                        choices=("line", "screw", "waypoints"))
+    parser.add_argument("--starts", nargs="+", default=["regular", "singular"],
+                        choices=("regular", "singular"))
+    parser.add_argument("--rate", type=float, default=100.0, help="servo rate [Hz]")
+    parser.add_argument("--hold", type=int, choices=(2, 3), default=2, help="servo hold order")
+    parser.add_argument("--order", type=int, choices=(2, 3), default=2, help="tracker order")
+    parser.add_argument("--kp", type=float, default=250.0, help="position gain [1/s^2]")
+    parser.add_argument("--kv", type=float, default=70.0, help="velocity gain [1/s]")
+    parser.add_argument("--velocity", type=float, help="velocity limit [rad/s] (default URDF)")
+    parser.add_argument("--acceleration", type=float, default=15.0, help="[rad/s^2]")
+    parser.add_argument("--tolerance", type=float, help="tracking tolerance of a run [m]")
+    parser.add_argument("--worst", type=int, default=10, help="worst cases written as files")
+    parser.add_argument("--replay", type=Path, help="rerun one task file and print its record")
+    _add_engine_options(parser, "campaign.jsonl")
+    parser.set_defaults(func=_campaign)
+
+
+def _replay(path: Path) -> int:
+    spec = make_spec(task_spec(str(path)), {"gain_check": True})
+    record = run_one(spec)
+    keys = ("status", "reason", "max_position_error", "max_path_error", "max_delay", "message")
+    print(json.dumps({k: record.get(k) for k in keys}, indent=1))
+    return 0
+
+
+def _campaign(args) -> int:
+    if args.replay:
+        return _replay(args.replay)
+    servo = {"rate": args.rate, "hold": args.hold, "order": args.order, "kp": args.kp,
+             "kv": args.kv, "acceleration": args.acceleration}
+    if args.velocity is not None:
+        servo["velocity"] = args.velocity
+    specs = campaigns.plan(args.robots, args.tasks, args.seed, args.shapes, args.starts, servo,
+                           args.tolerance)
+    print(f"{len(specs)} runs -> {args.out}", file=sys.stderr)
+    records, seconds = _run(specs, args)
+    print(f"{len(records)} records in {args.out} ({seconds:.1f} s)\n")
+    print(campaigns.counts_table(records))
+    folder = args.report or args.out.with_suffix("")
+    written = campaigns.write_report(records, folder, args.worst)
+    print(f"\nwrote {written['counts']}, {written['histograms']} and "
+          f"{len(written['worst'])} worst cases in {folder / 'worst'}")
+    findings = sum(r["status"] in ("untyped-error", "nan") for r in records)
+    return 1 if findings else 0
+
+
+def add_commands(subparsers) -> None:
+    """Register the ``sweep`` and ``campaign`` subcommands (``set_defaults(func=...)``)."""
+    _sweep_parser(subparsers.add_parser(
+        "sweep", help="gain / rate / servo / noise sweeps over a task or a task family",
+        description=_sweep.__doc__))
+    _campaign_parser(subparsers.add_parser(
+        "campaign", help="robustness over random tasks on registry robots or URDFs",
+        description=campaigns.__doc__))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m speedratio_pin.sweep {sweep,campaign} ...``; the command's exit code."""
+    parser = argparse.ArgumentParser(prog="python -m speedratio_pin.sweep", description=__doc__)
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SpeedRatioError as exc:
+        print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished records are in {args.out}; rerun the same command "
+              "to resume", file=sys.stderr)
+        return 130

@@ -1,0 +1,143 @@
+"""Sweeps and campaigns: serial equals a 2-worker LocalCluster, resume, records, task files."""
+
+import json
+import os
+
+import pytest
+
+from speedratio_pin.sweep import campaign, cli, engine, generate, report, runner
+from speedratio_pin.sweep.specs import grid, make_spec, parse_axis, sample, spec_key, task_spec
+
+LAMINA = {"kind": "lamina"}
+
+
+def _specs():
+    """Short lamina runs (10 Hz: 35 steps): stable, predicted-unstable, noisy, order 3."""
+    return grid(
+        [LAMINA],
+        {"rate": [10.0], "kp": [20.0, 400.0], "kv": [8.0], "feedback": ["paper"],
+         "noise": [0.0, 1e-5]},
+    ) + [make_spec(LAMINA, {"rate": 10.0, "kp": 20.0, "kv": 8.0, "hold": 3})]
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return engine.run(_specs(), scheduler="serial", progress=False)
+
+
+def test_records_are_plain_json_with_status_and_prediction(serial):
+    for record in serial:
+        assert json.loads(json.dumps(record)) == record
+        assert record["status"] in campaign.STATUSES
+        assert record["key"] == spec_key({k: record[k] for k in ("task", "settings", "seed")})
+    stable, unstable = serial[0], serial[2]
+    assert stable["status"] == "succeeded" and stable["predicted_stable"]
+    assert stable["max_position_error"] < 1e-3
+    assert not unstable["predicted_stable"] and unstable["spectral_radius"] > 1
+    assert unstable["steps"] >= 35  # measured, not refused: the gain check is off in sweeps
+    assert serial[1]["max_position_error"] != stable["max_position_error"]  # the noise acts
+    assert serial[4]["settings"]["hold"] == 3
+
+
+def test_gain_check_keeps_the_trackers_gains_error():
+    spec = make_spec(LAMINA, {"rate": 10.0, "kp": 400.0, "kv": 8.0, "feedback": "paper",
+                              "gain_check": True})
+    record = runner.run_one(spec)
+    assert (record["status"], record["reason"]) == ("typed-error", "GainsError")
+
+
+def test_runs_are_pure_functions_of_the_spec(serial):
+    again = [runner.run_one(spec) for spec in reversed(_specs())][::-1]
+    assert [engine.comparable(r) for r in again] == [engine.comparable(r) for r in serial]
+
+
+def test_two_worker_local_cluster_resumes_and_equals_serial(serial, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "records.jsonl"
+    out.write_text("".join(json.dumps(r) + "\n" for r in serial[:2]) + '{"key": "cut', "utf-8")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  worker_dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        with distributed.Client(cluster) as client:
+            assert len(client.scheduler_info()["workers"]) == 2
+            records = engine.run(_specs(), out=out, client=client, progress=False)
+    assert [engine.comparable(r) for r in records] == [engine.comparable(r) for r in serial]
+    assert records[:2] == serial[:2]  # read back from the file, not run again
+    assert {r["worker"] for r in records[2:]}.isdisjoint({os.getpid()})
+    assert len(engine.read_records(out)) == len(serial)
+
+
+def test_interrupted_sweep_keeps_its_records_and_a_rerun_resumes(serial, tmp_path, monkeypatch):
+    out = tmp_path / "records.jsonl"
+    calls = []
+
+    def interrupted(spec):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(spec_key(spec))
+        return runner.run_one(spec)
+
+    monkeypatch.setattr(engine, "run_one", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        engine.run(_specs(), out=out, scheduler="serial", progress=False)
+    assert [r["key"] for r in engine.read_records(out)] == calls
+    calls.clear()
+    monkeypatch.setattr(engine, "run_one", lambda spec: calls.append(1) or runner.run_one(spec))
+    records = engine.run(_specs(), out=out, scheduler="serial", progress=False)
+    assert len(calls) == len(serial) - 3
+    assert [engine.comparable(r) for r in records] == [engine.comparable(r) for r in serial]
+
+
+def test_untyped_errors_are_recorded_not_raised(monkeypatch):
+    def broken(task):
+        raise ZeroDivisionError("found by the campaign")
+
+    monkeypatch.setattr(runner, "scenario", broken)
+    record = runner.run_one(make_spec(LAMINA, {"rate": 10.0}))
+    assert record["status"] == "untyped-error" and record["error_type"] == "ZeroDivisionError"
+    assert record["traceback"]
+
+
+def test_axes_grids_and_samples():
+    assert parse_axis("10,30,90") == [10, 30, 90]
+    assert parse_axis("1:1000:4:log") == [1.0, 10.0, 100.0, 1000.0]
+    assert parse_axis("auto,theta2") == ["auto", "theta2"]
+    specs = grid([LAMINA], {"kp": [1.0, 2.0], "kv": [3.0]}, seeds=2)
+    assert [(s["settings"]["kp"], s["seed"]) for s in specs] == [(1, 0), (1, 1), (2, 0), (2, 1)]
+    assert len({spec_key(s) for s in specs}) == 4
+    drawn = sample([LAMINA], {"kp": (1.0, 100.0, "log"), "hold": [2, 3]}, 5, seed=3)
+    assert drawn == sample([LAMINA], {"kp": (1.0, 100.0, "log"), "hold": [2, 3]}, 5, seed=3)
+    assert all(1.0 <= s["settings"]["kp"] <= 100.0 for s in drawn)
+    assert task_spec("ur5-singular-start") == {"kind": "scenario", "name": "ur5-singular-start"}
+
+
+def test_campaign_counts_and_worst_cases_reproduce(tmp_path):
+    specs = campaign.plan(["ur5"], 4, seed=11, starts=("regular", "singular"),
+                          shapes=("line", "screw"))
+    assert [s["task"]["start"] for s in specs] == ["regular", "singular"] * 2
+    records = engine.run(specs, scheduler="serial", progress=False)
+    assert generate.random_task_text.cache_info().currsize >= 4
+    table = campaign.counts_table(records)
+    assert "| ur5 | 4 |" in table and "untyped-error" in table
+    assert all(r["status"] != "untyped-error" and r["status"] != "nan" for r in records)
+    assert all(r["reason"] for r in records if r["status"] != "succeeded")
+    written = campaign.write_report(records, tmp_path, worst=2)
+    assert written["histograms"].stat().st_size > 0 and written["worst"]
+    for path in written["worst"]:
+        key = path.stem.rsplit("_", 1)[1]
+        original = next(r for r in records if r["key"] == key)
+        replay = runner.run_one(make_spec(task_spec(str(path)), {"gain_check": True}))
+        for field in ("status", "reason", "max_position_error", "max_path_error", "steps"):
+            assert replay[field] == original[field], field
+
+
+def test_cli_sweep_writes_records_and_report(tmp_path, capsys):
+    out = tmp_path / "s.jsonl"
+    code = cli.main(["sweep", "--rate", "10", "--kp", "20,400", "--kv", "8", "--hold", "2",
+                     "--feedback", "paper", "--scheduler", "serial", "--no-progress",
+                     "--out", str(out), "--report", str(tmp_path / "rep")])
+    assert code == 0 and len(engine.read_records(out)) == 2
+    assert (tmp_path / "rep" / "report.md").is_file()
+    assert "| lamina_paper_hold2 | 10 | 2 | 1 |" in capsys.readouterr().out
+    assert report.best_gains(engine.read_records(out))[10.0]["settings"]["kp"] == 20.0
