@@ -126,6 +126,17 @@ def _distributed(todo, write, bar, client, chunk: int) -> None:
         raise
 
 
+def _dispatch(todo, write, bar, scheduler, workers, chunk, client) -> None:
+    mode = "client" if client is not None else resolve_scheduler(scheduler)
+    if mode == "serial":
+        _serial(todo, write, bar)
+    elif mode == "client":
+        _distributed(todo, write, bar, client, chunk)
+    else:
+        with local_client(workers, None if mode == "local" else mode) as own:
+            _distributed(todo, write, bar, own, chunk)
+
+
 def run(
     specs: list[dict],
     out: str | Path | None = None,
@@ -164,16 +175,8 @@ def run(
             bar.update(len(records))
 
     try:
-        mode = "client" if client is not None else resolve_scheduler(scheduler)
-        if not todo:
-            pass
-        elif mode == "serial":
-            _serial(todo, write, bar)
-        elif mode == "client":
-            _distributed(todo, write, bar, client, chunk)
-        else:
-            with local_client(workers, None if mode == "local" else mode) as own:
-                _distributed(todo, write, bar, own, chunk)
+        if todo:
+            _dispatch(todo, write, bar, scheduler, workers, chunk, client)
     finally:
         if file:
             file.close()

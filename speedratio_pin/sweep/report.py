@@ -140,6 +140,10 @@ def _panel(ax, runs: list[dict], rate: float, law: str, hold: int, norm):
     pkp, pkv, radius = _predicted_radius(law, rate, hold, (ey[0], ey[-1]), (ex[0], ex[-1]))
     if radius.min() < 1 < radius.max():
         ax.contour(pkv, pkp, radius, levels=[1.0], colors="w", linewidths=1.6, linestyles="--")
+    else:
+        where = "stable" if radius.max() < 1 else "unstable"
+        ax.text(0.03, 0.97, f"predicted {where} everywhere", transform=ax.transAxes,
+                va="top", fontsize=8, color="w")  # fmt: skip
     ax.set(xscale="log", yscale="log", xlabel="kv [1/s]", ylabel="kp [1/s²]")
     return mesh
 
