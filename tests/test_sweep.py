@@ -139,5 +139,6 @@ def test_cli_sweep_writes_records_and_report(tmp_path, capsys):
                      "--out", str(out), "--report", str(tmp_path / "rep")])
     assert code == 0 and len(engine.read_records(out)) == 2
     assert (tmp_path / "rep" / "report.md").is_file()
-    assert "| lamina_paper_hold2 | 10 | 2 | 1 |" in capsys.readouterr().out
+    row = "| lamina_paper_hold2 | 10 | 2 | 1 | 1 | 0 | 1 | 0 | 0 | 20, 8: "
+    assert row in capsys.readouterr().out
     assert report.best_gains(engine.read_records(out))[10.0]["settings"]["kp"] == 20.0

@@ -155,14 +155,23 @@ def _robot_label(record: dict) -> str:
     return Path(robot).name if "/" in robot else robot
 
 
+def _path_error(record: dict) -> float:
+    value = record.get("max_path_error")
+    return value if isinstance(value, float) and math.isfinite(value) else math.nan
+
+
 def _worst(records: list[dict], count: int) -> list[dict]:
-    """The largest errors, then one case of every other outcome (failure reason, error type)."""
-    ran = sorted((r for r in records if math.isfinite(_error(r))), key=_error, reverse=True)
-    chosen = {r["key"]: r for r in ran[:count]}
+    """The largest trajectory and path errors, then one case of every other outcome and start."""
+    chosen: dict[str, dict] = {}
+    for measure in (_error, _path_error):
+        ran = sorted((r for r in records if math.isfinite(measure(r))), key=measure, reverse=True)
+        chosen.update((r["key"], r) for r in ran[:count])
+    labels = {(_label(c), c["task"]["start"]) for c in chosen.values()}
     for record in records:
-        label = _label(record)
-        if record["status"] != "succeeded" and all(_label(c) != label for c in chosen.values()):
+        label = (_label(record), record["task"]["start"])
+        if record["status"] != "succeeded" and label not in labels:
             chosen[record["key"]] = record
+            labels.add(label)
     return list(chosen.values())
 
 

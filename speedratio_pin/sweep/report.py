@@ -55,12 +55,17 @@ def _error(record: dict) -> float:
     return value if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
 
 
-def best_gains(records: list[dict]) -> dict[float, dict]:
-    """Per rate, the succeeded run with the smallest max position error (None if none did)."""
+def best_gains(records: list[dict], predicted_stable: bool = False) -> dict[float, dict]:
+    """Per rate, the succeeded run with the smallest max position error (None if none did).
+
+    With ``predicted_stable``, only among gains the tracker's check predicts stable: a
+    short run can succeed on a slightly unstable loop before its error has grown.
+    """
     out: dict[float, dict] = {}
     for rate in sorted({r["settings"].get("rate") for r in records}, key=lambda x: x or 0):
         runs = [r for r in records if r["settings"].get("rate") == rate]
-        ok = [r for r in runs if r["status"] == "succeeded" and math.isfinite(_error(r))]
+        ok = [r for r in runs if r["status"] == "succeeded" and math.isfinite(_error(r))
+              and (r.get("predicted_stable") or not predicted_stable)]  # fmt: skip
         out[rate] = min(ok, key=_error) if ok else None
     return out
 
@@ -69,11 +74,12 @@ def table(records: list[dict]) -> str:
     """Markdown: per group and rate, counts, predicted vs measured stability and best gains."""
     lines = [
         "| group | rate [Hz] | runs | succeeded | failed | errors | predicted stable | "
-        "pred. stable & failed | pred. unstable & succeeded | best kp | best kv | "
-        "best max error [m] |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "pred. stable & failed | pred. unstable & succeeded | best kp, kv: max error [m] | "
+        "best predicted stable |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for key, runs in sorted(group_records(records).items(), key=lambda x: group_label(x[0])):
+        stable_best = best_gains(runs, predicted_stable=True)
         for rate, best in best_gains(runs).items():
             at = [r for r in runs if r["settings"].get("rate") == rate]
             ok = [r["status"] == "succeeded" for r in at]
@@ -85,13 +91,16 @@ def table(records: list[dict]) -> str:
                 sum(s and not o for s, o in zip(stable, ok)),
                 sum(o and not s for s, o in zip(stable, ok)),
             ]  # fmt: skip
-            if best:
-                cells += [f"{best['settings']['kp']:g}", f"{best['settings']['kv']:g}",
-                          f"{_error(best):.3g}"]  # fmt: skip
-            else:
-                cells += ["-", "-", "-"]
+            cells += [_gains(best), _gains(stable_best[rate])]
             lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines)
+
+
+def _gains(record: dict | None) -> str:
+    if record is None:
+        return "-"
+    settings = record["settings"]
+    return f"{settings['kp']:g}, {settings['kv']:g}: {_error(record):.3g}"
 
 
 def _edges(values: np.ndarray) -> np.ndarray:
