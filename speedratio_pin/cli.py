@@ -504,6 +504,9 @@ def _parser() -> argparse.ArgumentParser:
     _add_track_command(commands)
     _add_scenario_command(commands)
     _add_view_command(commands)
+    from .sweep.cli import add_commands  # sweep, campaign (Dask: the [sweep] extra)
+
+    add_commands(commands)
     return parser
 
 
@@ -513,7 +516,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():  # the summary reports dwells itself
             warnings.simplefilter("ignore", LeadDwellWarning)
-            code = args.handler(args) or 0
+            run = getattr(args, "handler", None) or args.func
+            code = run(args) or 0
         sys.stdout.flush()
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
@@ -525,6 +529,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # an output folder that cannot be written, a file that vanished
         print(f"speedratio-pin: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted; a sweep or campaign resumes when rerun", file=sys.stderr)
+        return 130
     return code
 
 

@@ -12,6 +12,8 @@ import numpy as np
 __all__ = ["path_errors", "count_violations"]
 
 _GRIDS: dict[int, tuple] = {}
+#: Path grids kept (the oldest goes first), about 1 MB each.
+GRID_CACHE = 8
 
 
 def _grid(task, size: int):
@@ -21,6 +23,8 @@ def _grid(task, size: int):
         ends = [task.timing.derivatives(t, 0)[0] for t in (task.t_start, task.t_end)]
         sigma = np.linspace(min(ends), max(ends), size)
         derivs = np.array([task.path_derivatives(s, 2) for s in sigma])  # (G, K, 3, 3)
+        while len(_GRIDS) >= GRID_CACHE:  # bounded: a campaign sees thousands of tasks
+            _GRIDS.pop(next(iter(_GRIDS)))
         _GRIDS[key] = (task, sigma, derivs)
     return _GRIDS[key][1:]
 

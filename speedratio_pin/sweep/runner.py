@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import metrics
 from ..exceptions import GainsError, SpeedRatioError, TaskError
 from ..feedback import Feedback
 from ..simulate import simulate
@@ -271,9 +270,6 @@ def run_one(spec: dict) -> dict:
             record.update(_error_record(exc, typed=True))
         except Exception as exc:  # noqa: BLE001 - an untyped error is a finding, recorded
             record.update(_error_record(exc, typed=False))
-        finally:
-            if spec["task"].get("kind") in ("toml", "random") and "case" in locals():
-                metrics._GRIDS.pop(id(case.task), None)  # one-off task: free its path grid
     counts: dict[str, int] = {}
     for warning in caught:
         name = warning.category.__name__
