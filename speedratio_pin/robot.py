@@ -1,16 +1,14 @@
-"""Robot model with control points, and its kinematics along a joint curve (paper Sec. 2.3).
+"""Robot model with control points (paper Sec. 2.3).
 
 A :class:`Robot` wraps a Pinocchio model reduced to the chain from the base to the tip link, with
-one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`, which
-computes forward kinematics and Jacobians once for one configuration (like pink's
-``Configuration``) and gives the derivatives d^k r_i / dλ^k of every control point along a joint
-curve θ(λ) with known derivatives θ', θ'', θ''' (Eq. 9 and App. A).
+one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`
+(:mod:`.kinematics`), which computes forward kinematics and Jacobians once for one
+configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
+curve θ(λ). The named robots are in :mod:`.example_robots` (re-exported here).
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-import importlib.resources
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -21,75 +19,25 @@ import pinocchio as pin
 
 from .checks import name as check_name
 from .checks import real_array, real_number
+from .example_robots import EXAMPLE_ROBOTS, example_robot_path
+from .example_robots import ROBOTS_DIR as ROBOTS_DIR
+from .example_robots import _example_robot_data_dir as _example_robot_data_dir
 from .exceptions import (
     ControlPointError,
     ControlPointTypeError,
     FrameTypeError,
     ModelError,
     ModelTypeError,
-    OrderError,
     StateError,
     StateTypeError,
     UnknownFrameError,
 )
-from .jets import point_jets
+from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
+from .kinematics import KinematicState
 from .redundancy import default_speed_scale, linear_coordinates
 from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
-
-
-def _robots_dir() -> Path:
-    """The shipped URDFs: package data ``speedratio_pin.robots`` (the repository's robots/)."""
-    try:
-        return Path(str(importlib.resources.files("speedratio_pin.robots")))
-    except ModuleNotFoundError:  # a source checkout whose editable install predates the mapping
-        return Path(__file__).resolve().parent.parent / "robots"
-
-
-#: Directory of the URDFs shipped with speedratio-pin (the paper's 6R and 3R).
-ROBOTS_DIR = _robots_dir()
-
-#: Named robots: (path relative to example-robot-data's ``robots/`` or ours, default tip link).
-EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
-    "sixr": ("speedratio-pin:sixr.urdf", "wrist"),
-    "spatial3r": ("speedratio-pin:spatial3r.urdf", "wrist"),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
-    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
-}
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: Highest order of :meth:`KinematicState.curve_derivative`: Pinocchio up to 3, jets above.
-MAX_CURVE_ORDER = 6
-
-
-def _example_robot_data_dir() -> Path:
-    """The ``robots/`` folder of the installed example-robot-data, found from its file list."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover
-        raise ModelError(
-            "example-robot-data is not installed (pip install example-robot-data)"
-        ) from exc
-    for file in dist.files or ():
-        parts = Path(file).parts
-        if "example-robot-data" in parts and "robots" in parts:
-            root = Path(*parts[: parts.index("robots") + 1])
-            return Path(dist.locate_file(root))
-    raise ModelError("cannot locate the robots/ folder of example-robot-data")  # pragma: no cover
-
-
-def example_robot_path(name: str) -> Path:
-    """Path of the URDF of a named robot (:data:`EXAMPLE_ROBOTS`)."""
-    if name not in EXAMPLE_ROBOTS:
-        raise ModelError(f"unknown example robot {name!r}", name, sorted(EXAMPLE_ROBOTS))
-    relative, _ = EXAMPLE_ROBOTS[name]
-    if relative.startswith("speedratio-pin:"):
-        return ROBOTS_DIR / relative.split(":", 1)[1]
-    return _example_robot_data_dir() / relative
 
 
 #: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
@@ -795,105 +743,3 @@ def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
     if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
         raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
     return arr
-
-
-class KinematicState:
-    """Kinematics of a :class:`Robot` at one configuration, computed once.
-
-    Positions and Jacobians are computed on construction. The robot's Pinocchio ``Data`` is
-    reused (creating one costs more than a whole kinematics pass), and every call that needs it
-    recomputes from ``q``; so states stay valid, but a robot must not be used from two threads.
-
-    Attributes:
-        q: (nq,) configuration (read-only).
-    """
-
-    def __init__(self, robot: Robot, q: np.ndarray):
-        self.robot = robot
-        self.q = q.copy()
-        self.q.setflags(write=False)
-        model, data = robot.model, robot.data
-        pin.computeJointJacobians(model, data, self.q)
-        joint = data.oMi[robot.point_joint]
-        #: (K, 3) world positions r_i of the control points [m].
-        self.positions = robot.points_joint @ joint.rotation.T + joint.translation
-        #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
-        self.jacobians = np.array(
-            [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
-        ).reshape(robot.num_points, 3, robot.nv)  # a 6×1 Jacobian comes back 1-D from Eigen
-
-    def curve_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """d^p r_i/dλ^p, p = len(jet), along a joint curve with θ^(k) = ``jet[k-1]``: (K, 3) [m].
-
-        p = 1 is J θ'; p = 2 the classical acceleration at (θ', θ''); p = 3 uses
-        ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3); above, a
-        Taylor-mode propagation through the chain (:mod:`.jets`). With the top entry of ``jet``
-        zero, this is the paper's Φ_{p-1} (Eq. 9).
-        """
-        order = len(jet)
-        robot, data = self.robot, self.robot.data
-        model = robot.model
-        if order == 1:
-            return self.jacobians @ jet[0]
-        if order == 2:
-            pin.forwardKinematics(model, data, self.q, jet[0], jet[1])
-            return np.array(
-                [
-                    pin.getFrameClassicalAcceleration(model, data, f, _LWA).linear
-                    for f in robot.frame_ids
-                ]
-            )
-        if robot._multi_dof and (order > 3 or (order == 3 and robot._has_mimic)):
-            raise OrderError(
-                f"curve derivatives of order {order} are not available for multi-DOF joints "
-                f"({', '.join(robot.joint_names)})",
-                order,
-                [1, 2, 3] if not robot._has_mimic else [1, 2],
-            )
-        if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
-        if order == 3:
-            pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
-            jerk = bool(jet[2].any())
-            out = np.empty((robot.num_points, 3))
-            for i, placement in enumerate(robot.point_placements):
-                _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
-                    model, data, robot.point_joint, placement, _LWA
-                )
-                out[i] = a_dq @ jet[0] + a_dv @ jet[1]
-                if jerk:
-                    out[i] += a_da @ jet[2]
-            return out
-        if 3 < order <= MAX_CURVE_ORDER:
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
-        raise OrderError(
-            f"curve derivatives of order {order} are not available",
-            order,
-            list(range(1, MAX_CURVE_ORDER + 1)),
-        )
-
-    def jacobian_rate(self, velocity: np.ndarray) -> np.ndarray:
-        """dJ_i/dλ along θ' = ``velocity``: (K, 3, nv), so that d²r_i/dλ² = J_i θ'' + (dJ_i/dλ) θ'.
-
-        Pinocchio's LOCAL_WORLD_ALIGNED Jacobian time variation (its linear rows are the
-        derivative of the point Jacobians of Eq. 8). Pinocchio does not apply it to mimic
-        joints; with one, each column comes from the classical acceleration by polarization,
-        (dJ/dλ) e_j = (r''(θ' + e_j) - r''(θ' - e_j)) / 4 with r'' at θ'' = 0.
-        """
-        robot = self.robot
-        if robot._has_mimic:
-            zero, second = np.zeros(robot.nv), self.curve_derivative
-            columns = [
-                second([velocity + e, zero]) - second([velocity - e, zero])
-                for e in np.eye(robot.nv)
-            ]
-            return np.stack(columns, axis=-1) / 4.0
-        model, data = robot.model, robot.data
-        pin.computeJointJacobiansTimeVariation(model, data, self.q, velocity)
-        return np.array(
-            [pin.getFrameJacobianTimeVariation(model, data, f, _LWA)[:3] for f in robot.frame_ids]
-        ).reshape(robot.num_points, 3, robot.nv)
-
-    def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""
-        return np.array([self.curve_derivative(jet[:k]) for k in range(1, len(jet) + 1)])
