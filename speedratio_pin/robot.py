@@ -4,12 +4,12 @@ A :class:`Robot` wraps a Pinocchio model reduced to the chain from the base to t
 one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`
 (:mod:`.kinematics`), which computes forward kinematics and Jacobians once for one
 configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
-curve θ(λ). The named robots are in :mod:`.example_robots` (re-exported here).
+curve θ(λ). The joint kinds and velocity coordinates are in :mod:`.coordinates`, the named
+robots in :mod:`.example_robots` (re-exported here).
 """
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -19,6 +19,15 @@ import pinocchio as pin
 
 from .checks import name as check_name
 from .checks import real_array, real_number
+from .coordinates import (
+    NORM_TOLERANCE,
+    _angles_of_joint,
+    _joint_kind,
+    _joint_of_angles,
+    _mimic_master,
+    joint_layout,
+)
+from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
 from .example_robots import EXAMPLE_ROBOTS, example_robot_path
 from .example_robots import ROBOTS_DIR as ROBOTS_DIR
 from .example_robots import _example_robot_data_dir as _example_robot_data_dir
@@ -32,110 +41,13 @@ from .exceptions import (
     StateTypeError,
     UnknownFrameError,
 )
+from .frames import _find_frame, _link_names
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
 from .redundancy import default_speed_scale, linear_coordinates
 from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
-
-
-#: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
-#: coordinate ``c`` of joint ``j`` is named ``f"{j}_{c}"`` (e.g. ``base_x``, ``base_theta``).
-VELOCITY_SUFFIXES = {
-    "JointModelPlanar": ("x", "y", "theta"),
-    "JointModelFreeFlyer": ("x", "y", "z", "wx", "wy", "wz"),
-    "JointModelSpherical": ("wx", "wy", "wz"),
-    "JointModelSphericalZYX": ("z", "y", "x"),
-    "JointModelTranslation": ("x", "y", "z"),
-}
-#: Largest |cos² + sin² - 1| (and |quaternion|² - 1) accepted in a configuration.
-NORM_TOLERANCE = 1e-6
-
-
-def _joint_kind(joint) -> str:
-    """Kind of a joint model.
-
-    '1dof' (nq = nv = 1), 'continuous' (cos, sin), 'planar', 'freeflyer', 'spherical',
-    'vector' (nq = nv, no constraint), 'mimic' or 'other'.
-    """
-    short = joint.shortname()
-    if short == "JointModelMimic":
-        return "mimic"
-    if joint.nq == 1 and joint.nv == 1:
-        return "1dof"
-    if joint.nq == 2 and joint.nv == 1:
-        return "continuous"
-    if short == "JointModelPlanar":
-        return "planar"
-    if short == "JointModelFreeFlyer":
-        return "freeflyer"
-    if short == "JointModelSpherical":
-        return "spherical"
-    if joint.nq == joint.nv:
-        return "vector"
-    return "other"
-
-
-def _angles_of_joint(kind: str, q: np.ndarray) -> np.ndarray:
-    """Angles (one per velocity coordinate) of one joint from its configuration block."""
-    if kind == "continuous":
-        return np.array([math.atan2(q[1], q[0])])
-    if kind == "planar":
-        return np.array([q[0], q[1], math.atan2(q[3], q[2])])
-    if kind == "freeflyer":
-        rotation = pin.Quaternion(np.asarray(q[3:7], float)).normalized().matrix()
-        return np.concatenate([q[:3], pin.log3(rotation)])
-    if kind == "spherical":
-        return np.asarray(pin.log3(pin.Quaternion(np.asarray(q, float)).normalized().matrix()))
-    return np.array(q, dtype=float)
-
-
-def _joint_of_angles(kind: str, a: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`_angles_of_joint`."""
-    if kind == "continuous":
-        return np.array([math.cos(a[0]), math.sin(a[0])])
-    if kind == "planar":
-        return np.array([a[0], a[1], math.cos(a[2]), math.sin(a[2])])
-    if kind == "freeflyer":
-        return np.concatenate([a[:3], pin.Quaternion(pin.exp3(a[3:6])).coeffs()])
-    if kind == "spherical":
-        return np.asarray(pin.Quaternion(pin.exp3(a)).coeffs())
-    return np.array(a, dtype=float)
-
-
-def _mimic_master(model: pin.Model, j: int) -> tuple[str | None, float, float]:
-    """(master joint name, multiplier, offset) of the mimic joint ``j``."""
-    mimic = model.joints[j].extract()
-    masters = [
-        k
-        for k in range(1, model.njoints)
-        if model.joints[k].nv > 0 and model.joints[k].idx_v == mimic.idx_v
-    ]
-    master = model.names[masters[0]] if masters else None
-    return master, float(mimic.scaling), float(mimic.offset)
-
-
-def _find_frame(model: pin.Model, name: str) -> int | None:
-    """Id of the frame called ``name``, found by name and type.
-
-    A link (BODY) first, then an OP, fixed-joint or joint frame, so that a link and a joint
-    with the same name (so100 "gripper", z1 "gripperStator") resolve to the link.
-    """
-    matches = [i for i, f in enumerate(model.frames) if f.name == name]
-    if not matches:
-        return None
-    rank = {
-        pin.FrameType.BODY: 0,
-        pin.FrameType.OP_FRAME: 1,
-        pin.FrameType.FIXED_JOINT: 2,
-        pin.FrameType.JOINT: 3,
-    }
-    return min(matches, key=lambda i: (rank.get(model.frames[i].type, 4), i))
-
-
-def _link_names(model: pin.Model) -> list[str]:
-    return [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name != "universe"]
 
 
 class Robot:
@@ -250,52 +162,12 @@ class Robot:
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
-        self.joint_names, self.velocity_names, velocity_joint = [], [], []
-        self._blocks = []  # (kind, q slice, v slice) per joint with coordinates
-        lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
-        self._unit_pairs, self._quaternions = [], []
-        for j in range(1, model.njoints):
-            joint = model.joints[j]
-            kind = _joint_kind(joint)
-            if joint.nv == 0:
-                continue
-            joint_name = model.names[j]
-            q_slice = slice(joint.idx_q, joint.idx_q + joint.nq)
-            v_slice = slice(joint.idx_v, joint.idx_v + joint.nv)
-            if kind == "other":
-                raise ModelError(
-                    f"joint {joint_name!r} ({joint.shortname()}) has no angle convention here",
-                    joint_name,
-                )
-            velocity_joint += [len(self.joint_names)] * joint.nv
-            self.joint_names.append(joint_name)
-            self._blocks.append((kind, q_slice, v_slice))
-            if joint.nv == 1:
-                self.velocity_names.append(joint_name)
-            else:
-                suffixes = VELOCITY_SUFFIXES.get(joint.shortname(), range(joint.nv))
-                self.velocity_names += [f"{joint_name}_{c}" for c in suffixes]
-            low = np.asarray(model.lowerPositionLimit[q_slice], float)
-            high = np.asarray(model.upperPositionLimit[q_slice], float)
-            if kind in ("1dof", "vector"):
-                lower[v_slice], upper[v_slice] = low, high
-            elif kind in ("planar", "freeflyer"):  # translations keep their limits
-                size = 2 if kind == "planar" else 3
-                lower[joint.idx_v : joint.idx_v + size] = low[:size]
-                upper[joint.idx_v : joint.idx_v + size] = high[:size]
-            if kind == "continuous":
-                self._unit_pairs.append(joint.idx_q)
-            elif kind == "planar":
-                self._unit_pairs.append(joint.idx_q + 2)
-            elif kind == "freeflyer":
-                self._quaternions.append(joint.idx_q + 3)
-            elif kind == "spherical":
-                self._quaternions.append(joint.idx_q)
-        if len(set(self.velocity_names)) != len(self.velocity_names):
-            raise ModelError(f"velocity coordinate names clash: {self.velocity_names}")
-        self.velocity_joint = np.array(velocity_joint, dtype=int)
-        lower[lower <= -1e300], upper[upper >= 1e300] = -np.inf, np.inf  # Pinocchio: ±max float
-        self.lower, self.upper = lower, upper
+        layout = joint_layout(model)
+        self.joint_names, self.velocity_names = layout.joint_names, layout.velocity_names
+        self._blocks = layout.blocks  # (kind, q slice, v slice) per joint with coordinates
+        self._unit_pairs, self._quaternions = layout.unit_pairs, layout.quaternions
+        self.velocity_joint = layout.velocity_joint
+        self.lower, self.upper = layout.lower, layout.upper
         self._speeds(model)
         self._multi_dof = any(model.joints[j].nv > 1 for j in range(1, model.njoints))
         self._has_mimic = bool(self.mimic)
