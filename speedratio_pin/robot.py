@@ -4,13 +4,13 @@ A :class:`Robot` wraps a Pinocchio model reduced to the chain from the base to t
 one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`
 (:mod:`.kinematics`), which computes forward kinematics and Jacobians once for one
 configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
-curve θ(λ). The joint kinds and velocity coordinates are in :mod:`.coordinates`, the named
-robots in :mod:`.example_robots` (re-exported here).
+curve θ(λ). :meth:`Robot.from_urdf` loads a URDF reduced to the chain (:mod:`.urdf_chain`); the
+joint kinds and velocity coordinates are in :mod:`.coordinates`, the named robots in
+:mod:`.example_robots` (all re-exported here).
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .checks import name as check_name
-from .checks import real_array, real_number
+from .checks import real_array
 from .coordinates import (
     NORM_TOLERANCE,
     _angles_of_joint,
@@ -45,7 +45,7 @@ from .frames import _find_frame, _link_names
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
 from .redundancy import default_speed_scale, linear_coordinates
-from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
+from .urdf_chain import load_chain
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
@@ -245,84 +245,15 @@ class Robot:
                 ``base_x``, ``base_y``, ``base_theta``) or "freeflyer" (``base_x`` ...
                 ``base_wz``).
         """
-        if not isinstance(path, (str, os.PathLike)):
-            raise ModelTypeError(f"URDF path must be a string or a Path, got {path!r}", path)
-        path = Path(path)
-        if not path.is_file():
-            raise ModelError(f"URDF file not found: {str(path)!r}", str(path))
-        if root_joint is not None:
-            check_name(root_joint, "root_joint", ModelTypeError, ROOT_JOINTS)
-            if root_joint not in ROOT_JOINTS:
-                raise ModelError(f"unknown root_joint {root_joint!r}", root_joint, ROOT_JOINTS)
-        root = None if root_joint in (None, "fixed") else root_joint
-        if locked is not None and not isinstance(locked, Mapping):
-            raise ModelTypeError(
-                f"locked must map joint names to values, e.g. {{'elbow': 0.5}}, got {locked!r}",
-                locked,
-            )
-        full, tree = load_urdf(path, root)
-        if full.nv == 0:
-            raise ModelError(f"URDF {str(path)!r} has no movable joint", str(path))
-        links = _link_names(full)
-        if tip is None:
-            tip = _default_tip(full, tree, path)
-        check_name(tip, "tip", FrameTypeError, links)
-        tip_id = _find_frame(full, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r} in {path.name}", tip, links)
-        chain = set(full.supports[full.frames[tip_id].parentJoint])
-        mimics = {
-            j: _mimic_master(full, j)
-            for j in range(1, full.njoints)
-            if _joint_kind(full.joints[j]) == "mimic"
-        }
-        locked = dict(locked or {})
-        reference = pin.neutral(full)
-        values = _locked_reference(full, locked, mimics, reference)
-        to_lock = {j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked}
-        for j, (master, _, _) in mimics.items():  # a mimic follows its master, held or not
-            if master is None or full.getJointId(master) in to_lock:
-                to_lock.add(j)
-        for j in range(1, full.njoints):
-            if j not in to_lock:
-                _check_kept_joint(full, tree, j)
-        renamed = _rename_clashing_joints(full, to_lock)
-        with captured_output() as printed:
-            try:
-                model = pin.buildReducedModel(full, sorted(to_lock), reference) if to_lock else full
-                error = None
-            except (RuntimeError, ValueError) as exc:
-                error = exc
-        if error is not None:
-            said = f"; {printed[0]}" if printed and printed[0] else ""
-            raise ModelError(f"cannot reduce {path.name} to the chain to {tip!r}: {error}{said}")
-        for i, frame in enumerate(model.frames):  # the held joints' frames get their names back
-            if frame.name in renamed:
-                frame.name = renamed[frame.name]
-                model.frames[i] = frame
-        for temporary, original in renamed.items():
-            full.names[full.getJointId(temporary)] = original
-        for j in sorted(to_lock):
-            joint_name, kind = full.names[j], _joint_kind(full.joints[j])
-            if kind == "mimic":
-                master, scaling, offset = mimics[j]
-                if master is not None:  # a kept master is held here at its reference value
-                    held = values.get(master, reference[full.joints[full.getJointId(master)].idx_q])
-                    values[joint_name] = float(scaling * held + offset)
-                continue
-            if joint_name not in values:  # off the chain, at neutral
-                joint = full.joints[j]
-                block = reference[joint.idx_q : joint.idx_q + joint.nq]
-                held = _angles_of_joint(kind, block)
-                values[joint_name] = float(held[0]) if joint.nv == 1 else held.tolist()
+        chain = load_chain(path, tip, locked, root_joint)
         return cls(
-            model,
-            tip,
+            chain.model,
+            chain.tip,
             points,
-            urdf_path=path,
-            locked=values,
-            root_joint=root,
-            parser_output=tree.parser_output,
+            urdf_path=chain.path,
+            locked=chain.locked,
+            root_joint=chain.root_joint,
+            parser_output=chain.parser_output,
         )
 
     @classmethod
@@ -493,116 +424,6 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
-
-
-_CLASH = "speedratio_joint:"
-
-
-def _rename_clashing_joints(full: pin.Model, to_lock: set[int]) -> dict[str, str]:
-    """Rename the held joints that share a link's name (so100 "gripper").
-
-    Pinocchio's model reduction looks their frames up by name alone and fails on the clash.
-    Returns {temporary name: name}.
-    """
-    links = set(_link_names(full))
-    renamed = {}
-    for j in to_lock:
-        original = full.names[j]
-        if original in links:
-            temporary = _CLASH + original
-            full.names[j] = temporary
-            for i, frame in enumerate(full.frames):
-                if frame.name == original and frame.type == pin.FrameType.JOINT:
-                    frame.name = temporary
-                    full.frames[i] = frame
-            renamed[temporary] = original
-    return renamed
-
-
-def _default_tip(full: pin.Model, tree: UrdfTree, path: Path) -> str:
-    """The one end of the arm (see :meth:`Robot.from_urdf`), or a :class:`ModelError`.
-
-    Candidate links that share their origin on one body (the UR5's ``ee_link`` and ``tool0``)
-    are one tip point, and the last in the file is taken, as before.
-    """
-    groups = tip_candidates(tree, [f.name for f in full.frames])
-    if not groups:  # no link moves by a URDF joint (a bare mobile base): the last link
-        return _link_names(full)[-1]
-    candidates = [link for links in groups.values() for link in links]
-    tips = set()  # distinct tip points: (carrying joint, origin in its frame) [nm]
-    for link in candidates:
-        frame = full.frames[_find_frame(full, link)]
-        origin = tuple(np.round(np.asarray(frame.placement.translation) * 1e9).astype(int))
-        tips.add((frame.parentJoint, origin))
-    if len(tips) == 1:
-        return candidates[-1]
-    where = ", ".join(f"{joint}: {links}" for joint, links in groups.items())
-    raise ModelError(
-        f"URDF {path.name} has {len(tips)} possible tips at different places ({where}); "
-        "pass tip=...",
-        None,
-        candidates,
-    )
-
-
-def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np.ndarray) -> dict:
-    """Write the locked values into ``reference`` (q of ``full``); their recorded values."""
-    joints = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
-    mimic_names = {full.names[j]: m for j, m in mimics.items()}
-    values = {}
-    for key, value in locked.items():
-        check_name(key, "locked joint name", FrameTypeError, joints)
-        if key in mimic_names:
-            master = mimic_names[key][0]
-            raise ModelError(
-                f"joint {key!r} mimics {master!r}: it follows its master; lock {master!r}",
-                key,
-                [master],
-            )
-        if not full.existJointName(key) or key == "universe":
-            raise UnknownFrameError(f"unknown locked joint {key!r}", key, joints)
-        j = full.getJointId(key)
-        joint, kind = full.joints[j], _joint_kind(full.joints[j])
-        what = f"locked value of {key!r}"
-        if joint.nv == 1:
-            number = real_number(value, what, ModelError, ModelTypeError)
-            if kind == "1dof":
-                low = float(full.lowerPositionLimit[joint.idx_q])
-                high = float(full.upperPositionLimit[joint.idx_q])
-                if low > high or (low < high and not low - 1e-9 <= number <= high + 1e-9):
-                    raise ModelError(
-                        f"{what} is {number!r}, outside the joint's range [{low:g}, {high:g}]",
-                        value,
-                        [f"[{low:g}, {high:g}]"],
-                    )
-            block = _joint_of_angles(kind, np.array([number]))
-            values[key] = number
-        else:
-            angles = real_array(value, what, ModelError, ModelTypeError, shape=(joint.nv,))
-            block = _joint_of_angles(kind, angles)
-            values[key] = angles.tolist()
-        reference[joint.idx_q : joint.idx_q + joint.nq] = block
-    return values
-
-
-def _check_kept_joint(full: pin.Model, tree: UrdfTree, j: int) -> None:
-    """A joint left movable must have an axis and limits with lower <= upper."""
-    joint_name, joint = full.names[j], full.joints[j]
-    written = tree.joints.get(joint_name)
-    if written is not None and written.axis is not None:
-        if not np.linalg.norm(written.axis) > 0:
-            raise ModelError(
-                f"joint {joint_name!r} has a zero axis {list(written.axis)}: it cannot move",
-                joint_name,
-            )
-    if _joint_kind(joint) == "1dof":
-        low = float(full.lowerPositionLimit[joint.idx_q])
-        high = float(full.upperPositionLimit[joint.idx_q])
-        if low > high:
-            raise ModelError(
-                f"joint {joint_name!r} has lower limit {low:g} > upper limit {high:g}",
-                joint_name,
-            )
 
 
 def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
