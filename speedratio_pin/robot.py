@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from .checks import name as check_name
 from .checks import real_array
+from .control_points import add_point_frames, check_points
 from .coordinates import (
     NORM_TOLERANCE,
     _angles_of_joint,
@@ -32,8 +33,6 @@ from .example_robots import EXAMPLE_ROBOTS, example_robot_path
 from .example_robots import ROBOTS_DIR as ROBOTS_DIR
 from .example_robots import _example_robot_data_dir as _example_robot_data_dir
 from .exceptions import (
-    ControlPointError,
-    ControlPointTypeError,
     FrameTypeError,
     ModelError,
     ModelTypeError,
@@ -48,6 +47,18 @@ from .redundancy import default_speed_scale, linear_coordinates
 from .urdf_chain import load_chain
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
+
+
+def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
+        arr = x
+    else:
+        arr = real_array(x, what, StateError, StateTypeError, finite=False)
+        if arr.shape != (size,):
+            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
+    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
+        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
+    return arr
 
 
 class Robot:
@@ -108,18 +119,42 @@ class Robot:
         root_joint: str | None = None,
         parser_output: str = "",
     ):
-        if not isinstance(model, pin.Model):
-            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
-        check_name(tip, "tip", FrameTypeError, _link_names(model))
-        tip_id = _find_frame(model, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
+        tip_id = self._check_tip(model, tip)
         self.tip = tip
         self.urdf_path = urdf_path
         self.locked = dict(locked or {})
         self.root_joint = root_joint
         self.parser_output = parser_output
         tip_frame = model.frames[tip_id]
+        self.mimic = self._check_chain(model, tip, tip_frame)
+        self._chain_model = pin.Model(model)
+        model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
+        self.model = model
+        self.tip_frame_id = tip_id
+        self.points = check_points(points, model, tip_frame)
+        self.frame_ids = add_point_frames(model, self.points, tip_id, tip_frame)
+        self.point_joint = tip_frame.parentJoint
+        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
+        self.points_joint = np.array([p.translation for p in self.point_placements])
+        self.nq, self.nv = model.nq, model.nv
+        self._bookkeeping(model)
+        self.data = model.createData()
+        self._task_rank: int | None = None
+
+    @staticmethod
+    def _check_tip(model: pin.Model, tip: str) -> int:
+        """Frame id of ``tip`` in ``model``, or an error for a bad model or tip."""
+        if not isinstance(model, pin.Model):
+            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
+        check_name(tip, "tip", FrameTypeError, _link_names(model))
+        tip_id = _find_frame(model, tip)
+        if tip_id is None:
+            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
+        return tip_id
+
+    @staticmethod
+    def _check_chain(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
+        """The mimic joints of a model that is one chain to ``tip``, or a :class:`ModelError`."""
         chain = set(model.supports[tip_frame.parentJoint])
         mimic = {}
         for j in range(1, model.njoints):
@@ -135,30 +170,7 @@ class Robot:
                 "model already has speedratio_point frames (a Robot's model); use "
                 "robot.with_points(...) for other control points"
             )
-        self.mimic = mimic
-        self._chain_model = pin.Model(model)
-        model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
-        self.model = model
-        self.tip_frame_id = tip_id
-        self.points = self._check_points(points, model, tip_frame)
-        self.frame_ids = []
-        for i, point in enumerate(self.points):
-            placement = tip_frame.placement * pin.SE3(np.eye(3), point)
-            frame = pin.Frame(
-                f"speedratio_point{i}",
-                tip_frame.parentJoint,
-                tip_id,
-                placement,
-                pin.FrameType.OP_FRAME,
-            )
-            self.frame_ids.append(model.addFrame(frame, False))
-        self.point_joint = tip_frame.parentJoint
-        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
-        self.points_joint = np.array([p.translation for p in self.point_placements])
-        self.nq, self.nv = model.nq, model.nv
-        self._bookkeeping(model)
-        self.data = model.createData()
-        self._task_rank: int | None = None
+        return mimic
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
@@ -179,40 +191,6 @@ class Robot:
         self.velocity_limit = np.where(given, limit, np.inf)
         self.linear = linear_coordinates(model)  # (nv,) True for translations [m]
         self._speed_scale = default_speed_scale(self.velocity_limit, self.linear)
-
-    @staticmethod
-    def _check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
-        """Validate control points; default to the tip origin and two points on its x, y axes."""
-        if points is None:
-            data = model.createData()
-            pin.framesForwardKinematics(model, data, pin.neutral(model))
-            joints = [data.oMi[j].translation for j in model.supports[tip_frame.parentJoint]]
-            reach = sum(np.linalg.norm(b - a) for a, b in zip(joints[:-1], joints[1:]))
-            size = 0.1 * max(reach, 0.1)
-            return np.array([[0.0, 0, 0], [size, 0, 0], [0, size, 0]])
-        arr = real_array(
-            points, "control points", ControlPointError, ControlPointTypeError, finite=False
-        )
-        if arr.ndim == 1:
-            arr = arr[None, :]
-        if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] not in (1, 3):
-            raise ControlPointError(
-                f"control points must have shape (1, 3) or (3, 3), got {arr.shape}",
-                arr.shape,
-                ["(1, 3)", "(3, 3)"],
-            )
-        if not np.all(np.isfinite(arr)):
-            raise ControlPointError(f"control points must be finite, got {arr.tolist()}", arr)
-        if arr.shape[0] == 3:
-            span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]))
-            area = np.linalg.norm(np.cross(arr[1] - arr[0], arr[2] - arr[0]))
-            if span == 0.0 or area <= 1e-6 * span**2:
-                raise ControlPointError(
-                    f"the three control points {arr.tolist()} are collinear; choose points "
-                    "spanning a triangle",
-                    arr,
-                )
-        return arr
 
     @classmethod
     def from_urdf(
@@ -424,15 +402,3 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
-
-
-def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
-        arr = x
-    else:
-        arr = real_array(x, what, StateError, StateTypeError, finite=False)
-        if arr.shape != (size,):
-            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
-    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
-        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
-    return arr
