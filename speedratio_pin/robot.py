@@ -1,18 +1,16 @@
-"""Robot model with control points, and its kinematics along a joint curve (paper Sec. 2.3).
+"""Robot model with control points (paper Sec. 2.3).
 
 A :class:`Robot` wraps a Pinocchio model reduced to the chain from the base to the tip link, with
-one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`, which
-computes forward kinematics and Jacobians once for one configuration (like pink's
-``Configuration``) and gives the derivatives d^k r_i / dλ^k of every control point along a joint
-curve θ(λ) with known derivatives θ', θ'', θ''' (Eq. 9 and App. A).
+one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicState`
+(:mod:`.kinematics`), which computes forward kinematics and Jacobians once for one
+configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
+curve θ(λ). :meth:`Robot.from_urdf` loads a URDF reduced to the chain (:mod:`.urdf_chain`); the
+joint kinds and velocity coordinates are in :mod:`.coordinates`, the named robots in
+:mod:`.example_robots` (all re-exported here).
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-import importlib.resources
-import math
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -20,174 +18,47 @@ import numpy as np
 import pinocchio as pin
 
 from .checks import name as check_name
-from .checks import real_array, real_number
+from .checks import real_array
+from .control_points import add_point_frames, check_points
+from .coordinates import (
+    NORM_TOLERANCE,
+    _angles_of_joint,
+    _joint_kind,
+    _joint_of_angles,
+    _mimic_master,
+    joint_layout,
+)
+from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
+from .example_robots import EXAMPLE_ROBOTS, example_robot_path
+from .example_robots import ROBOTS_DIR as ROBOTS_DIR
+from .example_robots import _example_robot_data_dir as _example_robot_data_dir
 from .exceptions import (
-    ControlPointError,
-    ControlPointTypeError,
     FrameTypeError,
     ModelError,
     ModelTypeError,
-    OrderError,
     StateError,
     StateTypeError,
     UnknownFrameError,
 )
-from .jets import point_jets
+from .frames import _find_frame, _link_names
+from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
+from .kinematics import KinematicState
 from .redundancy import default_speed_scale, linear_coordinates
-from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
+from .urdf_chain import load_chain
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
 
 
-def _robots_dir() -> Path:
-    """The shipped URDFs: package data ``speedratio_pin.robots`` (the repository's robots/)."""
-    try:
-        return Path(str(importlib.resources.files("speedratio_pin.robots")))
-    except ModuleNotFoundError:  # a source checkout whose editable install predates the mapping
-        return Path(__file__).resolve().parent.parent / "robots"
-
-
-#: Directory of the URDFs shipped with speedratio-pin (the paper's 6R and 3R).
-ROBOTS_DIR = _robots_dir()
-
-#: Named robots: (path relative to example-robot-data's ``robots/`` or ours, default tip link).
-EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
-    "sixr": ("speedratio-pin:sixr.urdf", "wrist"),
-    "spatial3r": ("speedratio-pin:spatial3r.urdf", "wrist"),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
-    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
-}
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: Highest order of :meth:`KinematicState.curve_derivative`: Pinocchio up to 3, jets above.
-MAX_CURVE_ORDER = 6
-
-
-def _example_robot_data_dir() -> Path:
-    """The ``robots/`` folder of the installed example-robot-data, found from its file list."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover
-        raise ModelError(
-            "example-robot-data is not installed (pip install example-robot-data)"
-        ) from exc
-    for file in dist.files or ():
-        parts = Path(file).parts
-        if "example-robot-data" in parts and "robots" in parts:
-            root = Path(*parts[: parts.index("robots") + 1])
-            return Path(dist.locate_file(root))
-    raise ModelError("cannot locate the robots/ folder of example-robot-data")  # pragma: no cover
-
-
-def example_robot_path(name: str) -> Path:
-    """Path of the URDF of a named robot (:data:`EXAMPLE_ROBOTS`)."""
-    if name not in EXAMPLE_ROBOTS:
-        raise ModelError(f"unknown example robot {name!r}", name, sorted(EXAMPLE_ROBOTS))
-    relative, _ = EXAMPLE_ROBOTS[name]
-    if relative.startswith("speedratio-pin:"):
-        return ROBOTS_DIR / relative.split(":", 1)[1]
-    return _example_robot_data_dir() / relative
-
-
-#: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
-#: coordinate ``c`` of joint ``j`` is named ``f"{j}_{c}"`` (e.g. ``base_x``, ``base_theta``).
-VELOCITY_SUFFIXES = {
-    "JointModelPlanar": ("x", "y", "theta"),
-    "JointModelFreeFlyer": ("x", "y", "z", "wx", "wy", "wz"),
-    "JointModelSpherical": ("wx", "wy", "wz"),
-    "JointModelSphericalZYX": ("z", "y", "x"),
-    "JointModelTranslation": ("x", "y", "z"),
-}
-#: Largest |cos² + sin² - 1| (and |quaternion|² - 1) accepted in a configuration.
-NORM_TOLERANCE = 1e-6
-
-
-def _joint_kind(joint) -> str:
-    """Kind of a joint model.
-
-    '1dof' (nq = nv = 1), 'continuous' (cos, sin), 'planar', 'freeflyer', 'spherical',
-    'vector' (nq = nv, no constraint), 'mimic' or 'other'.
-    """
-    short = joint.shortname()
-    if short == "JointModelMimic":
-        return "mimic"
-    if joint.nq == 1 and joint.nv == 1:
-        return "1dof"
-    if joint.nq == 2 and joint.nv == 1:
-        return "continuous"
-    if short == "JointModelPlanar":
-        return "planar"
-    if short == "JointModelFreeFlyer":
-        return "freeflyer"
-    if short == "JointModelSpherical":
-        return "spherical"
-    if joint.nq == joint.nv:
-        return "vector"
-    return "other"
-
-
-def _angles_of_joint(kind: str, q: np.ndarray) -> np.ndarray:
-    """Angles (one per velocity coordinate) of one joint from its configuration block."""
-    if kind == "continuous":
-        return np.array([math.atan2(q[1], q[0])])
-    if kind == "planar":
-        return np.array([q[0], q[1], math.atan2(q[3], q[2])])
-    if kind == "freeflyer":
-        rotation = pin.Quaternion(np.asarray(q[3:7], float)).normalized().matrix()
-        return np.concatenate([q[:3], pin.log3(rotation)])
-    if kind == "spherical":
-        return np.asarray(pin.log3(pin.Quaternion(np.asarray(q, float)).normalized().matrix()))
-    return np.array(q, dtype=float)
-
-
-def _joint_of_angles(kind: str, a: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`_angles_of_joint`."""
-    if kind == "continuous":
-        return np.array([math.cos(a[0]), math.sin(a[0])])
-    if kind == "planar":
-        return np.array([a[0], a[1], math.cos(a[2]), math.sin(a[2])])
-    if kind == "freeflyer":
-        return np.concatenate([a[:3], pin.Quaternion(pin.exp3(a[3:6])).coeffs()])
-    if kind == "spherical":
-        return np.asarray(pin.Quaternion(pin.exp3(a)).coeffs())
-    return np.array(a, dtype=float)
-
-
-def _mimic_master(model: pin.Model, j: int) -> tuple[str | None, float, float]:
-    """(master joint name, multiplier, offset) of the mimic joint ``j``."""
-    mimic = model.joints[j].extract()
-    masters = [
-        k
-        for k in range(1, model.njoints)
-        if model.joints[k].nv > 0 and model.joints[k].idx_v == mimic.idx_v
-    ]
-    master = model.names[masters[0]] if masters else None
-    return master, float(mimic.scaling), float(mimic.offset)
-
-
-def _find_frame(model: pin.Model, name: str) -> int | None:
-    """Id of the frame called ``name``, found by name and type.
-
-    A link (BODY) first, then an OP, fixed-joint or joint frame, so that a link and a joint
-    with the same name (so100 "gripper", z1 "gripperStator") resolve to the link.
-    """
-    matches = [i for i, f in enumerate(model.frames) if f.name == name]
-    if not matches:
-        return None
-    rank = {
-        pin.FrameType.BODY: 0,
-        pin.FrameType.OP_FRAME: 1,
-        pin.FrameType.FIXED_JOINT: 2,
-        pin.FrameType.JOINT: 3,
-    }
-    return min(matches, key=lambda i: (rank.get(model.frames[i].type, 4), i))
-
-
-def _link_names(model: pin.Model) -> list[str]:
-    return [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.name != "universe"]
+def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
+        arr = x
+    else:
+        arr = real_array(x, what, StateError, StateTypeError, finite=False)
+        if arr.shape != (size,):
+            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
+    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
+        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
+    return arr
 
 
 class Robot:
@@ -248,18 +119,42 @@ class Robot:
         root_joint: str | None = None,
         parser_output: str = "",
     ):
-        if not isinstance(model, pin.Model):
-            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
-        check_name(tip, "tip", FrameTypeError, _link_names(model))
-        tip_id = _find_frame(model, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
+        tip_id = self._check_tip(model, tip)
         self.tip = tip
         self.urdf_path = urdf_path
         self.locked = dict(locked or {})
         self.root_joint = root_joint
         self.parser_output = parser_output
         tip_frame = model.frames[tip_id]
+        self.mimic = self._check_chain(model, tip, tip_frame)
+        self._chain_model = pin.Model(model)
+        model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
+        self.model = model
+        self.tip_frame_id = tip_id
+        self.points = check_points(points, model, tip_frame)
+        self.frame_ids = add_point_frames(model, self.points, tip_id, tip_frame)
+        self.point_joint = tip_frame.parentJoint
+        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
+        self.points_joint = np.array([p.translation for p in self.point_placements])
+        self.nq, self.nv = model.nq, model.nv
+        self._bookkeeping(model)
+        self.data = model.createData()
+        self._task_rank: int | None = None
+
+    @staticmethod
+    def _check_tip(model: pin.Model, tip: str) -> int:
+        """Frame id of ``tip`` in ``model``, or an error for a bad model or tip."""
+        if not isinstance(model, pin.Model):
+            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
+        check_name(tip, "tip", FrameTypeError, _link_names(model))
+        tip_id = _find_frame(model, tip)
+        if tip_id is None:
+            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
+        return tip_id
+
+    @staticmethod
+    def _check_chain(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
+        """The mimic joints of a model that is one chain to ``tip``, or a :class:`ModelError`."""
         chain = set(model.supports[tip_frame.parentJoint])
         mimic = {}
         for j in range(1, model.njoints):
@@ -275,79 +170,16 @@ class Robot:
                 "model already has speedratio_point frames (a Robot's model); use "
                 "robot.with_points(...) for other control points"
             )
-        self.mimic = mimic
-        self._chain_model = pin.Model(model)
-        model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
-        self.model = model
-        self.tip_frame_id = tip_id
-        self.points = self._check_points(points, model, tip_frame)
-        self.frame_ids = []
-        for i, point in enumerate(self.points):
-            placement = tip_frame.placement * pin.SE3(np.eye(3), point)
-            frame = pin.Frame(
-                f"speedratio_point{i}",
-                tip_frame.parentJoint,
-                tip_id,
-                placement,
-                pin.FrameType.OP_FRAME,
-            )
-            self.frame_ids.append(model.addFrame(frame, False))
-        self.point_joint = tip_frame.parentJoint
-        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
-        self.points_joint = np.array([p.translation for p in self.point_placements])
-        self.nq, self.nv = model.nq, model.nv
-        self._bookkeeping(model)
-        self.data = model.createData()
-        self._task_rank: int | None = None
+        return mimic
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
-        self.joint_names, self.velocity_names, velocity_joint = [], [], []
-        self._blocks = []  # (kind, q slice, v slice) per joint with coordinates
-        lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
-        self._unit_pairs, self._quaternions = [], []
-        for j in range(1, model.njoints):
-            joint = model.joints[j]
-            kind = _joint_kind(joint)
-            if joint.nv == 0:
-                continue
-            joint_name = model.names[j]
-            q_slice = slice(joint.idx_q, joint.idx_q + joint.nq)
-            v_slice = slice(joint.idx_v, joint.idx_v + joint.nv)
-            if kind == "other":
-                raise ModelError(
-                    f"joint {joint_name!r} ({joint.shortname()}) has no angle convention here",
-                    joint_name,
-                )
-            velocity_joint += [len(self.joint_names)] * joint.nv
-            self.joint_names.append(joint_name)
-            self._blocks.append((kind, q_slice, v_slice))
-            if joint.nv == 1:
-                self.velocity_names.append(joint_name)
-            else:
-                suffixes = VELOCITY_SUFFIXES.get(joint.shortname(), range(joint.nv))
-                self.velocity_names += [f"{joint_name}_{c}" for c in suffixes]
-            low = np.asarray(model.lowerPositionLimit[q_slice], float)
-            high = np.asarray(model.upperPositionLimit[q_slice], float)
-            if kind in ("1dof", "vector"):
-                lower[v_slice], upper[v_slice] = low, high
-            elif kind in ("planar", "freeflyer"):  # translations keep their limits
-                size = 2 if kind == "planar" else 3
-                lower[joint.idx_v : joint.idx_v + size] = low[:size]
-                upper[joint.idx_v : joint.idx_v + size] = high[:size]
-            if kind == "continuous":
-                self._unit_pairs.append(joint.idx_q)
-            elif kind == "planar":
-                self._unit_pairs.append(joint.idx_q + 2)
-            elif kind == "freeflyer":
-                self._quaternions.append(joint.idx_q + 3)
-            elif kind == "spherical":
-                self._quaternions.append(joint.idx_q)
-        if len(set(self.velocity_names)) != len(self.velocity_names):
-            raise ModelError(f"velocity coordinate names clash: {self.velocity_names}")
-        self.velocity_joint = np.array(velocity_joint, dtype=int)
-        lower[lower <= -1e300], upper[upper >= 1e300] = -np.inf, np.inf  # Pinocchio: ±max float
-        self.lower, self.upper = lower, upper
+        layout = joint_layout(model)
+        self.joint_names, self.velocity_names = layout.joint_names, layout.velocity_names
+        self._blocks = layout.blocks  # (kind, q slice, v slice) per joint with coordinates
+        self._unit_pairs, self._quaternions = layout.unit_pairs, layout.quaternions
+        self.velocity_joint = layout.velocity_joint
+        self.lower, self.upper = layout.lower, layout.upper
         self._speeds(model)
         self._multi_dof = any(model.joints[j].nv > 1 for j in range(1, model.njoints))
         self._has_mimic = bool(self.mimic)
@@ -359,40 +191,6 @@ class Robot:
         self.velocity_limit = np.where(given, limit, np.inf)
         self.linear = linear_coordinates(model)  # (nv,) True for translations [m]
         self._speed_scale = default_speed_scale(self.velocity_limit, self.linear)
-
-    @staticmethod
-    def _check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
-        """Validate control points; default to the tip origin and two points on its x, y axes."""
-        if points is None:
-            data = model.createData()
-            pin.framesForwardKinematics(model, data, pin.neutral(model))
-            joints = [data.oMi[j].translation for j in model.supports[tip_frame.parentJoint]]
-            reach = sum(np.linalg.norm(b - a) for a, b in zip(joints[:-1], joints[1:]))
-            size = 0.1 * max(reach, 0.1)
-            return np.array([[0.0, 0, 0], [size, 0, 0], [0, size, 0]])
-        arr = real_array(
-            points, "control points", ControlPointError, ControlPointTypeError, finite=False
-        )
-        if arr.ndim == 1:
-            arr = arr[None, :]
-        if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] not in (1, 3):
-            raise ControlPointError(
-                f"control points must have shape (1, 3) or (3, 3), got {arr.shape}",
-                arr.shape,
-                ["(1, 3)", "(3, 3)"],
-            )
-        if not np.all(np.isfinite(arr)):
-            raise ControlPointError(f"control points must be finite, got {arr.tolist()}", arr)
-        if arr.shape[0] == 3:
-            span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]))
-            area = np.linalg.norm(np.cross(arr[1] - arr[0], arr[2] - arr[0]))
-            if span == 0.0 or area <= 1e-6 * span**2:
-                raise ControlPointError(
-                    f"the three control points {arr.tolist()} are collinear; choose points "
-                    "spanning a triangle",
-                    arr,
-                )
-        return arr
 
     @classmethod
     def from_urdf(
@@ -425,84 +223,15 @@ class Robot:
                 ``base_x``, ``base_y``, ``base_theta``) or "freeflyer" (``base_x`` ...
                 ``base_wz``).
         """
-        if not isinstance(path, (str, os.PathLike)):
-            raise ModelTypeError(f"URDF path must be a string or a Path, got {path!r}", path)
-        path = Path(path)
-        if not path.is_file():
-            raise ModelError(f"URDF file not found: {str(path)!r}", str(path))
-        if root_joint is not None:
-            check_name(root_joint, "root_joint", ModelTypeError, ROOT_JOINTS)
-            if root_joint not in ROOT_JOINTS:
-                raise ModelError(f"unknown root_joint {root_joint!r}", root_joint, ROOT_JOINTS)
-        root = None if root_joint in (None, "fixed") else root_joint
-        if locked is not None and not isinstance(locked, Mapping):
-            raise ModelTypeError(
-                f"locked must map joint names to values, e.g. {{'elbow': 0.5}}, got {locked!r}",
-                locked,
-            )
-        full, tree = load_urdf(path, root)
-        if full.nv == 0:
-            raise ModelError(f"URDF {str(path)!r} has no movable joint", str(path))
-        links = _link_names(full)
-        if tip is None:
-            tip = _default_tip(full, tree, path)
-        check_name(tip, "tip", FrameTypeError, links)
-        tip_id = _find_frame(full, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r} in {path.name}", tip, links)
-        chain = set(full.supports[full.frames[tip_id].parentJoint])
-        mimics = {
-            j: _mimic_master(full, j)
-            for j in range(1, full.njoints)
-            if _joint_kind(full.joints[j]) == "mimic"
-        }
-        locked = dict(locked or {})
-        reference = pin.neutral(full)
-        values = _locked_reference(full, locked, mimics, reference)
-        to_lock = {j for j in range(1, full.njoints) if j not in chain or full.names[j] in locked}
-        for j, (master, _, _) in mimics.items():  # a mimic follows its master, held or not
-            if master is None or full.getJointId(master) in to_lock:
-                to_lock.add(j)
-        for j in range(1, full.njoints):
-            if j not in to_lock:
-                _check_kept_joint(full, tree, j)
-        renamed = _rename_clashing_joints(full, to_lock)
-        with captured_output() as printed:
-            try:
-                model = pin.buildReducedModel(full, sorted(to_lock), reference) if to_lock else full
-                error = None
-            except (RuntimeError, ValueError) as exc:
-                error = exc
-        if error is not None:
-            said = f"; {printed[0]}" if printed and printed[0] else ""
-            raise ModelError(f"cannot reduce {path.name} to the chain to {tip!r}: {error}{said}")
-        for i, frame in enumerate(model.frames):  # the held joints' frames get their names back
-            if frame.name in renamed:
-                frame.name = renamed[frame.name]
-                model.frames[i] = frame
-        for temporary, original in renamed.items():
-            full.names[full.getJointId(temporary)] = original
-        for j in sorted(to_lock):
-            joint_name, kind = full.names[j], _joint_kind(full.joints[j])
-            if kind == "mimic":
-                master, scaling, offset = mimics[j]
-                if master is not None:  # a kept master is held here at its reference value
-                    held = values.get(master, reference[full.joints[full.getJointId(master)].idx_q])
-                    values[joint_name] = float(scaling * held + offset)
-                continue
-            if joint_name not in values:  # off the chain, at neutral
-                joint = full.joints[j]
-                block = reference[joint.idx_q : joint.idx_q + joint.nq]
-                held = _angles_of_joint(kind, block)
-                values[joint_name] = float(held[0]) if joint.nv == 1 else held.tolist()
+        chain = load_chain(path, tip, locked, root_joint)
         return cls(
-            model,
-            tip,
+            chain.model,
+            chain.tip,
             points,
-            urdf_path=path,
-            locked=values,
-            root_joint=root,
-            parser_output=tree.parser_output,
+            urdf_path=chain.path,
+            locked=chain.locked,
+            root_joint=chain.root_joint,
+            parser_output=chain.parser_output,
         )
 
     @classmethod
@@ -673,227 +402,3 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"
-
-
-_CLASH = "speedratio_joint:"
-
-
-def _rename_clashing_joints(full: pin.Model, to_lock: set[int]) -> dict[str, str]:
-    """Rename the held joints that share a link's name (so100 "gripper").
-
-    Pinocchio's model reduction looks their frames up by name alone and fails on the clash.
-    Returns {temporary name: name}.
-    """
-    links = set(_link_names(full))
-    renamed = {}
-    for j in to_lock:
-        original = full.names[j]
-        if original in links:
-            temporary = _CLASH + original
-            full.names[j] = temporary
-            for i, frame in enumerate(full.frames):
-                if frame.name == original and frame.type == pin.FrameType.JOINT:
-                    frame.name = temporary
-                    full.frames[i] = frame
-            renamed[temporary] = original
-    return renamed
-
-
-def _default_tip(full: pin.Model, tree: UrdfTree, path: Path) -> str:
-    """The one end of the arm (see :meth:`Robot.from_urdf`), or a :class:`ModelError`.
-
-    Candidate links that share their origin on one body (the UR5's ``ee_link`` and ``tool0``)
-    are one tip point, and the last in the file is taken, as before.
-    """
-    groups = tip_candidates(tree, [f.name for f in full.frames])
-    if not groups:  # no link moves by a URDF joint (a bare mobile base): the last link
-        return _link_names(full)[-1]
-    candidates = [link for links in groups.values() for link in links]
-    tips = set()  # distinct tip points: (carrying joint, origin in its frame) [nm]
-    for link in candidates:
-        frame = full.frames[_find_frame(full, link)]
-        origin = tuple(np.round(np.asarray(frame.placement.translation) * 1e9).astype(int))
-        tips.add((frame.parentJoint, origin))
-    if len(tips) == 1:
-        return candidates[-1]
-    where = ", ".join(f"{joint}: {links}" for joint, links in groups.items())
-    raise ModelError(
-        f"URDF {path.name} has {len(tips)} possible tips at different places ({where}); "
-        "pass tip=...",
-        None,
-        candidates,
-    )
-
-
-def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np.ndarray) -> dict:
-    """Write the locked values into ``reference`` (q of ``full``); their recorded values."""
-    joints = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
-    mimic_names = {full.names[j]: m for j, m in mimics.items()}
-    values = {}
-    for key, value in locked.items():
-        check_name(key, "locked joint name", FrameTypeError, joints)
-        if key in mimic_names:
-            master = mimic_names[key][0]
-            raise ModelError(
-                f"joint {key!r} mimics {master!r}: it follows its master; lock {master!r}",
-                key,
-                [master],
-            )
-        if not full.existJointName(key) or key == "universe":
-            raise UnknownFrameError(f"unknown locked joint {key!r}", key, joints)
-        j = full.getJointId(key)
-        joint, kind = full.joints[j], _joint_kind(full.joints[j])
-        what = f"locked value of {key!r}"
-        if joint.nv == 1:
-            number = real_number(value, what, ModelError, ModelTypeError)
-            if kind == "1dof":
-                low = float(full.lowerPositionLimit[joint.idx_q])
-                high = float(full.upperPositionLimit[joint.idx_q])
-                if low > high or (low < high and not low - 1e-9 <= number <= high + 1e-9):
-                    raise ModelError(
-                        f"{what} is {number!r}, outside the joint's range [{low:g}, {high:g}]",
-                        value,
-                        [f"[{low:g}, {high:g}]"],
-                    )
-            block = _joint_of_angles(kind, np.array([number]))
-            values[key] = number
-        else:
-            angles = real_array(value, what, ModelError, ModelTypeError, shape=(joint.nv,))
-            block = _joint_of_angles(kind, angles)
-            values[key] = angles.tolist()
-        reference[joint.idx_q : joint.idx_q + joint.nq] = block
-    return values
-
-
-def _check_kept_joint(full: pin.Model, tree: UrdfTree, j: int) -> None:
-    """A joint left movable must have an axis and limits with lower <= upper."""
-    joint_name, joint = full.names[j], full.joints[j]
-    written = tree.joints.get(joint_name)
-    if written is not None and written.axis is not None:
-        if not np.linalg.norm(written.axis) > 0:
-            raise ModelError(
-                f"joint {joint_name!r} has a zero axis {list(written.axis)}: it cannot move",
-                joint_name,
-            )
-    if _joint_kind(joint) == "1dof":
-        low = float(full.lowerPositionLimit[joint.idx_q])
-        high = float(full.upperPositionLimit[joint.idx_q])
-        if low > high:
-            raise ModelError(
-                f"joint {joint_name!r} has lower limit {low:g} > upper limit {high:g}",
-                joint_name,
-            )
-
-
-def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
-        arr = x
-    else:
-        arr = real_array(x, what, StateError, StateTypeError, finite=False)
-        if arr.shape != (size,):
-            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
-    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
-        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
-    return arr
-
-
-class KinematicState:
-    """Kinematics of a :class:`Robot` at one configuration, computed once.
-
-    Positions and Jacobians are computed on construction. The robot's Pinocchio ``Data`` is
-    reused (creating one costs more than a whole kinematics pass), and every call that needs it
-    recomputes from ``q``; so states stay valid, but a robot must not be used from two threads.
-
-    Attributes:
-        q: (nq,) configuration (read-only).
-    """
-
-    def __init__(self, robot: Robot, q: np.ndarray):
-        self.robot = robot
-        self.q = q.copy()
-        self.q.setflags(write=False)
-        model, data = robot.model, robot.data
-        pin.computeJointJacobians(model, data, self.q)
-        joint = data.oMi[robot.point_joint]
-        #: (K, 3) world positions r_i of the control points [m].
-        self.positions = robot.points_joint @ joint.rotation.T + joint.translation
-        #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
-        self.jacobians = np.array(
-            [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
-        ).reshape(robot.num_points, 3, robot.nv)  # a 6×1 Jacobian comes back 1-D from Eigen
-
-    def curve_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """d^p r_i/dλ^p, p = len(jet), along a joint curve with θ^(k) = ``jet[k-1]``: (K, 3) [m].
-
-        p = 1 is J θ'; p = 2 the classical acceleration at (θ', θ''); p = 3 uses
-        ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3); above, a
-        Taylor-mode propagation through the chain (:mod:`.jets`). With the top entry of ``jet``
-        zero, this is the paper's Φ_{p-1} (Eq. 9).
-        """
-        order = len(jet)
-        robot, data = self.robot, self.robot.data
-        model = robot.model
-        if order == 1:
-            return self.jacobians @ jet[0]
-        if order == 2:
-            pin.forwardKinematics(model, data, self.q, jet[0], jet[1])
-            return np.array(
-                [
-                    pin.getFrameClassicalAcceleration(model, data, f, _LWA).linear
-                    for f in robot.frame_ids
-                ]
-            )
-        if robot._multi_dof and (order > 3 or (order == 3 and robot._has_mimic)):
-            raise OrderError(
-                f"curve derivatives of order {order} are not available for multi-DOF joints "
-                f"({', '.join(robot.joint_names)})",
-                order,
-                [1, 2, 3] if not robot._has_mimic else [1, 2],
-            )
-        if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
-        if order == 3:
-            pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
-            jerk = bool(jet[2].any())
-            out = np.empty((robot.num_points, 3))
-            for i, placement in enumerate(robot.point_placements):
-                _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
-                    model, data, robot.point_joint, placement, _LWA
-                )
-                out[i] = a_dq @ jet[0] + a_dv @ jet[1]
-                if jerk:
-                    out[i] += a_da @ jet[2]
-            return out
-        if 3 < order <= MAX_CURVE_ORDER:
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
-        raise OrderError(
-            f"curve derivatives of order {order} are not available",
-            order,
-            list(range(1, MAX_CURVE_ORDER + 1)),
-        )
-
-    def jacobian_rate(self, velocity: np.ndarray) -> np.ndarray:
-        """dJ_i/dλ along θ' = ``velocity``: (K, 3, nv), so that d²r_i/dλ² = J_i θ'' + (dJ_i/dλ) θ'.
-
-        Pinocchio's LOCAL_WORLD_ALIGNED Jacobian time variation (its linear rows are the
-        derivative of the point Jacobians of Eq. 8). Pinocchio does not apply it to mimic
-        joints; with one, each column comes from the classical acceleration by polarization,
-        (dJ/dλ) e_j = (r''(θ' + e_j) - r''(θ' - e_j)) / 4 with r'' at θ'' = 0.
-        """
-        robot = self.robot
-        if robot._has_mimic:
-            zero, second = np.zeros(robot.nv), self.curve_derivative
-            columns = [
-                second([velocity + e, zero]) - second([velocity - e, zero])
-                for e in np.eye(robot.nv)
-            ]
-            return np.stack(columns, axis=-1) / 4.0
-        model, data = robot.model, robot.data
-        pin.computeJointJacobiansTimeVariation(model, data, self.q, velocity)
-        return np.array(
-            [pin.getFrameJacobianTimeVariation(model, data, f, _LWA)[:3] for f in robot.frame_ids]
-        ).reshape(robot.num_points, 3, robot.nv)
-
-    def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""
-        return np.array([self.curve_derivative(jet[:k]) for k in range(1, len(jet) + 1)])
