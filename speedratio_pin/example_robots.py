@@ -31,6 +31,7 @@ EXAMPLE_ROBOTS: dict[str, tuple[str, str]] = {
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
 }
 
 
