@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -111,3 +112,11 @@ def name(value: Any, what: str, type_error: type[Exception], choices: Sequence[s
     if not isinstance(value, str):
         raise type_error(f"{what} must be a name (a string), got {_short(value)}", value, choices)
     return value
+
+
+def is_file(path) -> bool:
+    """``Path(path).is_file()``, False where the OS refuses the name (too long, bad bytes)."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import is_file
 from .cli_text import (
     DESCRIPTION,
     ERROR_DEFINITION,
@@ -387,7 +388,7 @@ def _track(args) -> int:
         scenario = load_task_file(args.task, robot=args.robot)
     except ModelError as exc:  # a robot that is neither a file nor a known name
         name = exc.value
-        if exc.choices is None and isinstance(name, str) and not Path(name).exists():
+        if exc.choices is None and isinstance(name, str) and not is_file(name):
             raise ModelError(
                 f"robot {name!r} is neither a URDF file nor a known robot name",
                 name,

@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .checks import is_file
 from .example import Scenario
 from .exceptions import StateError, TaskError, TaskTypeError
 from .geometry import Line
@@ -250,7 +251,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
     if name in EXAMPLE_ROBOTS:
         return Robot.from_example(name, **kwargs)
     path = Path(name)
-    if robot is None and not path.is_absolute() and (folder / path).is_file():
+    if robot is None and not path.is_absolute() and is_file(folder / path):
         path = folder / path  # a URDF beside the task file
     return Robot.from_urdf(path, **kwargs)
 
@@ -423,7 +424,7 @@ def load_task_file(path: str | Path, robot: str | None = None) -> TaskFile:
     if not isinstance(path, (str, os.PathLike)):
         raise TaskTypeError(f"task file path must be a string or a Path, got {path!r}", path)
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path):
         raise TaskError(f"task file not found: {str(path)!r}", str(path))
     spec = _read(path)
     _check_keys(spec, "", _KEYS[""])

@@ -15,8 +15,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .checks import is_file, real_array, real_number
 from .checks import name as check_name
-from .checks import real_array, real_number
 from .coordinates import _angles_of_joint, _joint_kind, _joint_of_angles, _mimic_master
 from .exceptions import FrameTypeError, ModelError, ModelTypeError, UnknownFrameError
 from .frames import _find_frame, _link_names
@@ -80,7 +80,7 @@ def _checked_arguments(path, locked, root_joint: str | None) -> tuple[Path, str 
     if not isinstance(path, (str, os.PathLike)):
         raise ModelTypeError(f"URDF path must be a string or a Path, got {path!r}", path)
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path):
         raise ModelError(f"URDF file not found: {str(path)!r}", str(path))
     if root_joint is not None:
         check_name(root_joint, "root_joint", ModelTypeError, ROOT_JOINTS)
