@@ -157,6 +157,7 @@ def export_html(
     at: float | None = None,
     robot: str | None = None,
     task: str | None = None,
+    mesh_folders=(),
 ) -> Path:
     """Write a standalone HTML replay of ``run`` (a Run or a run file) to ``path``.
 
@@ -175,6 +176,8 @@ def export_html(
         robot: robot name for the title and legend (default ``run.meta["robot"]`` or the
             URDF's file name).
         task: task name for the title and legend (default ``run.meta["task"]``).
+        mesh_folders: more folders holding ROS packages; meshes are read only under the
+            URDF's package roots (:mod:`.meshes`), and a skipped one is drawn as a box.
 
     Returns:
         The path written.
@@ -185,7 +188,7 @@ def export_html(
     """
     run, path = _as_run(run), Path(path)
     with meshcat_server() as vis:
-        animation = draw_run(vis, run, fps=fps, at=at)
+        animation = draw_run(vis, run, fps=fps, at=at, mesh_folders=mesh_folders)
         vis.set_animation(animation, play=play, repetitions=math.inf if loop else 1)
         html = _decorate(vis.static_html(), run, robot, task)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -258,6 +261,7 @@ def serve(
     open_browser: bool = False,
     fps: float = 30.0,
     duration: float | None = None,
+    mesh_folders=(),
 ) -> None:
     """Serve a live replay of ``run`` on 127.0.0.1 until Ctrl-C (or for ``duration`` seconds).
 
@@ -269,6 +273,7 @@ def serve(
         open_browser: also open the URL in the default web browser.
         fps: animation frames per second.
         duration: stop after this many seconds (default: run until interrupted).
+        mesh_folders: more folders holding ROS packages (:mod:`.meshes`).
 
     Raises:
         RunFileError: ``run`` is the path of a missing or corrupt run file.
@@ -276,7 +281,8 @@ def serve(
     """
     run = _as_run(run)
     with meshcat_server() as vis:
-        vis.set_animation(draw_run(vis, run, fps=fps), play=True, repetitions=math.inf)
+        animation = draw_run(vis, run, fps=fps, mesh_folders=mesh_folders)
+        vis.set_animation(animation, play=True, repetitions=math.inf)
         print(f"replay at {vis.url()} (Ctrl-C to stop)", flush=True)
         if open_browser:
             webbrowser.open(vis.url(), new=2)

@@ -10,7 +10,6 @@ Only :mod:`speedratio_pin.viewer` imports this module (and so meshcat), and re-e
 
 from __future__ import annotations
 
-import contextlib
 import warnings
 from pathlib import Path
 
@@ -26,7 +25,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
     from meshcat.animation import Animation
 
 from .exceptions import ModelError
-from .robot import _example_robot_data_dir
+from .meshes import resolve_mesh
 from .simulate import Run
 
 __all__ = ["draw_run"]
@@ -38,18 +37,6 @@ CAMERA_VIEW = np.array([0.6, -0.8, 1.0])  # from the scene center towards the ca
 _Y_TO_Z = tf.rotation_matrix(np.pi / 2, [1, 0, 0])  # meshcat cylinders lie along y, URDF's on z
 
 
-def _resolve_mesh(filename: str, urdf_path: Path) -> Path | None:
-    """The file a URDF mesh URI names: ``package://`` is tried against the URDF's parents."""
-    stripped = yourdfpy.filename_handler_ignore_directive(filename)  # "package/rest" or a path
-    rest = yourdfpy.filename_handler_ignore_directive_package(filename) if "/" in stripped else ""
-    folders = [urdf_path.parent, *urdf_path.parent.parents]
-    if filename.startswith("package://example-robot-data/"):
-        with contextlib.suppress(ModelError):
-            folders.insert(0, _example_robot_data_dir().parent)
-    candidates = (f / name for f in folders for name in (rest, stripped) if name)
-    return next((c for c in candidates if c.is_file()), None)
-
-
 def _material(rgba=None, color: int = DEFAULT_COLOR, opacity: float = 1.0):
     if rgba is not None:
         rgb = np.round(np.clip(np.asarray(rgba, float)[:3], 0.0, 1.0) * 255).astype(int)
@@ -57,9 +44,10 @@ def _material(rgba=None, color: int = DEFAULT_COLOR, opacity: float = 1.0):
     return mg.MeshPhongMaterial(color=color, opacity=opacity, shininess=30)
 
 
-def _mesh_parts(filename: str, urdf_path: Path) -> list:
+def _mesh_parts(filename: str, urdf_path: Path, folders=()) -> list:
     """(geometry, rgba or None, transform) per part of a mesh file; [] + a warning if unusable."""
-    path, scene, problem = _resolve_mesh(filename, urdf_path), None, "not found"
+    path, scene = resolve_mesh(filename, urdf_path, folders), None
+    problem = "not found under the URDF's package roots (skipped)"
     if path is not None:
         try:
             scene = trimesh.load(str(path), force="scene")
@@ -84,7 +72,7 @@ def _mesh_parts(filename: str, urdf_path: Path) -> list:
     return parts
 
 
-def _visual_parts(visual, colors: dict, urdf_path: Path) -> list:
+def _visual_parts(visual, colors: dict, urdf_path: Path, folders=()) -> list:
     """(geometry, rgba or None, transform in the link frame) of the parts of one URDF visual."""
     shape, origin = visual.geometry, visual.origin if visual.origin is not None else np.eye(4)
     color = visual.material and (visual.material.color or colors.get(visual.material.name))
@@ -101,7 +89,7 @@ def _visual_parts(visual, colors: dict, urdf_path: Path) -> list:
         return []
     factors = 1.0 if shape.mesh.scale is None else shape.mesh.scale
     scale = np.diag(np.append(np.broadcast_to(factors, 3), 1.0))
-    if not (parts := _mesh_parts(shape.mesh.filename, urdf_path)):
+    if not (parts := _mesh_parts(shape.mesh.filename, urdf_path, folders)):
         return [(mg.Box([0.05, 0.05, 0.05]), (1.0, 0.0, 1.0, 1.0), origin)]  # placeholder
     # like RViz: the mesh file's own colors (e.g. in .dae) first, then the URDF material
     return [(g, rgba if c is None else c, origin @ scale @ t) for g, c, t in parts]
@@ -278,14 +266,14 @@ def _frame_times(run: Run, fps: float) -> np.ndarray:
     return times if times[-1] >= t1 - 1e-9 else np.r_[times, t1]
 
 
-def _link_parts(urdf: yourdfpy.URDF, urdf_path: Path) -> dict[str, list]:
+def _link_parts(urdf: yourdfpy.URDF, urdf_path: Path, folders=()) -> dict[str, list]:
     """Per link, its ``(node name, (geometry, rgba or None, transform))`` visual parts."""
     colors = {m.name: m.color for m in urdf.robot.materials if m.color is not None}
     return {
         link: [
             (f"visual{i}_{k}", part)
             for i, visual in enumerate(urdf.link_map[link].visuals)
-            for k, part in enumerate(_visual_parts(visual, colors, urdf_path))
+            for k, part in enumerate(_visual_parts(visual, colors, urdf_path, folders))
         ]
         for link in urdf.link_map
     }
@@ -365,7 +353,9 @@ def _set_view(vis: meshcat.Visualizer, eye: np.ndarray) -> None:
     camera.set_property("position", [eye[0], eye[2], -eye[1]])
 
 
-def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | None = None):
+def draw_run(
+    vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | None = None, mesh_folders=()
+):
     """Draw the robot, control points and paths of ``run`` and return its animation.
 
     Args:
@@ -373,6 +363,7 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
         run: the run to replay.
         fps: animation frames per second of run time.
         at: run time [s] of the pose set outside the animation (default the start).
+        mesh_folders: more folders that hold ROS packages (:mod:`.meshes`).
 
     Returns:
         The ``meshcat.animation.Animation`` of the link poses, for ``vis.set_animation``.
@@ -385,7 +376,7 @@ def draw_run(vis: meshcat.Visualizer, run: Run, fps: float = 30.0, at: float | N
     poses = _pose_function(run, urdf)
     frames = [poses(t) for t in _frame_times(run, fps)]
     desired, traced = np.asarray(run.desired), np.asarray(run.positions)
-    parts = _link_parts(urdf, urdf_path)
+    parts = _link_parts(urdf, urdf_path, mesh_folders)
     center, size, look_at, eye = _framing(frames, parts, desired, traced)
 
     root = vis[ROOT]
