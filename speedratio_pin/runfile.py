@@ -16,17 +16,17 @@ import numpy as np
 
 from .exceptions import RunFileError, RunFileTypeError
 
-__all__ = ["RunFile"]
+__all__ = ["RunFile", "plain_json"]
 
 
-def _plain(value):
+def plain_json(value):
     """``value`` with numpy scalars and arrays, paths and tuples made plain JSON values."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [plain_json(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
+        return plain_json(value.tolist())
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, Path):
@@ -49,7 +49,7 @@ class RunFile:
             for f in fields(self)  # type: ignore[arg-type]
             if f.name not in ("joint_names", "meta")
         }
-        meta = json.dumps(_plain(self.meta))  # type: ignore[attr-defined]
+        meta = json.dumps(plain_json(self.meta))  # type: ignore[attr-defined]
         try:
             np.savez_compressed(
                 path,

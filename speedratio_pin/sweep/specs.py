@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import TaskError
+from ..runfile import plain_json
 
 __all__ = [
     "SETTINGS",
@@ -62,17 +63,6 @@ SETTINGS = {
 SCENARIOS = tuple(f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end"))
 
 
-def _canonical(value):
-    """``value`` with numpy scalars as Python numbers, for JSON and hashing."""
-    if isinstance(value, dict):
-        return {str(k): _canonical(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_canonical(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def _setting(name: str, value):
     if name not in SETTINGS:
         raise TaskError(f"unknown sweep setting {name!r}", name, sorted(SETTINGS))
@@ -90,12 +80,12 @@ def _setting(name: str, value):
 def make_spec(task: dict, settings: dict | None = None, seed: int = 0) -> dict:
     """One run spec (module docstring), settings checked and typed."""
     settings = {k: _setting(k, v) for k, v in sorted((settings or {}).items())}
-    return {"task": _canonical(dict(task)), "settings": settings, "seed": int(seed)}
+    return {"task": plain_json(dict(task)), "settings": settings, "seed": int(seed)}
 
 
 def spec_key(spec: dict) -> str:
     """A stable name of the run: 16 hex digits of the SHA-256 of its canonical JSON."""
-    text = json.dumps(_canonical(spec), sort_keys=True, separators=(",", ":"))
+    text = json.dumps(plain_json(spec), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
