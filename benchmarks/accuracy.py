@@ -1,4 +1,7 @@
-"""Accuracy against peers: every method, tuned by a sweep, on the same scene and plant.
+"""Accuracy against peers: every method, tuned by a sweep, on the same scene and servo.
+
+Each servo (:data:`plant.SERVOS`: velocity, position, acceleration, dynamic) is its own table;
+every method runs on it with the command that servo takes.
 
 Families and their sweeps (best = reached the end, then smallest max position error):
 
@@ -24,7 +27,7 @@ from methods import (
     SpeedRatio,
     pink_available,
 )
-from plant import Result, path_errors, run
+from plant import ACCELERATION, Result, Servo, path_errors, run
 from scenes import Scene
 
 __all__ = ["sweep_grids", "candidates", "evaluate", "plot"]
@@ -45,43 +48,48 @@ def sweep_grids(quick: bool) -> dict[str, np.ndarray]:
     }
 
 
-def candidates(scene: Scene, quick: bool) -> tuple[dict[str, list[Callable]], list[str]]:
-    """Method factories per family, and notes on families left out."""
+def candidates(
+    scene: Scene, quick: bool, servo: Servo = ACCELERATION
+) -> tuple[dict[str, list[Callable]], list[str]]:
+    """Method factories per family for ``servo``, and notes on families left out."""
     grid = sweep_grids(quick)
     gains = grid["gain_fraction"] * scene.rate
     families: dict[str, list[Callable]] = {
-        "ours order 2": [lambda: SpeedRatio(scene, 2)],
-        "ours order 3": [lambda: SpeedRatio(scene, 3)],
+        "ours order 2": [lambda: SpeedRatio(scene, 2, servo)],
+        "ours order 3": [lambda: SpeedRatio(scene, 3, servo)],
         "DLS rate": [
-            (lambda lam=lam, k=k: ResolvedRateDLS(scene, lam, k))
+            (lambda lam=lam, k=k: ResolvedRateDLS(scene, lam, k, servo))
             for lam in grid["lambda"]
             for k in gains
         ],
-        "KDL pinv": [(lambda k=k: KdlPinv(scene, k)) for k in gains],
+        "KDL pinv": [(lambda k=k: KdlPinv(scene, k, servo=servo)) for k in gains],
         "DLS accel": [
-            (lambda lam=lam: ResolvedAccelerationDLS(scene, lam)) for lam in grid["lambda"]
+            (lambda lam=lam: ResolvedAccelerationDLS(scene, lam, servo))
+            for lam in grid["lambda"]
         ],
     }
     notes = []
     missing = pink_available()
     if missing is None:
-        families["pink"] = [(lambda d=d: PinkIK(scene, d)) for d in grid["pink_damping"]]
+        families["pink"] = [
+            (lambda d=d: PinkIK(scene, d, servo=servo)) for d in grid["pink_damping"]
+        ]
     else:
         notes.append(f"pink skipped: {missing}")
     return families, notes
 
 
-def _run_noting_warnings(method, scene: Scene) -> tuple[Result, list[str]]:
+def _run_noting_warnings(method, scene: Scene, servo: Servo) -> tuple[Result, list[str]]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = run(method, scene)
+        result = run(method, scene, servo)
     messages = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
     return result, messages
 
 
-def evaluate(scene: Scene, quick: bool, tick=None) -> dict:
-    """Run every candidate; return the best per family, its path error, and the sweeps."""
-    families, notes = candidates(scene, quick)
+def evaluate(scene: Scene, quick: bool, tick=None, servo: Servo = ACCELERATION) -> dict:
+    """Run every candidate on ``servo``; the best per family, its path error, the sweeps."""
+    families, notes = candidates(scene, quick, servo)
     best: dict[str, Result] = {}
     sweeps: dict[str, list[dict]] = {}
     family_notes: dict[str, list[str]] = {}
@@ -89,7 +97,7 @@ def evaluate(scene: Scene, quick: bool, tick=None) -> dict:
         tried = []
         for factory in factories:
             method = factory()
-            result, messages = _run_noting_warnings(method, scene)
+            result, messages = _run_noting_warnings(method, scene, servo)
             tried.append((result, messages))
             if tick:
                 tick()
@@ -109,6 +117,9 @@ def evaluate(scene: Scene, quick: bool, tick=None) -> dict:
         summaries[family] = summary
     return {
         "scene": scene.name,
+        "servo": servo.name,
+        "delay_samples": servo.delay,
+        "lag_periods": servo.lag_periods,
         "description": scene.description,
         "rate": scene.rate,
         "kp": scene.kp,
@@ -150,7 +161,7 @@ def _finite(x: float) -> float | None:
 
 
 def count(scene: Scene, quick: bool) -> int:
-    """Number of closed-loop runs ``evaluate`` makes (for the progress bar)."""
+    """Number of closed-loop runs ``evaluate`` makes per servo (for the progress bar)."""
     families, _ = candidates(scene, quick)
     return sum(len(f) for f in families.values())
 
@@ -162,24 +173,39 @@ def _label(family: str, params: dict) -> str:
     return family + " (" + ", ".join(f"{k}={v:.3g}" for k, v in shown.items()) + ")"
 
 
-def plot(scene: Scene, evaluation: dict, out_dir: Path) -> Path:
-    """Position error vs time of every family's best run, log scale, as a PNG."""
+def plot(scene: Scene, evaluations: dict, out_dir: Path) -> Path:
+    """Position error vs time of every family's best run, one panel per servo, as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-    for family, result in evaluation["_results"].items():
-        label = _label(family, result.params) + ("" if result.failure is None else " [failed]")
-        ax.semilogy(result.times, np.maximum(result.errors, 1e-12), label=label, lw=1.2)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("max position error over points [m]")
-    ax.set_title(f"{scene.name}, {scene.rate:g} Hz\n{scene.description}", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(
+        len(evaluations), 1, figsize=(8, 3.2 * len(evaluations)), constrained_layout=True,
+        squeeze=False, sharex=True,
+    )  # fmt: skip
+    for ax, (servo, evaluation) in zip(axes[:, 0], evaluations.items()):
+        for family, result in evaluation["_results"].items():
+            failed = "" if result.failure is None else " [failed]"
+            label = _label(family, result.params) + failed
+            ax.semilogy(result.times, np.maximum(result.errors, 1e-12), label=label, lw=1.2)
+        ax.set_ylabel("max position error [m]")
+        ax.set_title(f"{servo} servo" + _servo_note(evaluation), fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(f"{scene.name}, {scene.rate:g} Hz: {scene.description}", fontsize=10)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{scene.name}_error.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _servo_note(evaluation: dict) -> str:
+    notes = []
+    if evaluation.get("lag_periods"):
+        notes.append(f"first-order lag {evaluation['lag_periods']:g} periods")
+    if evaluation.get("delay_samples"):
+        notes.append(f"measurement delay {evaluation['delay_samples']} sample")
+    return f" ({', '.join(notes)})" if notes else ""

@@ -1,20 +1,31 @@
-"""Tracking methods behind one interface: ``step(t, q, dq) -> Command(dq, ddq[, dddq])``.
+"""Tracking methods behind one interface: ``step(t, q, dq) -> Command``.
 
 Each method sees only the measured state and the task, and applies the scene's joint limits the
-way it naturally would. ``hold`` tells the plant (:mod:`plant`) which polynomial the servo follows
-between feedback instants: 1 = constant velocity (resolved-rate, pink, KDL pinv), 2 = constant
+way it naturally would. Every command carries every servo's field (as the package's own
+``speedratio_pin.Command``): the polynomial (dq, ddq[, dddq]) for an acceleration servo or the
+dynamic plant, ``dq_hold`` for a velocity servo, ``q_next`` for a position servo. ``hold`` is the
+polynomial's order: 1 = constant velocity (resolved-rate, pink, KDL pinv), 2 = constant
 acceleration (ours at order 2, resolved acceleration), 3 = constant jerk (ours at order 3).
+
+Built for a :class:`plant.Servo`, a method knows the servo it commands, as an engineer would:
+the baselines land their velocity command's step, q ⊕ q̇ h (+ q̈ h²/2), and on a lagging
+position servo send the set-point that makes the lag land there (``plants.lag_setpoint``), the
+same compensation ours makes.
 
 Baselines work on the stacked 3K × nv point Jacobian of the same K control points as ours.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from plant import ACCELERATION, Servo
 from scenes import Scene
+
+from speedratio_pin.plants import lag_setpoint
 
 __all__ = [
     "Command",
@@ -30,11 +41,17 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class Command(NamedTuple):
-    """Joint command: dq (nv,) [rad/s], ddq (nv,) [rad/s²], dddq (nv,) [rad/s³] or None."""
+    """Joint command for every servo (as ``speedratio_pin.Command``).
+
+    dq (nv,) [rad/s], ddq (nv,) [rad/s²], dddq (nv,) [rad/s³] or None; q_next (nq,) the position
+    set-point; dq_hold (nv,) the velocity to hold [rad/s].
+    """
 
     dq: np.ndarray
     ddq: np.ndarray
     dddq: np.ndarray | None = None
+    q_next: np.ndarray | None = None
+    dq_hold: np.ndarray | None = None
 
 
 class SpeedRatio:
@@ -44,8 +61,12 @@ class SpeedRatio:
     limits also bound the velocity reached at the end of each interval.
     """
 
-    def __init__(self, scene: Scene, order: int = 2):
-        self.tracker = scene.tracker(order=order, period=1.0 / scene.rate)
+    def __init__(self, scene: Scene, order: int = 2, servo: Servo = ACCELERATION):
+        self.tracker = scene.tracker(
+            order=order, period=1.0 / scene.rate, servo=servo.command,
+            servo_time_constant=servo.lag(scene.rate),
+            limits=replace(scene.limits, count_jumps=True) if servo.count_jumps else scene.limits,
+        )  # fmt: skip
         self.hold = order
         self.name = f"ours order {order}"
         self.params: dict = {}
@@ -56,15 +77,18 @@ class SpeedRatio:
 
     def step(self, t: float, q, dq) -> Command:
         """One feedback step of the tracker."""
-        command = self.tracker.step(t, q, dq)
-        return Command(command.dq, command.ddq, command.dddq)
+        c = self.tracker.step(t, q, dq)
+        return Command(c.dq, c.ddq, c.dddq, c.q_next, c.dq_hold)
 
 
 class _PointKinematics:
     """Stacked positions, 3K × nv point Jacobian and drift J̇q̇ of the scene's control points."""
 
-    def __init__(self, scene: Scene):
-        self.scene, self.model = scene, scene.robot.model
+    def __init__(self, scene: Scene, servo: Servo = ACCELERATION):
+        self.scene, self.model, self.robot = scene, scene.robot.model, scene.robot
+        self.lag = servo.lag(scene.rate) or 0.0
+        self.holds_velocity = servo.command != "acceleration"
+        self.last: np.ndarray | None = None  # the last velocity held (velocity servos)
         self.data = self.model.createData()
         self.frames = scene.robot.frame_ids
         self.h = 1.0 / scene.rate
@@ -93,6 +117,25 @@ class _PointKinematics:
         derivs = self.scene.task.time_derivatives(min(t, self.scene.task.t_end), m)
         return np.moveaxis(derivs, 1, 0).reshape(m + 1, -1)
 
+    def command(self, q, dq_cmd: np.ndarray, ddq: np.ndarray | None = None) -> Command:
+        """Every servo's field from the polynomial (dq_cmd, ddq) over one period."""
+        h, ddq = self.h, np.zeros_like(dq_cmd) if ddq is None else ddq
+        step = dq_cmd * h + ddq * (h * h / 2)
+        target = self.robot.integrate(q, step)
+        q_next = lag_setpoint(self.robot, q, target, h, self.lag)
+        self.last = step / h
+        return Command(dq_cmd, ddq, None, q_next, step / h)
+
+    def previous(self, dq: np.ndarray) -> np.ndarray:
+        """The velocity the servo holds now, for the rate-of-change limit.
+
+        The measured one; on a servo that holds a velocity per period, the last one commanded
+        (a lag's measured velocity is not the one it was sent).
+        """
+        if self.holds_velocity and self.last is not None:
+            return self.last
+        return np.asarray(dq, float)
+
     def rate_limited(self, dq_cmd: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Scale q̇ to |q̇| ≤ v_max, then the change q̇ - q̇_meas to |Δq̇|/h ≤ a_max (uniform)."""
         dq_cmd = dq_cmd * min(1.0, float(np.min(self.vmax / np.maximum(np.abs(dq_cmd), 1e-300))))
@@ -113,14 +156,15 @@ class ResolvedRateDLS:
 
     hold = 1
 
-    def __init__(self, scene: Scene, damping: float, gain: float):
-        self.kin = _PointKinematics(scene)
+    def __init__(self, scene: Scene, damping: float, gain: float, servo: Servo = ACCELERATION):
+        self.kin = _PointKinematics(scene, servo)
         self.damping, self.gain = float(damping), float(gain)
         self.name = "DLS rate"
         self.params = {"lambda": self.damping, "k": self.gain}
 
     def reset(self) -> None:
-        """Stateless."""
+        """Forget the last velocity held."""
+        self.kin.last = None
 
     def solve(self, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         """Joint velocity from the stacked task velocity."""
@@ -131,15 +175,15 @@ class ResolvedRateDLS:
         positions, jac = self.kin.jacobian(q)
         desired = self.kin.desired(t, 1)
         target = desired[1] - self.gain * (positions - desired[0])
-        dq_cmd = self.kin.rate_limited(self.solve(jac, target), dq)
-        return Command(dq_cmd, np.zeros_like(dq_cmd))
+        dq_cmd = self.kin.rate_limited(self.solve(jac, target), self.kin.previous(dq))
+        return self.kin.command(q, dq_cmd)
 
 
 class KdlPinv(ResolvedRateDLS):
     """Resolved rate with KDL's ChainIkSolverVel_pinv: SVD, singular values < eps set to zero."""
 
-    def __init__(self, scene: Scene, gain: float, eps: float = 1e-5):
-        super().__init__(scene, 0.0, gain)
+    def __init__(self, scene: Scene, gain: float, eps: float = 1e-5, servo: Servo = ACCELERATION):
+        super().__init__(scene, 0.0, gain, servo)
         self.eps = eps
         self.name = "KDL pinv"
         self.params = {"k": self.gain, "eps": eps}
@@ -156,14 +200,15 @@ class ResolvedAccelerationDLS:
 
     hold = 2
 
-    def __init__(self, scene: Scene, damping: float):
-        self.kin = _PointKinematics(scene)
+    def __init__(self, scene: Scene, damping: float, servo: Servo = ACCELERATION):
+        self.kin = _PointKinematics(scene, servo)
         self.damping, self.kp, self.kv = float(damping), scene.kp, scene.kv
         self.name = "DLS accel"
         self.params = {"lambda": self.damping, "kp": self.kp, "kv": self.kv}
 
     def reset(self) -> None:
-        """Stateless."""
+        """Forget the last velocity held."""
+        self.kin.last = None
 
     def step(self, t: float, q, dq) -> Command:
         """One step; q̈ scaled to |q̈| ≤ a_max, then clipped so |q̇ + q̈h| ≤ v_max."""
@@ -175,7 +220,7 @@ class ResolvedAccelerationDLS:
         ddq = _dls(jac, target, self.damping)
         ddq = ddq * min(1.0, float(np.min(kin.amax / np.maximum(np.abs(ddq), 1e-300))))
         ddq = np.clip(ddq, (-kin.vmax - dq) / kin.h, (kin.vmax - dq) / kin.h)
-        return Command(np.array(dq, float), ddq)
+        return kin.command(q, np.array(dq, float), ddq)
 
 
 def pink_available() -> str | None:
@@ -199,12 +244,15 @@ class PinkIK:
 
     hold = 1
 
-    def __init__(self, scene: Scene, damping: float, lm_damping: float = 0.0):
+    def __init__(
+        self, scene: Scene, damping: float, lm_damping: float = 0.0, servo: Servo = ACCELERATION
+    ):
         import pink
         import qpsolvers
         from pink.limits import AccelerationLimit, VelocityLimit
 
         robot = scene.robot
+        self.kin = _PointKinematics(scene, servo)
         self.scene, self.h = scene, 1.0 / scene.rate
         self.damping = float(damping)
         self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else None
@@ -229,7 +277,8 @@ class PinkIK:
         self.params = {"damping": self.damping, "lm_damping": lm_damping, "solver": self.solver}
 
     def reset(self) -> None:
-        """Stateless (the previous velocity is the measured one)."""
+        """Forget the last velocity held."""
+        self.kin.last = None
 
     def step(self, t: float, q, dq) -> Command:
         """One QP step toward the next desired sample."""
@@ -238,7 +287,7 @@ class PinkIK:
         targets = task.positions(min(t + self.h, task.t_end))
         for frame_task, target in zip(self.tasks, targets):
             frame_task.set_target(pin.SE3(np.eye(3), target))
-        self.acceleration_limit.set_last_integration(np.asarray(dq, float), self.h)
+        self.acceleration_limit.set_last_integration(self.kin.previous(dq), self.h)
         velocity = self._solve_ik(
             self.configuration,
             self.tasks,
@@ -248,4 +297,4 @@ class PinkIK:
             limits=self.limits,
             safety_break=False,
         )
-        return Command(velocity, np.zeros_like(velocity))
+        return self.kin.command(q, velocity)

@@ -1,10 +1,11 @@
-"""One plant for every method, and the error metrics (docs/design.md §5).
+"""The servos every method runs on, and the closed loop (docs/design.md §5).
 
-The plant is the package's ideal joint servo (``speedratio_pin.simulate``), written once for any
-method: between feedback instants the joints follow the command polynomial of the method's hold
-order, the next measurement is that polynomial at τ = 1/rate, and errors are taken on
-``substeps`` sub-samples of every interval. A method that raises, returns NaN or blows up stops
-the run; the result keeps what was simulated and says why.
+The plants are the package's own (``speedratio_pin.plants``), the same ``simulate`` uses, so a
+benchmark's physics is written once. A :class:`Servo` names one benchmark table: its plant, the
+command field the plant takes, the position servo's lag and the measurement delay. Every method
+runs on every servo with the command that servo takes (``methods.Command`` has them all). A
+method that raises, returns NaN or blows up stops the run; the result keeps what was simulated
+and says why.
 """
 
 from __future__ import annotations
@@ -15,11 +16,47 @@ import numpy as np
 from scenes import Scene
 
 from speedratio_pin.metrics import path_errors
+from speedratio_pin.plants import Sensor, make_plant
 
-__all__ = ["Result", "run", "path_errors"]
+__all__ = ["Result", "Servo", "SERVOS", "ACCELERATION", "run", "path_errors"]
 
 #: Joint speed [rad/s] above which a run counts as blown up.
 BLOW_UP = 1e3
+
+
+@dataclass(frozen=True)
+class Servo:
+    """One servo table: the plant, the tracker's servo setting, the lag and the delay.
+
+    Attributes:
+        name: the table's name; plant: ``speedratio_pin.plants`` kind; command: the servo
+            kind ours is built for ("acceleration", "velocity", "position").
+        lag_periods: the position servo's time constant in feedback periods.
+        delay: measurement delay [samples].
+        count_jumps: ours counts velocity jumps against a_max (the baselines always limit
+            Δq̇/h); False keeps the scene's own setting.
+    """
+
+    name: str
+    plant: str
+    command: str
+    lag_periods: float = 0.0
+    delay: int = 0
+    count_jumps: bool = False
+
+    def lag(self, rate: float) -> float | None:
+        """The position servo's time constant [s], None for the other plants."""
+        return self.lag_periods / rate if self.plant == "position" else None
+
+
+ACCELERATION = Servo("acceleration", "acceleration", "acceleration")
+#: The tables, velocity first (the servo pink and DLS are made for).
+SERVOS = {
+    "velocity": Servo("velocity", "velocity", "velocity"),
+    "position": Servo("position", "position", "position", lag_periods=2.0),
+    "acceleration": ACCELERATION,
+    "dynamic": Servo("dynamic", "dynamic", "acceleration", delay=1),
+}
 
 
 @dataclass
@@ -52,6 +89,7 @@ class Result:
     reach_tolerance: float
     hold: int
     path: np.ndarray | None = field(default=None, repr=False)
+    effort_fraction: float | None = None
 
     @property
     def max_error(self) -> float:
@@ -79,43 +117,60 @@ class Result:
             "max_jump_over_h": float(self.jumps.max() * self.rate) if len(self.jumps) else 0.0,
             "reached": self.reached,
             "failure": self.failure,
+            "effort_fraction": self.effort_fraction,
         }
         return out
 
 
-def run(method, scene: Scene, substeps: int = 10) -> Result:
-    """Closed loop of ``method`` on ``scene`` from q0 at rest."""
+def run(method, scene: Scene, servo: Servo = ACCELERATION, substeps: int = 10) -> Result:
+    """Closed loop of ``method`` on ``scene`` with ``servo``'s plant, from q0 at rest."""
     robot, task = scene.robot, scene.task
     h = 1.0 / scene.rate
     steps = int(round(scene.duration * scene.rate))
     taus = h * np.arange(1, substeps + 1) / substeps
     q, dq = np.array(scene.q0, float), np.zeros(robot.nv)
-    zero = np.zeros(robot.nv)
-    samples = [(task.t_start, q, dq, zero)]
-    jumps, failure = [], None
+    plant = make_plant(servo.plant, robot, h, max(method.hold, 2), servo.lag(scene.rate))
+    sensor = Sensor(robot, delay=servo.delay)
+    samples = [(task.t_start, q, dq, np.zeros(robot.nv))]
+    jumps, failure, last = [], None, dq
     method.reset()
     for k in range(steps):
         t = task.t_start + k * h
+        q_meas, dq_meas = sensor.observe(q, dq)
         try:
-            command = method.step(t, q, dq)
+            command = method.step(t, q_meas, dq_meas)
         except Exception as exc:  # noqa: BLE001 - a method's failure is a benchmark result
             failure = f"t={t:.3f}s {type(exc).__name__}: {str(exc)[:120]}"
             break
-        jerk = command.dddq if (method.hold == 3 and command.dddq is not None) else zero
-        if not all(np.all(np.isfinite(x)) for x in (command.dq, command.ddq, jerk)):
+        fields = [command.dq, command.ddq, command.q_next, command.dq_hold]
+        if not all(np.all(np.isfinite(x)) for x in fields if x is not None):
             failure = f"t={t:.3f}s non-finite command"
             break
-        jumps.append(float(np.max(np.abs(command.dq - dq))))
-        for tau in taus:
-            displacement = command.dq * tau + command.ddq * tau**2 / 2 + jerk * tau**3 / 6
-            velocity = command.dq + command.ddq * tau + jerk * tau**2 / 2
-            samples.append(
-                (t + tau, robot.integrate(q, displacement), velocity, command.ddq + jerk * tau)
-            )
+        start = plant.start_velocity(command)
+        before = dq if plant.name == "acceleration" else last
+        jumps.append(0.0 if plant.name == "dynamic" else float(np.max(np.abs(start - before))))
+        last = start
+        motion = plant.advance(q, dq, command, q_meas, taus)
+        samples += [(t + s, *state) for s, state in zip(taus, motion)]
         q, dq = samples[-1][1], samples[-1][2]
-        if np.max(np.abs(dq)) > BLOW_UP:
+        if not np.all(np.isfinite(dq)) or np.max(np.abs(dq)) > BLOW_UP:
             failure = f"t={t:.3f}s blow-up (|dq| > {BLOW_UP:g} rad/s)"
             break
+    result = _result(method, scene, samples, jumps, failure)
+    result.effort_fraction = _effort_fraction(plant)
+    return result
+
+
+def _effort_fraction(plant) -> float | None:
+    """The dynamic plant's largest |τ| over its limit (before clipping), else None."""
+    if plant.name != "dynamic":
+        return None
+    finite = np.isfinite(plant.effort)
+    return float(np.max(plant.peak_effort[finite] / plant.effort[finite]))
+
+
+def _result(method, scene: Scene, samples, jumps, failure) -> Result:
+    robot, task = scene.robot, scene.task
     times = np.array([s[0] for s in samples])
     positions = np.array([robot.positions(s[1]) for s in samples])
     desired = np.array([task.positions(min(t, task.t_end)) for t in times])

@@ -44,12 +44,13 @@ def accuracy_table(evaluation: dict) -> str:
                 _fmt(s["max_joint_acceleration"], ".2f"),
                 f"{s['max_velocity_over_limit']:.2f}, {s['max_acceleration_over_limit']:.2f}",
                 f"{s['max_velocity_jump']:.3f} ({s['max_jump_over_h']:.1f})",
+                _fmt(s.get("effort_fraction"), ".2f"),
                 _fmt(s["reached"]) + ("" if not s["failure"] else f": {s['failure']}"),
             ]
         )
     headers = ["method", "hold", "best setting", "max pos err", "max path err", "final err"]
     headers += ["max abs q̇", "max abs q̈", "of limit (q̇, q̈)", "max Δq̇ at feedback (÷h)"]
-    headers += ["reached"]
+    headers += ["max abs τ ÷ limit", "reached"]
     return _table(headers, rows)
 
 
@@ -90,18 +91,31 @@ def _conditions(evaluation: dict) -> str:
     )
 
 
+def _accuracy_part(name: str, evaluation: dict) -> list[str]:
+    parts = [f"### Accuracy: {name}, {evaluation['servo']} servo ({evaluation['description']})"]
+    conditions = _conditions(evaluation)
+    if evaluation.get("lag_periods"):
+        conditions += f" First-order lag of {evaluation['lag_periods']:g} periods."
+    if evaluation.get("delay_samples"):
+        conditions += f" Measurement delayed {evaluation['delay_samples']} sample(s)."
+    parts += [conditions, accuracy_table(evaluation)]
+    notes = evaluation["notes"] + [
+        f"{family}: {w}" for family, s in evaluation["best"].items() for w in s["warnings"]
+    ]
+    if notes:
+        parts.append("\n".join(f"- {n}" for n in notes))
+    return parts
+
+
 def markdown(report: dict) -> str:
     """Readable tables for the terminal and for README.md."""
     parts = []
-    for name, evaluation in report["accuracy"].items():
-        parts.append(f"### Accuracy: {name} ({evaluation['description']})")
-        parts.append(_conditions(evaluation))
-        parts.append(accuracy_table(evaluation))
-        notes = evaluation["notes"] + [
-            f"{family}: {w}" for family, s in evaluation["best"].items() for w in s["warnings"]
-        ]
-        if notes:
-            parts.append("\n".join(f"- {n}" for n in notes))
+    servos = list(dict.fromkeys(s for by in report["accuracy"].values() for s in by))
+    for servo in servos:
+        parts.append(f"## {servo.capitalize()} servo")
+        for name, by_servo in report["accuracy"].items():
+            if servo in by_servo:
+                parts += _accuracy_part(name, by_servo[servo])
     for name, entry in report["timing"].items():
         parts.append(
             f"### Step cost: {name} ({entry['nv']} joints, {entry['states']} states × "

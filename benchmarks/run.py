@@ -23,6 +23,7 @@ from pathlib import Path
 import accuracy
 import numpy as np
 import pinocchio as pin
+import plant
 import scenes
 import timing
 from progress import Progress
@@ -83,8 +84,10 @@ def headline(acc: dict, tim: dict) -> dict:
             f"{prefix}ratio_order3_to_floor": _ratio(o3, floor),
             f"{prefix}ratio_order2_to_floor": _ratio(o2, floor),
         }
-    for name, evaluation in acc.items():
-        out |= accuracy_keys(name, evaluation["best"])
+    for name, by_servo in acc.items():
+        for servo, evaluation in by_servo.items():
+            prefix = name if servo == "acceleration" else f"{servo}_{name}"
+            out |= accuracy_keys(prefix, evaluation["best"])
     if out.get("step_us_order2"):
         factor = timing.PAPER_STEP_S / (out["step_us_order2"] * 1e-6)
         out["paper_step_s"] = timing.PAPER_STEP_S
@@ -105,6 +108,10 @@ def accuracy_keys(name: str, best: dict) -> dict:
         f"{name}_max_error_ours_order3": ours3["max_position_error"],
         f"{name}_max_error_dls_best": dls["max_position_error"],
         f"{name}_max_error_pink_best": pink.get("max_position_error"),
+        f"{name}_max_path_error_pink_best": pink.get("max_path_error"),
+        f"{name}_max_joint_velocity_pink_best": pink.get("max_joint_velocity"),
+        f"{name}_effort_fraction_ours": ours.get("effort_fraction"),
+        f"{name}_effort_fraction_ours_order3": ours3.get("effort_fraction"),
         f"{name}_error_ratio_dls_best_to_ours": _ratio(
             dls["max_position_error"], ours["max_position_error"]
         ),
@@ -124,6 +131,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats and sweep points")
     parser.add_argument("--out", type=Path, help="PNG/JSON folder (default results/[quick/])")
     parser.add_argument("--scenes", nargs="*", help="accuracy scenes (default: all registered)")
+    parser.add_argument(
+        "--servos", nargs="*", default=list(plant.SERVOS), choices=list(plant.SERVOS),
+        help="servo tables to run (default: all, velocity first)",
+    )  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--list", action="store_true", help="list registered scenes and exit")
     args = parser.parse_args(argv)
@@ -138,20 +149,25 @@ def main(argv: list[str] | None = None) -> int:
     accuracy_names = args.scenes or scenes.names("accuracy")
     timing_names = scenes.names("timing")
     built = {n: scenes.build(n) for n in dict.fromkeys(accuracy_names + timing_names)}
-    total = sum(accuracy.count(built[n], args.quick) for n in accuracy_names)
+    servos = [plant.SERVOS[s] for s in args.servos]
+    total = len(servos) * sum(accuracy.count(built[n], args.quick) for n in accuracy_names)
     total += cfg["repeats"] * len(timing_names)
     bar = Progress(total, "bench", enabled=not args.no_progress)
     acc, tim, plots = {}, {}, {}
     for name in accuracy_names:
-        bar.set(f"accuracy {name}")
-        acc[name] = accuracy.evaluate(built[name], args.quick, bar.tick)
-        plots[name] = str(accuracy.plot(built[name], acc[name], out_dir).relative_to(HERE))
+        acc[name] = {}
+        for servo in servos:
+            bar.set(f"accuracy {name} ({servo.name} servo)")
+            acc[name][servo.name] = accuracy.evaluate(built[name], args.quick, bar.tick, servo)
+        path = accuracy.plot(built[name], acc[name], out_dir).resolve()
+        plots[name] = str(path.relative_to(HERE) if path.is_relative_to(HERE) else path)
     for name in timing_names:
         bar.set(f"timing {name}")
         tim[name] = time_scene(built[name], cfg, bar.tick)
     bar.close()
-    for evaluation in acc.values():
-        evaluation.pop("_results")
+    for by_servo in acc.values():
+        for evaluation in by_servo.values():
+            evaluation.pop("_results")
     report = {
         "headline": headline(acc, tim),
         "accuracy": acc,

@@ -29,6 +29,7 @@ from speedratio_pin import (
     scenarios,
 )
 from speedratio_pin.example import Scenario
+from speedratio_pin.feedback import default_gains
 
 __all__ = ["Scene", "SCENES", "scene", "build", "names"]
 
@@ -172,6 +173,56 @@ def panda_line() -> Scene:
     description = "Panda ready pose, straight line, quintic (timing only)"
     robot = Robot.from_example("panda")
     return _line("panda_line", description, robot, q0, (0.3, 0.5, -0.4), "panda_joint1")
+
+
+#: The regular scenes' poses (nonsingular) and motions: 15 cm lines and screws in 2 s, quintic.
+REGULAR = {
+    "ur5": (
+        (0.3, -1.4, 1.6, -1.8, -1.57, 0.2),
+        (0.0, 0.1, 0.1118),
+        (0.05, 0.1, 0.05, 0.3, 0.0, 0.4),
+    ),
+    "panda": (
+        (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),  # "ready"
+        (0.063, 0.106, -0.085),
+        (0.05, 0.08, -0.06, 0.0, 0.4, 0.3),
+    ),
+}
+
+
+def _regular(robot_name: str, kind: str) -> Scene:
+    """A nonsingular line or screw at 100 Hz, URDF velocity limits, jumps counted."""
+    robot = Robot.from_example(robot_name)
+    q0, line, twist = REGULAR[robot_name]
+    name = f"{robot_name}_{kind}" if robot_name == "ur5" else f"{robot_name}_ready_{kind}"
+    start = robot.tip_pose(np.asarray(q0, float))
+    if kind == "line":
+        task = Task.line(start, line, 2.0, robot.points)
+    else:
+        task = Task.screw(start, twist, 2.0, robot.points)
+    rate = 100.0
+    kp, kv = default_gains(1.0 / rate)
+    limits = Limits(velocity=robot.velocity_limit, acceleration=15.0)
+    what = "15 cm line" if kind == "line" else "screw (10 cm, 0.5 rad)"
+    return Scene(
+        robot=robot, task=task, q0=np.asarray(q0, float), lead="auto", kp=kp, kv=kv,
+        rate=rate, duration=2.0, limits=limits, name=name,
+        description=f"{robot_name} regular pose, {what} in 2 s, quintic (accuracy)",
+    )  # fmt: skip
+
+
+def _register_regular(robot: str, kind: str) -> None:
+    def build_scene() -> Scene:
+        return _regular(robot, kind)
+
+    build_scene.__doc__ = f"{robot} from a regular pose, {kind}, 100 Hz (regular task)"
+    name = f"{robot}_{kind}" if robot == "ur5" else f"{robot}_ready_{kind}"
+    scene(name, accuracy=True)(build_scene)
+
+
+for _robot in REGULAR:
+    for _kind in ("line", "screw"):
+        _register_regular(_robot, _kind)
 
 
 @scene("spatial3r_line", timing=True)

@@ -46,15 +46,30 @@ class StepInfo(NamedTuple):
 
 
 class Command(NamedTuple):
-    """Joint command for the interval until the next feedback instant.
+    """Joint command for the interval until the next feedback instant (:mod:`.servo`).
+
+    Which field a robot interface takes:
+
+    - a trajectory or acceleration servo (the paper's; ``simulate``'s default), or a
+      computed-torque joint loop: ``dq``, ``ddq`` (, ``dddq``), the polynomial over the period;
+    - a joint velocity servo (UR ``speedj``, Franka's velocity interface): ``dq_hold``;
+    - a joint position servo (UR ``servoj``, KUKA FRI, Franka's position interface): ``q_next``.
 
     Attributes:
         dq: (nv,) joint velocities [rad/s]; ddq: (nv,) accelerations [rad/s²];
         dddq: (nv,) jerks [rad/s³] at order 3, else None.
         info: a :class:`StepInfo`.
+        q_next: (nq,) position set-point for the next feedback instant: the joint series to the
+            tracker's order, q ⊕ (q̇ h + q̈ h²/2 [+ q⃛ h³/6]), with the feedback in it; for a
+            position servo with a known lag, the set-point that makes the lag land there.
+            None while the tracker knows no period.
+        dq_hold: (nv,) the velocity that, held over the period, lands on the series' point:
+            (q_target ⊖ q) / h [rad/s]. None while the tracker knows no period.
     """
 
     dq: np.ndarray
     ddq: np.ndarray
     dddq: np.ndarray | None
     info: StepInfo
+    q_next: np.ndarray | None = None
+    dq_hold: np.ndarray | None = None

@@ -136,9 +136,21 @@ class TimeScaler:
         if np.any(self.lower > self.upper):
             raise LimitsError(f"joint range lower > upper: {self.lower} > {self.upper}")
         self.count_jumps = bool(limits.count_jumps)
+        self.velocity_limit = self.velocity  # the given one; ``velocity``: what q̇ is held to
+        self.jump_share = 1.0  # the share of a_max h the start jump may use
         self.period, self.max_rate = period, float(max_rate)
         self._ranged = np.isfinite(self.upper) & np.isfinite(self.lower)
         self._braking_accel = self.acceleration[self._ranged & np.isfinite(self.acceleration)]
+
+    def for_servo(self, speed_factor: float, holds_velocity: bool) -> None:
+        """Bound the command for a servo (:mod:`.servo`).
+
+        ``speed_factor``: the servo's peak over mean speed; ``holds_velocity``: it holds one
+        velocity per period, so the jump gets half of a_max h and the polynomial's own
+        acceleration the other half (|Δ dq_hold| / h <= a_max).
+        """
+        self.velocity = self.velocity_limit / speed_factor
+        self.jump_share = 0.5 if holds_velocity else 1.0
 
     def velocity_bounds(self, q: np.ndarray, dq: np.ndarray | None = None) -> _Bounds:
         """Bounds on q̇ at joint positions q; with the measured ``dq``, the jump bound too."""
@@ -154,7 +166,7 @@ class TimeScaler:
             high[ranged] = np.minimum(high[ranged], brake_up)
             low[ranged] = np.maximum(low[ranged], -brake_down)
         if self.count_jumps and h and dq is not None:
-            jump_high, jump_low = dq + a * h, dq - a * h
+            jump_high, jump_low = dq + a * (h * self.jump_share), dq - a * (h * self.jump_share)
             kind[jump_high < high] = 2
             high, low = np.minimum(high, jump_high), np.maximum(low, jump_low)
         return _Bounds(low, high, kind)
@@ -228,7 +240,7 @@ class TimeScaler:
         if np.any(reach > 0.5 * self.velocity) or np.any(accel > 0.5 * self.acceleration):
             return False
         jump = np.abs(n[0] * rates[0] - dq)
-        if self.count_jumps and h and np.any(jump > 0.5 * self.acceleration * h):
+        if self.count_jumps and h and np.any(jump > 0.5 * self.jump_share * self.acceleration * h):
             return False
         ranged = self._ranged
         if ranged.any():

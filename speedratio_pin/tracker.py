@@ -32,6 +32,7 @@ from .joints import JointMap
 from .lead import LeadSelector, check_dwell, initial_lead, resolve_lead
 from .limits import Limits, TimeScaler
 from .robot import Robot
+from .servo import Servo
 from .settings import check_settings, positive
 from .singular import (
     Singularity,
@@ -79,6 +80,11 @@ class Tracker:
             gain check and the limits over the period.
         max_joint_rate: without velocity limits, a commanded |q̇| above this [rad/s] raises a
             :class:`SingularityError` (the path passes a singularity at speed).
+        servo: the servo the command goes to (:mod:`.servo`): "acceleration" (the polynomial
+            q̇, q̈ [, q⃛]), "velocity" (``cmd.dq_hold``) or "position" (``cmd.q_next``). It
+            sets what the limits bound; every step gives all the fields.
+        servo_time_constant: a position servo's first-order lag [s], so that ``q_next`` makes
+            it land on the path; None: ``simulate`` takes its plant's, your loop 0 (ideal).
 
     Raises:
         TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
@@ -104,6 +110,8 @@ class Tracker:
         on_dwell: str = "warn",
         period: float | None = None,
         max_joint_rate: float = 100.0,
+        servo: str = "acceleration",
+        servo_time_constant: float | None = None,
     ):
         settings = check_settings(robot, task, locals())
         self.robot, self.task = robot, task
@@ -115,6 +123,7 @@ class Tracker:
         self.singular_tolerance = settings["singular_tolerance"]
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = temporal_point
+        self.servo = Servo(servo, servo_time_constant)
         self.auto_lead = lead == "auto"
         self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
         self.selector = LeadSelector(switch_ratio)
@@ -171,12 +180,14 @@ class Tracker:
             self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
         self.stability = self.feedback.for_period(period, self._hold)
         self._period = self.scaler.period = period
+        self.scaler.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
         self._started = False
         self._last_rate: float | None = None
         self.lead = self._fixed_lead
+        self._last_hold: np.ndarray | None = None
         self.clock.reset()
 
     def step(self, t: float, q, dq) -> Command:
@@ -195,8 +206,11 @@ class Tracker:
         """
         robot = self.robot
         q, dq = robot.check_configuration(q), robot.check_velocity(dq)
-        if self._period is None and None in self._gains:
-            raise TaskError("set the feedback period (period=...) or give kp and kv")
+        if self._period is None and (None in self._gains or self.servo.holds_velocity):
+            raise TaskError(
+                "set the feedback period (period=...): the default gains and a velocity or "
+                "position servo's command need it"
+            )
         clock = self.clock.at(t)
         base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
         desired = _timed(base, clock.rate, clock.acceleration)
@@ -216,8 +230,9 @@ class Tracker:
         )
         rates = rates_at(clock.rate, clock.acceleration)
         dwell = self._check_dwell(t, coordination, singularity, rates)
+        servo_dq = self._last_hold if self._last_hold is not None else dq
         scaling = self.scaler.apply(
-            coordination.n, rates_at, clock[1:3], self.joints.positions(q), dq, rates
+            coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
         )
         self._advance_clock(t, clock, scaling, coordination, base[point])
         joint = self._joint_command(t, coordination, scaling.rates)
@@ -227,7 +242,11 @@ class Tracker:
             scaling.rates, scaling.saturated, point, dwell, clock.time, clock.delay,
             scaling.clock_rate, scaling.binding,
         )  # fmt: skip
-        return Command(joint[0], joint[1], joint[2] if self.order == 3 else None, info)
+        jerk = joint[2] if self.order == 3 else None
+        q_next, dq_hold = self.servo.targets(robot, q, (joint[0], joint[1], jerk), self._period)
+        if self.servo.holds_velocity:
+            self._last_hold = dq_hold
+        return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
 
     def _rates_function(self, singularity, curve, base, error, velocity, dq, nominal_rate):
         """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.

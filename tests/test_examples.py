@@ -12,6 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import speedratio_pin as srp
@@ -134,3 +135,19 @@ def test_readme_own_arm_block_runs_as_written(tmp_path):
     printed = _exec(code.replace('"my_arm.urdf"', repr(str(example_robot_path("ur5")))), tmp_path)
     assert printed == ""
     assert (tmp_path / "out" / "my_arm.html").stat().st_size > 1000
+
+
+def test_readme_servo_loops_print_what_simulate_gives(tmp_path):
+    printed = dict(
+        line.split() for line in _exec(_readme_block("### Velocity and position servos"), tmp_path)
+        .strip().splitlines()
+    )  # fmt: skip
+    robot = srp.Robot.from_example("ur5")
+    q0 = np.array([0.3, -1.4, 1.6, -1.8, -1.57, 0.2])
+    task = srp.Task.line(robot.tip_pose(q0), [0.0, 0.1, 0.1118], 2.0, robot.points)
+    for servo, lag in (("velocity", None), ("position", 0.02)):
+        tracker = srp.Tracker(robot, task, order=3, period=0.01, servo=servo,
+                              servo_time_constant=lag)  # fmt: skip
+        run = srp.simulate(tracker, q0, rate=100.0)
+        assert printed[servo] == f"{run.max_position_error:.2g}"
+        assert f"{servo} {printed[servo]}" in README  # the figure the README states
