@@ -20,7 +20,10 @@ import numpy as np
 
 from .exceptions import TimeDomainError, TimeDomainTypeError
 
-__all__ = ["ClockState", "TaskClock"]
+__all__ = ["CATCH_UP", "ClockState", "TaskClock"]
+
+#: Slowest catch-up gain of the task clock [1/s] (the delay decays at least this fast).
+CATCH_UP = 4.0
 
 
 class ClockState(NamedTuple):
@@ -43,11 +46,15 @@ class TaskClock:
 
     Args:
         t_start, t_end: the task's timing domain [s].
-        catch_up: gain k_c of the catch-up rate 1 + k_c·delay [1/s].
+        catch_up: gain k_c of the catch-up rate 1 + k_c·delay [1/s]: the delay decays at k_c.
+            A tracker with a period sets it to its feedback's decay rate k_e (at least
+            :data:`CATCH_UP`, at most 1/h), so that the timing recovers as fast as an error.
         max_rate: the fastest the clock may run while catching up (>= 1).
     """
 
-    def __init__(self, t_start: float, t_end: float, catch_up: float = 4.0, max_rate: float = 1.5):
+    def __init__(
+        self, t_start: float, t_end: float, catch_up: float = CATCH_UP, max_rate: float = 1.5
+    ):
         self.t_start, self.t_end = float(t_start), float(t_end)
         self.catch_up, self.max_rate = float(catch_up), float(max_rate)
         self.reset()
@@ -77,7 +84,7 @@ class TaskClock:
                 )
             if dt > 0:  # the rate stays within [0, max_rate] over the step
                 alpha = min(max(alpha, -nu / dt), (self.max_rate - nu) / dt)
-            tau = tau_last + nu * dt + 0.5 * alpha * dt * dt
+            tau = min(tau_last + nu * dt + 0.5 * alpha * dt * dt, t)  # never ahead of t
         if tau >= self.t_end:  # the task is done: hold its final pose
             return ClockState(self.t_end, 0.0, 0.0, 0.0)
         delay = max(t - tau, 0.0)
@@ -105,7 +112,8 @@ class TaskClock:
         tangent = along / max(float(np.linalg.norm(along)), 1e-300)
         progress = max(float((powers @ curve) @ tangent), 0.0)
         advance = _arc_to_time(progress, speed, float(base[2] @ tangent))
-        self.commit(t, state, min(advance / h, self.max_rate), 0.0)
+        ahead = max(t + h - state.time, 0.0)  # the clock catches up with t, never passes it
+        self.commit(t, state, min(min(advance, ahead) / h, self.max_rate), 0.0)
 
 
 def _arc_to_time(arc: float, speed: float, curving: float) -> float:

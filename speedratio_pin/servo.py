@@ -20,9 +20,20 @@ robot takes and what the limits and the feedback are computed for (docs/design.m
 For all three, q_next is the joint series to the tracker's order along the corrected motion:
 q ⊕ (q̇ h + q̈ h²/2 [+ q⃛ h³/6]), the point where the acceleration servo lands, so the feedback
 loop per period is the same for each.
+
+**Balanced aim** (``balance=True``, the default for velocity servos and lagging position
+servos). Between the instants such a servo leaves the path in a known way: a velocity servo cuts
+a chord (the error peaks mid-period, about |a| h²/8), a lag runs ahead early in the period. With
+the samples on the path, the error is 0 at the instants and E at the peak. Aiming every sample at
+P + b with b = -E/2 makes it ±E/2: half the largest error, the minimax placement for this servo.
+E is the last step's peak error, predicted from the servo's own motion (one forward kinematics
+at the peak instant); the tracker's feedback then follows P + b. The errors at the feedback
+instants are then about E/2, not 0; ``balance=False`` lands on the path there instead.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -42,13 +53,17 @@ class Servo:
         kind: "acceleration", "velocity" or "position".
         time_constant: first-order lag of a position servo [s]; None: not known (0 in your own
             loop; ``simulate`` fills it from its plant), 0: an ideal position servo.
+        balance: aim the samples so that the error inside the period is balanced (see the
+            module docstring); only where the servo's motion inside the period is known.
 
     Raises:
         TaskError: an unknown kind, a bad time constant, or a time constant for a servo that
             is not a position servo.
     """
 
-    def __init__(self, kind: str = "acceleration", time_constant: float | None = None):
+    def __init__(
+        self, kind: str = "acceleration", time_constant: float | None = None, balance: bool = True
+    ):
         if kind not in SERVOS:
             raise TaskError(f"servo {kind!r} is not known", kind, list(SERVOS))
         if time_constant is not None:
@@ -58,7 +73,9 @@ class Servo:
                     f"servo_time_constant is for servo='position', not servo={kind!r}",
                     time_constant,
                 )
-        self.kind, self.time_constant = kind, time_constant
+        if not isinstance(balance, (bool, np.bool_)):
+            raise TaskError(f"servo_balance must be True or False, got {balance!r}", balance)
+        self.kind, self.time_constant, self.balance = kind, time_constant, bool(balance)
 
     @property
     def holds_velocity(self) -> bool:
@@ -84,3 +101,40 @@ class Servo:
         if self.kind == "position" and self.time_constant:
             target = lag_setpoint(robot, q, target, h, self.time_constant)
         return target, np.asarray(step / h)
+
+    def peak(self, period: float) -> tuple[float, float] | None:
+        """(s*, c*): when the servo's error inside the period peaks, and the step's share done.
+
+        c* is the share of q_next ⊖ q covered by s*; None where the servo's motion inside the
+        period is not known, or not balanced.
+
+        Velocity servo: mid-period, half the step. First-order lag T: s* maximizes
+        (1 - e^(-s/T)) / (1 - e^(-h/T)) - s/h, at s* = T ln(h / (T (1 - e^(-h/T)))).
+        """
+        if not self.balance or self.kind == "acceleration":
+            return None
+        if self.kind == "velocity":
+            return period / 2, 0.5
+        T = self.time_constant
+        if not T:
+            return None
+        reach = -math.expm1(-period / T)
+        s = T * math.log(period / (T * reach))
+        return s, -math.expm1(-s / T) / reach
+
+    def aim(self, robot, task, q, dq_hold, errors, aim, period, time: float, rate: float):
+        """The next aim offset b (K, 3) [m]: -1/2 of the predicted peak error (see above).
+
+        ``errors``: r - P at the step; ``aim``: the offset this period's sample is aimed at
+        (its error at the next instant); ``time``, ``rate``: the task time at the step and the
+        clock's rate over the period. The peak error is taken from the line between the two
+        instants' errors, so only the servo's own excursion is balanced.
+        """
+        peak = self.peak(period)
+        if peak is None or dq_hold is None:
+            return aim
+        s, covered = peak
+        tool = robot.positions(robot.integrate(q, dq_hold * (period * covered)))
+        error = tool - task.positions(min(time + rate * s, task.t_end))
+        share = s / period
+        return -0.5 * (error - (1 - share) * errors - share * aim)

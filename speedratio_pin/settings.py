@@ -75,7 +75,13 @@ def check_settings(robot, task, given: dict) -> dict:
     limits = given["limits"]
     if limits is not None and not isinstance(limits, Limits):
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
+    delay = given["measurement_delay"]
+    if delay is not None and (not _integer(delay) or delay < 0):
+        raise TaskError(
+            f"measurement_delay must be a whole number of periods >= 0, got {delay!r}", delay
+        )
     return {
+        "measurement_delay": delay,
         "kp": None if given["kp"] is None else positive("kp", given["kp"], TaskError, zero=True),
         "kv": None if given["kv"] is None else positive("kv", given["kv"], TaskError, zero=True),
         "start_tolerance": positive(

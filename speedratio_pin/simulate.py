@@ -67,7 +67,7 @@ def simulate(
         seed: seed of the noise.
         plant: "acceleration", "velocity", "position", "dynamic" or a :class:`~.plants.Plant`
             (:mod:`.plants`); default the tracker's servo.
-        delay: measurement delay in feedback samples.
+        delay: measurement delay in feedback samples; a tracker that knows none is told it.
         quantization: encoder resolution [rad or m], e.g. 2π/2¹⁹ (0: none).
         time_constant: the position servo's lag [s]; default the tracker's
             ``servo_time_constant``, else two periods. A position-servo tracker that knows no
@@ -90,6 +90,8 @@ def simulate(
     if servo.kind == "position" and servo.time_constant is None and plant.name == "position":
         servo.time_constant = plant.time_constant
     sensor = Sensor(robot, noise, seed, delay, quantization)
+    if tracker.measurement_delay is None:  # as the period: the tracker is told its sensor's
+        tracker.measurement_delay = sensor.delay
     tracker.set_period(h, hold if plant.name in ("acceleration", "dynamic") else tracker.order)
     tracker.reset()
     log = _Log(robot.nv, q, dq)

@@ -19,10 +19,12 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from . import series
-from .clock import TaskClock
+from .clock import CATCH_UP, TaskClock
 from .commands import Command, StepInfo
 from .coordination import Coordination, solve
 from .exceptions import LimitsError, SingularityError, TaskError
@@ -85,6 +87,13 @@ class Tracker:
             sets what the limits bound; every step gives all the fields.
         servo_time_constant: a position servo's first-order lag [s], so that ``q_next`` makes
             it land on the path; None: ``simulate`` takes its plant's, your loop 0 (ideal).
+        measurement_delay: the measurement is this many periods old; the tracker predicts the
+            present state from its own last commands (exact on a servo that lands where it is
+            sent, the first-order part of the error on a dynamic plant). None: ``simulate``
+            takes its sensor's, your loop 0.
+        servo_balance: on a velocity servo or a lagging position servo, aim the samples so that
+            the error inside each period is balanced, ±E/2 instead of 0 at the instants and E
+            between them (:mod:`.servo`); False lands on the path at the instants.
 
     Raises:
         TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
@@ -112,6 +121,8 @@ class Tracker:
         max_joint_rate: float = 100.0,
         servo: str = "acceleration",
         servo_time_constant: float | None = None,
+        servo_balance: bool = True,
+        measurement_delay: int | None = None,
     ):
         settings = check_settings(robot, task, locals())
         self.robot, self.task = robot, task
@@ -123,7 +134,8 @@ class Tracker:
         self.singular_tolerance = settings["singular_tolerance"]
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = temporal_point
-        self.servo = Servo(servo, servo_time_constant)
+        self.servo = Servo(servo, servo_time_constant, servo_balance)
+        self.measurement_delay = settings["measurement_delay"]
         self.auto_lead = lead == "auto"
         self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
         self.selector = LeadSelector(switch_ratio)
@@ -179,6 +191,7 @@ class Tracker:
             kp = kp if self._gains[0] is None else self._gains[0]
             self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
         self.stability = self.feedback.for_period(period, self._hold)
+        self.clock.catch_up = min(max(self.feedback.decay_rate, CATCH_UP), 1.0 / period)
         self._period = self.scaler.period = period
         self.scaler.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
 
@@ -188,6 +201,8 @@ class Tracker:
         self._last_rate: float | None = None
         self.lead = self._fixed_lead
         self._last_hold: np.ndarray | None = None
+        self._aim = np.zeros((self.robot.num_points, 3))  # the samples aim at P + this
+        self._unseen: deque = deque(maxlen=self.measurement_delay or 0)  # (step, end q̇)
         self.clock.reset()
 
     def step(self, t: float, q, dq) -> Command:
@@ -205,7 +220,7 @@ class Tracker:
             LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
         """
         robot = self.robot
-        q, dq = robot.check_configuration(q), robot.check_velocity(dq)
+        q, dq = self._predict(robot.check_configuration(q), robot.check_velocity(dq))
         if self._period is None and (None in self._gains or self.servo.holds_velocity):
             raise TaskError(
                 "set the feedback period (period=...): the default gains and a velocity or "
@@ -219,13 +234,14 @@ class Tracker:
         if not self._started:
             self._check_start(t, errors, state, clock.time)
         error_rates = state.jacobians @ dq - desired[:, 1]
-        corrected = self.feedback.correct(desired, errors, error_rates)
+        aimed = errors - self._aim
+        corrected = self.feedback.correct(desired, aimed, error_rates)
         arcs = self._arcs(clock.time, corrected, desired)
         coordination, singularity = self._coordinate(state, arcs, corrected, desired, dq)
         point = self._point = self._temporal_point(coordination)
         velocity = state.jacobians[point] @ dq
         rates_at = self._rates_function(
-            singularity, coordination.curve[:, point], base[point], errors[point], velocity, dq,
+            singularity, coordination.curve[:, point], base[point], aimed[point], velocity, dq,
             clock.rate,
         )
         rates = rates_at(clock.rate, clock.acceleration)
@@ -244,9 +260,33 @@ class Tracker:
         )  # fmt: skip
         jerk = joint[2] if self.order == 3 else None
         q_next, dq_hold = self.servo.targets(robot, q, (joint[0], joint[1], jerk), self._period)
+        self._remember(joint, dq_hold)
         if self.servo.holds_velocity:
             self._last_hold = dq_hold
+            self._aim = self.servo.aim(
+                robot, self.task, q, dq_hold, errors, self._aim, self._period, clock.time,
+                scaling.clock_rate,
+            )  # fmt: skip
         return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
+
+    def _predict(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The present state from a delayed measurement and the commands it has not seen."""
+        if not self._unseen:
+            return q, dq
+        for step, _ in self._unseen:
+            q = self.robot.integrate(q, step)
+        return q, self._unseen[-1][1]
+
+    def _remember(self, joint, dq_hold) -> None:
+        """Keep this command's step and end velocity for the delayed measurements to come."""
+        if not self.measurement_delay or dq_hold is None:
+            return
+        h = self._period
+        if self.servo.holds_velocity:
+            end = dq_hold
+        else:
+            end = joint[0] + joint[1] * h + (joint[2] * (h * h / 2) if self.order == 3 else 0.0)
+        self._unseen.append((dq_hold * h, end))
 
     def _rates_function(self, singularity, curve, base, error, velocity, dq, nominal_rate):
         """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.

@@ -53,7 +53,8 @@ def test_velocity_servo_lands_where_the_acceleration_servo_does(ur5):
     """Noise-free, the velocity servo's feedback samples are the acceleration servo's."""
     task = _line(ur5)
     accel = srp.simulate(_tracker(ur5, task, order=3), Q0_UR5, rate=RATE, hold=3)
-    velocity = srp.simulate(_tracker(ur5, task, order=3, servo="velocity"), Q0_UR5, rate=RATE)
+    tracker = _tracker(ur5, task, order=3, servo="velocity", servo_balance=False)
+    velocity = srp.simulate(tracker, Q0_UR5, rate=RATE)
     assert velocity.meta["plant"] == "velocity" and velocity.status == "succeeded"
     np.testing.assert_allclose(velocity.q, accel.q, rtol=0, atol=1e-12)
     # between the samples the tool cuts chords: the error is the chord's, larger
@@ -64,12 +65,14 @@ def test_position_servo_with_its_lag_lands_on_the_same_samples(ur5):
     task = _line(ur5)
     accel = srp.simulate(_tracker(ur5, task, order=3), Q0_UR5, rate=RATE, hold=3)
     lag = 2 / RATE
-    tracker = _tracker(ur5, task, order=3, servo="position", servo_time_constant=lag)
+    tracker = _tracker(ur5, task, order=3, servo="position", servo_time_constant=lag,
+                       servo_balance=False)  # fmt: skip
     position = srp.simulate(tracker, Q0_UR5, rate=RATE, plant="position")
     assert position.meta["time_constant"] == pytest.approx(lag)
     np.testing.assert_allclose(position.q, accel.q, rtol=0, atol=1e-11)
     # a tracker that ignores the lag falls behind it
-    blind = _tracker(ur5, task, order=3, servo="position", servo_time_constant=0.0)
+    blind = _tracker(ur5, task, order=3, servo="position", servo_time_constant=0.0,
+                     servo_balance=False)  # fmt: skip
     behind = srp.simulate(blind, Q0_UR5, rate=RATE, plant="position", time_constant=lag)
     assert behind.max_position_error > 3 * position.max_position_error
 
@@ -86,12 +89,31 @@ def test_velocity_servo_error_is_the_chord_error(ur5):
     task = _line(ur5)
     errors = []
     for rate in (100.0, 200.0):
-        tracker = srp.Tracker(ur5, task, order=3, servo="velocity", period=1 / rate)
+        tracker = srp.Tracker(ur5, task, order=3, servo="velocity", period=1 / rate,
+                              servo_balance=False)  # fmt: skip
         errors.append(srp.simulate(tracker, Q0_UR5, rate=rate).max_position_error)
     assert 3.5 < errors[0] / errors[1] < 4.5
     peak = max(np.abs(task.time_derivatives(t, 2)[0, 2]).max() for t in np.linspace(0, 2, 201))
     floor = np.linalg.norm(peak) * (1 / 100.0) ** 2 / 8
     assert errors[0] < 3 * floor
+
+
+@pytest.mark.parametrize("servo, lag", [("velocity", None), ("position", 0.02)])
+def test_balanced_aim_halves_the_error_inside_the_period(ur5, servo, lag):
+    """Aiming the samples at P - E/2 splits the servo's excursion E into ±E/2."""
+    task = _line(ur5)
+    runs = [
+        srp.simulate(
+            _tracker(ur5, task, order=3, servo=servo, servo_time_constant=lag, servo_balance=b),
+            Q0_UR5, rate=RATE,
+        )  # fmt: skip
+        for b in (False, True)
+    ]
+    ratio = runs[0].max_position_error / runs[1].max_position_error
+    assert 1.8 < ratio < 2.2, ratio
+    assert runs[1].status == "succeeded" and runs[1].final_position_error < 1e-6
+    instants = runs[1].errors[:: 10].max()  # at the feedback instants the error is about E/2
+    assert 0.3 < instants / runs[1].max_position_error <= 1.0
 
 
 @pytest.mark.parametrize("servo", ["velocity", "position"])
@@ -203,3 +225,21 @@ def test_a_velocity_servo_needs_the_period(ur5):
 def test_bad_plant_arguments_are_typed_errors(ur5, kwargs, match):
     with pytest.raises(TaskError, match=match):
         srp.simulate(_tracker(ur5, _line(ur5)), Q0_UR5, rate=RATE, **kwargs)
+
+
+def test_the_task_clock_never_runs_ahead_of_time():
+    """A plant that moves farther than commanded (the dynamic one after the singular start's
+    velocity jump) must not push the task clock past t: it once ran 0.4 s ahead, 9e-3 m off."""
+    from speedratio_pin import scenarios
+
+    scenario = scenarios.singular_start("panda")
+    run = srp.simulate(scenario.tracker(order=3), scenario.q0, rate=scenario.rate,
+                       plant="dynamic", tolerance=5e-3)  # fmt: skip
+    assert np.all(run.task_time <= run.times[:-1] + 1e-12)
+    assert run.max_position_error < 1e-4
+    clock = srp.clock.TaskClock(0.0, 2.0)
+    state = clock.at(0.0)
+    base = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    curve = np.array([[10.0, 0.0, 0.0]])  # a step that covers far more than the task's
+    clock.commit_progress(0.0, state, np.array([1.0]), curve, base, 0.01)
+    assert clock.at(0.01).time <= 0.01
