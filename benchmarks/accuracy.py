@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from methods import (
+    DelayCompensated,
     KdlPinv,
     PinkIK,
     ResolvedAccelerationDLS,
@@ -97,6 +98,8 @@ def evaluate(scene: Scene, quick: bool, tick=None, servo: Servo = ACCELERATION) 
         tried = []
         for factory in factories:
             method = factory()
+            if servo.delay and family not in ("ours order 2", "ours order 3"):
+                method = DelayCompensated(method, scene.robot, servo.delay, 1.0 / scene.rate)
             result, messages = _run_noting_warnings(method, scene, servo)
             tried.append((result, messages))
             if tick:

@@ -17,6 +17,7 @@ Baselines work on the stacked 3K × nv point Jacobian of the same K control poin
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -35,6 +36,7 @@ __all__ = [
     "ResolvedAccelerationDLS",
     "PinkIK",
     "pink_available",
+    "DelayCompensated",
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -64,7 +66,7 @@ class SpeedRatio:
     def __init__(self, scene: Scene, order: int = 2, servo: Servo = ACCELERATION):
         self.tracker = scene.tracker(
             order=order, period=1.0 / scene.rate, servo=servo.command,
-            servo_time_constant=servo.lag(scene.rate),
+            servo_time_constant=servo.lag(scene.rate), measurement_delay=servo.delay,
             limits=replace(scene.limits, count_jumps=True) if servo.count_jumps else scene.limits,
         )  # fmt: skip
         self.hold = order
@@ -221,6 +223,36 @@ class ResolvedAccelerationDLS:
         ddq = ddq * min(1.0, float(np.min(kin.amax / np.maximum(np.abs(ddq), 1e-300))))
         ddq = np.clip(ddq, (-kin.vmax - dq) / kin.h, (kin.vmax - dq) / kin.h)
         return kin.command(q, np.array(dq, float), ddq)
+
+
+class DelayCompensated:
+    """A baseline that knows its measurement is ``delay`` periods old, as ours does.
+
+    It predicts the present configuration from the measured one and the steps it commanded
+    since, q ⊕ Σ dq_hold h, and the present velocity as the last one commanded: the same
+    prediction ``Tracker(measurement_delay=n)`` makes.
+    """
+
+    def __init__(self, method, robot, delay: int, period: float):
+        self.method, self.robot, self.h = method, robot, period
+        self.hold, self.name, self.params = method.hold, method.name, method.params
+        self.unseen: deque = deque(maxlen=delay)
+
+    def reset(self) -> None:
+        """Forget the commands (and the method's own state)."""
+        self.unseen.clear()
+        self.method.reset()
+
+    def step(self, t: float, q, dq) -> Command:
+        """The method's step from the predicted present state."""
+        for step, _ in self.unseen:
+            q = self.robot.integrate(q, step)
+        dq = self.unseen[-1][1] if self.unseen else dq
+        command = self.method.step(t, q, dq)
+        h = self.h
+        end = command.dq + command.ddq * h
+        self.unseen.append((command.dq_hold * h, end if self.hold > 1 else command.dq_hold))
+        return command
 
 
 def pink_available() -> str | None:

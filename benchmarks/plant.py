@@ -151,11 +151,13 @@ def run(method, scene: Scene, servo: Servo = ACCELERATION, substeps: int = 10) -
         jumps.append(0.0 if plant.name == "dynamic" else float(np.max(np.abs(start - before))))
         last = start
         motion = plant.advance(q, dq, command, q_meas, taus)
+        if not all(np.all(np.isfinite(x[0])) and np.all(np.isfinite(x[1])) for x in motion) or (
+            np.max(np.abs(motion[-1][1])) > BLOW_UP
+        ):
+            failure = f"t={t:.3f}s blow-up (|dq| > {BLOW_UP:g} rad/s or not finite)"
+            break
         samples += [(t + s, *state) for s, state in zip(taus, motion)]
         q, dq = samples[-1][1], samples[-1][2]
-        if not np.all(np.isfinite(dq)) or np.max(np.abs(dq)) > BLOW_UP:
-            failure = f"t={t:.3f}s blow-up (|dq| > {BLOW_UP:g} rad/s)"
-            break
     result = _result(method, scene, samples, jumps, failure)
     result.effort_fraction = _effort_fraction(plant)
     return result
