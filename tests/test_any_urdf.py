@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
-from _helpers5 import (
+from helpers import (
     TOY_CHAIN,
     TOY_LIMITS,
     angles_to_q,

@@ -23,7 +23,7 @@ def toy_continuous():
     import tempfile
     from pathlib import Path
 
-    from _helpers5 import toy_urdf_text
+    from helpers import toy_urdf_text
 
     folder = Path(tempfile.mkdtemp())
     (folder / "toy.urdf").write_text(toy_urdf_text())

@@ -6,11 +6,11 @@ agree to order p, so their gap is O(λ^(p+1)) and halves by 2^(p+1) when λ halv
 
 import numpy as np
 import pytest
-from conftest import (
+from helpers import (
     THETA0,
-    contact_ratios,
     fk_points,
     fk_tip,
+    halving_ratios,
     joint_curve,
     random_configuration,
     random_unit,
@@ -91,7 +91,7 @@ def test_contact_order_of_rigid_screw_motions(name, seed, p):
         coordination = coordinate(robot, q, geometries, lead, p)
         assert not coordination.singular
         np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-        _assert_contact_order(contact_ratios(_gap(robot, q, coordination, desired)), p)
+        _assert_contact_order(halving_ratios(_gap(robot, q, coordination, desired)), p)
 
 
 @pytest.mark.parametrize(("name", "seed"), [("spatial3r", 50), ("panda", 51)])
@@ -115,7 +115,7 @@ def test_contact_order_of_helices_through_one_point(name, seed, p):
         coordination = coordinate(robot, q, [geometry], _lead(jac, geometry.T), p)
         assert not coordination.singular
         np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-        _assert_contact_order(contact_ratios(_gap(robot, q, coordination, desired)), p)
+        _assert_contact_order(halving_ratios(_gap(robot, q, coordination, desired)), p)
 
 
 def _lamina(theta):
@@ -155,7 +155,7 @@ def test_singular_start_of_the_paper():
             cross = np.linalg.norm(np.cross(derivative, geometry.T))
             assert cross < 1e-12 * np.linalg.norm(derivative)
     # geometric contact of order 3 still holds: R(s(λ)) with s_λ = 0 (Eqs. 29-30)
-    _assert_contact_order(contact_ratios(_gap(robot, THETA0, coordination, desired)), 3)
+    _assert_contact_order(halving_ratios(_gap(robot, THETA0, coordination, desired)), 3)
 
 
 def test_the_same_task_off_the_singularity_is_not_singular():
@@ -165,7 +165,7 @@ def test_the_same_task_off_the_singularity_is_not_singular():
     assert not coordination.singular
     assert np.min(np.abs(coordination.u[0])) > 1e-3
     np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-    _assert_contact_order(contact_ratios(_gap(robot, theta, coordination, desired)), 3)
+    _assert_contact_order(halving_ratios(_gap(robot, theta, coordination, desired)), 3)
 
 
 def test_residual_flags_a_task_no_rigid_body_can_follow():

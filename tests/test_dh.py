@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import THETA0, fk_tip, load_urdf
+from helpers import THETA0, fk_tip, load_urdf
 
 from speedratio_pin import Robot, dh
 from speedratio_pin.robot import ROBOTS_DIR

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import random_unit, rotation
+from helpers import random_unit, rotation
 
 from speedratio_pin import Circle, Helix, Line, PathGeometry
 

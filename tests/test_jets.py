@@ -5,7 +5,7 @@ from math import factorial
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import contact_ratios, fk_points, joint_curve, random_configuration, random_unit
+from helpers import fk_points, halving_ratios, joint_curve, random_configuration, random_unit
 
 from speedratio_pin import MAX_ORDER, PathGeometry, Robot, coordinate
 from speedratio_pin.jets import point_jets
@@ -39,7 +39,7 @@ def test_jets_are_the_taylor_coefficients_of_the_forward_kinematics(name, points
         predicted = start + sum(derivs[k] * h ** (k + 1) / factorial(k + 1) for k in range(5))
         return np.abs(fk_points(robot, joint_curve(q, jet, h)) - predicted).max()
 
-    ratios = contact_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
+    ratios = halving_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
     assert ratios[-1] == pytest.approx(2**6, rel=0.15), ratios
 
 
@@ -82,5 +82,5 @@ def test_coordination_has_contact_of_order_p_plus_one_above_order_3(p):
         ]
         return max(np.linalg.norm(generated[i] - paths[i](s[i])) for i in range(3))
 
-    ratios = contact_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
+    ratios = halving_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
     assert ratios[-1] == pytest.approx(2 ** (p + 1), rel=0.2), ratios

@@ -5,8 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
-from _helpers5 import fastest_joint, well_conditioned
-from conftest import random_configuration, random_unit, skew
+from helpers import fastest_joint, random_configuration, random_unit, skew, well_conditioned
 
 from speedratio_pin import LeadJointError, PathGeometry, Robot, coordinate, paper_example, simulate
 from speedratio_pin.exceptions import LeadDwellWarning

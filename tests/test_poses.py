@@ -3,8 +3,7 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from _helpers5 import central_derivatives
-from conftest import random_unit, rotation
+from helpers import central_derivatives, random_unit, rotation
 
 from speedratio_pin import PolynomialTiming, Task, TaskError
 from speedratio_pin.poses import AxisRotation, ScrewMotion, WaypointPath

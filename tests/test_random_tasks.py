@@ -11,8 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
-from _helpers5 import run_is_finite, tip_pose, twist_about
-from conftest import random_configuration, random_unit
+from helpers import random_configuration, random_unit, run_is_finite, tip_pose, twist_about
 
 from speedratio_pin import (
     PolynomialTiming,

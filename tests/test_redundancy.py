@@ -10,8 +10,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from _helpers5 import central_derivatives
-from conftest import contact_ratios, random_configuration, random_unit, skew, taylor
+from helpers import (
+    central_derivatives,
+    halving_ratios,
+    random_configuration,
+    random_unit,
+    skew,
+    taylor,
+)
 
 from speedratio_pin import Robot
 from speedratio_pin.coordination import coordinate
@@ -229,7 +235,7 @@ def test_redundant_ratios_have_contact_of_order_p(name, seed, p):
             desired = [g.position for g in geometries(sigma)]
             return float(np.max(np.linalg.norm(generated - desired, axis=1)))
 
-        ratios = contact_ratios(gap)
+        ratios = halving_ratios(gap)
         assert ratios[-1] == pytest.approx(2.0 ** (p + 1), rel=0.1), ratios
 
 

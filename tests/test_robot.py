@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import fk_points, joint_curve, random_configuration
+from helpers import fk_points, joint_curve, random_configuration
 
 from speedratio_pin import Robot, StateError
 

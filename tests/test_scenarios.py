@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _helpers5 import run_is_finite
+from helpers import run_is_finite
 
 from speedratio_pin import ModelError, simulate
 from speedratio_pin.scenarios import SINGULAR_CONFIGURATIONS, singular_end, singular_start

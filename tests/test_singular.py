@@ -5,24 +5,21 @@ and the 9×9 system of a redundant arm (minimum-norm speed ratios).
 import numpy as np
 import pinocchio as pin
 import pytest
-from _helpers5 import (
+from helpers import (
+    THETA0,
     Arc,
     fastest_joint,
-    halving_ratios,
-    run_is_finite,
-    tip_pose,
-    twist_about,
-    well_conditioned,
-)
-from conftest import (
-    THETA0,
-    contact_ratios,
     fk_points,
+    halving_ratios,
     joint_curve,
     random_configuration,
     random_unit,
+    run_is_finite,
     skew,
     taylor,
+    tip_pose,
+    twist_about,
+    well_conditioned,
 )
 
 from speedratio_pin import (
@@ -212,12 +209,12 @@ def test_stationary_point_of_a_pure_rotation(name, seed, p):
             return np.linalg.norm(generated - target)
 
         for i in (1, 2):
-            ratios = contact_ratios(lambda h, i=i: gap(h, i))
+            ratios = halving_ratios(lambda h, i=i: gap(h, i))
             assert ratios[-1] == pytest.approx(2.0 ** (p + 1), rel=0.1), (i, ratios)
         # the point on the axis stays put to order p as well (exactly, when only the wrist
         # joints move, as on sixr whose point 0 is the wrist centre)
         if max(gap(h, 0) for h in (0.04, 0.02)) > 1e-12:
-            ratios = contact_ratios(lambda h: gap(h, 0))
+            ratios = halving_ratios(lambda h: gap(h, 0))
             assert ratios[-1] == pytest.approx(2.0 ** (p + 1), rel=0.1), ratios
         elif name == "ur5":
             pytest.fail("the UR5 tool origin cannot stay put exactly")
@@ -346,7 +343,7 @@ def test_redundant_solution_has_contact_of_order_p(panda, p):
                 for i in range(3)
             )
 
-        ratios = contact_ratios(gap)
+        ratios = halving_ratios(gap)
         assert ratios[-1] == pytest.approx(2.0 ** (p + 1), rel=0.1), ratios
 
 

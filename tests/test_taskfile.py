@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _helpers5 import TOY_CHAIN, angles_to_q, toy_urdf_text
+from helpers import TOY_CHAIN, angles_to_q, toy_urdf_text
 
 from speedratio_pin import Robot, simulate
 from speedratio_pin.cli import main

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import fk_points
+from helpers import fk_points
 
 from speedratio_pin import (
     ModelError,

@@ -1,15 +1,81 @@
-"""Helpers shared by the pose, singularity, lead, URDF, scenario and random-task tests.
+"""Oracles shared by the tests, built without the package's own derivative code.
 
-Everything here is an independent oracle: hand-written URDFs, analytic curves, finite
-differences and distances to curves, built without the package's own derivative code.
+An independent forward kinematics (yourdfpy), rotations, joint curves, hand-written URDFs,
+analytic curves, finite differences, distances to curves and contact-order ratios. The tests
+import it as ``helpers`` (``pythonpath = ["tests"]`` in pyproject.toml).
 """
 
 from __future__ import annotations
 
-from math import cos, sin
+from functools import cache
+from math import cos, factorial, sin
 
 import numpy as np
 import pinocchio as pin
+import yourdfpy
+
+from speedratio_pin import Robot
+
+#: The paper's singular start (docs/design.md §4), in radians.
+THETA0 = np.deg2rad([0.0, 20.0, 0.0, 40.0, 20.0, -60.0])
+
+
+@cache
+def load_urdf(path: str) -> yourdfpy.URDF:
+    return yourdfpy.URDF.load(path, load_meshes=False, build_collision_scene_graph=False)
+
+
+def fk_tip(robot: Robot, q) -> np.ndarray:
+    """4x4 world pose of the tip link by yourdfpy; joints outside the robot stay at 0."""
+    urdf = load_urdf(str(robot.urdf_path))
+    cfg = {name: 0.0 for name in urdf.actuated_joint_names}
+    cfg.update(zip(robot.joint_names, np.asarray(q, dtype=float)))
+    urdf.update_cfg(cfg)
+    return urdf.get_transform(frame_to=robot.tip, frame_from=urdf.base_link)
+
+
+def fk_points(robot: Robot, q) -> np.ndarray:
+    """(K, 3) world positions of the robot's control points by yourdfpy."""
+    pose = fk_tip(robot, q)
+    return robot.points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """A configuration inside the joint limits (and inside [-pi, pi]), away from the bounds."""
+    lower = np.maximum(robot.lower, -np.pi)  # per velocity coordinate, in angles
+    upper = np.minimum(robot.upper, np.pi)
+    margin = 0.1 * (upper - lower)
+    return robot.configuration(rng.uniform(lower + margin, upper - margin))
+
+
+def skew(w) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rotation(axis, angle: float) -> np.ndarray:
+    """Rodrigues' formula for a unit ``axis``."""
+    k = skew(axis)
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+def random_unit(rng: np.random.Generator) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def taylor(coefficients, lam: float) -> np.ndarray:
+    """Σ_k c_k λ^k / k!, k = 1..len(coefficients) (no constant term)."""
+    coefficients = np.asarray(coefficients, dtype=float)
+    return sum(c * lam**k / factorial(k) for k, c in enumerate(coefficients, start=1))
+
+
+def joint_curve(q, jet, lam: float) -> np.ndarray:
+    """θ(λ) = q + Σ_k jet[k-1] λ^k / k!."""
+    return np.asarray(q, dtype=float) + taylor(jet, lam)
+
+
+#: Steps h of :func:`halving_ratios` by default.
+HALVING_STEPS = (0.04, 0.02, 0.01, 0.005)
 
 #: A 6-DOF arm with a continuous base joint (nq = 2, nv = 1) and two side branches off the
 #: chain to ``hand``: a prismatic gripper finger on the hand and a camera tilt on link 1.
@@ -151,15 +217,15 @@ class Arc:
         return float(np.hypot(height, in_plane - self.radius))
 
 
-def halving_ratios(error, steps) -> np.ndarray:
-    """e(h) / e(h/2) over successive ``steps``."""
+def halving_ratios(error, steps=HALVING_STEPS) -> np.ndarray:
+    """e(h) / e(h/2) over successive ``steps``: about 2^(p+1) for contact of order p."""
     errors = np.array([error(h) for h in steps])
     return errors[:-1] / errors[1:]
 
 
 def well_conditioned(robot, rng, draw, tolerance: float = 0.05):
     """A configuration from ``draw(rng)`` whose stacked point Jacobian is well conditioned."""
-    rank = min(robot.nv, 6 if robot.num_points == 3 else 3)
+    rank = robot.task_rank
     for _ in range(1000):
         q = draw(rng)
         jac = robot.state(q).jacobians.reshape(-1, robot.nv)
