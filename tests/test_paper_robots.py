@@ -1,22 +1,23 @@
 """The paper's robots from their DH tables (docs/design.md §4)."""
 
 import numpy as np
+import paper_robots
 import pytest
 from helpers import THETA0, fk_tip, load_urdf
 
-from speedratio_pin import Robot, dh
+from speedratio_pin import Robot
 from speedratio_pin.robot import ROBOTS_DIR
 
 
 @pytest.mark.parametrize("filename", ["sixr.urdf", "spatial3r.urdf"])
 def test_committed_urdfs_match_the_generator_byte_for_byte(filename):
-    generated = dh.paper_robot_urdfs()[filename].encode()
+    generated = paper_robots.paper_robot_urdfs()[filename].encode()
     assert (ROBOTS_DIR / filename).read_bytes() == generated
 
 
 def test_write_paper_robots_writes_the_generated_text(tmp_path):
-    paths = dh.write_paper_robots(tmp_path / "out")
-    texts = dh.paper_robot_urdfs()
+    paths = paper_robots.write_paper_robots(tmp_path / "out")
+    texts = paper_robots.paper_robot_urdfs()
     assert sorted(p.name for p in paths) == sorted(texts)
     for path in paths:
         assert path.read_text() == texts[path.name]

@@ -1,10 +1,14 @@
-"""Denavit-Hartenberg tables to URDF, and the paper's robots (docs/design.md §4).
+"""Build-time generator of the shipped URDFs: DH tables to URDF, the paper's robots.
+
+The paper's 6R and its regional 3R structure (docs/design.md §4) are written from their DH
+tables to ``robots/sixr.urdf`` and ``robots/spatial3r.urdf``; the package only reads them.
 
 Classical (Spong) convention: A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i). Link ``link{i}`` is the
 frame just after joint i rotates (origin of DH frame i-1), joint i+1 sits at A_i in it, and the
 fixed tip link (``wrist``) sits at A_n, the origin of DH frame n.
 
-Regenerate the shipped files with ``python -m speedratio_pin.dh robots/``.
+Regenerate the shipped files with ``python tools/paper_robots.py robots/``
+(``tests/test_paper_robots.py`` checks that they match byte for byte).
 """
 
 from __future__ import annotations
