@@ -1,7 +1,7 @@
 """speedratio-pin: speed-ratio trajectory tracking (Ambike et al. 2011) on Pinocchio."""
 
 from .coordination import MAX_ORDER, Coordination, coordinate
-from .example import PaperExample, paper_example
+from .example import paper_example
 from .exceptions import (
     ControlPointError,
     ControlPointTypeError,
@@ -52,7 +52,6 @@ __all__ = [
     "Command",
     "ConstantOrientation",
     "Limits",
-    "PaperExample",
     "PolynomialTiming",
     "Run",
     "StepInfo",

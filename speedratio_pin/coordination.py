@@ -67,11 +67,6 @@ class Coordination(NamedTuple):
     deficient: bool = False
 
     @property
-    def singular_values(self) -> np.ndarray:
-        """Singular values of 𝕁 (Eq. 39), largest first."""
-        return np.linalg.svd(self.stacked, compute_uv=False)
-
-    @property
     def order(self) -> int:
         """Number of orders solved."""
         return len(self.n)

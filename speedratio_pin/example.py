@@ -19,7 +19,7 @@ from .robot import Robot
 from .task import PolynomialTiming, Task
 from .tracker import Tracker
 
-__all__ = ["Scenario", "PaperExample", "paper_example", "LAMINA_OFFSETS", "THETA0_DEG"]
+__all__ = ["Scenario", "paper_example", "LAMINA_OFFSETS", "THETA0_DEG"]
 
 THETA0_DEG = (0.0, 20.0, 0.0, 40.0, 20.0, -60.0)
 #: Lamina control points relative to the wrist, world axes [length units].
@@ -52,10 +52,6 @@ class Scenario:
         )
         settings.update(overrides)
         return Tracker(self.robot, self.task, **settings)
-
-
-#: The paper's example is a :class:`Scenario`.
-PaperExample = Scenario
 
 
 def paper_example() -> Scenario:

@@ -122,7 +122,3 @@ class KinematicState:
         return np.array(
             [pin.getFrameJacobianTimeVariation(model, data, f, _LWA)[:3] for f in robot.frame_ids]
         ).reshape(robot.num_points, 3, robot.nv)
-
-    def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""
-        return np.array([self.curve_derivative(jet[:k]) for k in range(1, len(jet) + 1)])

@@ -1,6 +1,6 @@
 """Truncated Taylor-series arithmetic and Faà di Bruno's formula (paper App. A, App. B).
 
-``mul``, ``derivative``, ``sqrt`` and ``reciprocal`` work on series stored as *normalized*
+``derivative``, ``sqrt`` and ``reciprocal`` work on series stored as *normalized*
 coefficients c_k = f^(k)(0) / k! along axis 0 (products are then Cauchy products);
 ``bell``, ``chain_matrix`` and ``compose`` take plain derivatives f^(k)(0). Vector-valued
 arrays carry the vector on the trailing axis.
@@ -12,7 +12,7 @@ from math import comb
 
 import numpy as np
 
-__all__ = ["bell", "chain_matrix", "compose", "mul", "derivative", "sqrt", "reciprocal"]
+__all__ = ["bell", "chain_matrix", "compose", "derivative", "sqrt", "reciprocal"]
 
 
 def bell(x: np.ndarray, p: int) -> np.ndarray:
@@ -66,12 +66,6 @@ def compose(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
         (p, ...) array whose row n-1 is d^n f(g)/dt^n.
     """
     return np.tensordot(chain_matrix(inner)[1:, 1:], outer, axes=(1, 0))
-
-
-def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cauchy product of two scalar series, truncated to the shorter length."""
-    n = min(len(a), len(b))
-    return np.array([sum(a[j] * b[k - j] for j in range(k + 1)) for k in range(n)])
 
 
 def derivative(a: np.ndarray) -> np.ndarray:

@@ -20,7 +20,6 @@ __all__ = [
     "singular_lead_rates",
     "joint_derivatives",
     "checked_joint_derivatives",
-    "lead_ratios_for",
 ]
 
 
@@ -132,20 +131,3 @@ def checked_joint_derivatives(
         )
     return joint
 
-
-def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:
-    """Speed ratios with respect to another leading joint, orders 1..P (Sec. 2.6).
-
-    Inverts the series λ ↦ θ_new(λ) and composes: d/dθ_new = (dλ/dθ_new) d/dλ. For order 2
-    this gives 1/n, k/n, -n^(2)/n³ and (n k^(2) - k n^(2))/n³, the paper's formulas.
-    """
-    order = len(n)
-    g = n[:, new_lead]  # derivatives of θ_new w.r.t. λ
-    if abs(g[0]) <= 1e-300:
-        raise SingularityError(f"joint {new_lead} dwells (dθ/dλ = 0) and cannot lead", new_lead)
-    inverse = np.zeros(order)  # derivatives of λ w.r.t. θ_new, by series reversion
-    inverse[0] = 1.0 / g[0]
-    for p in range(2, order + 1):
-        b = series.bell(g, p)
-        inverse[p - 1] = -sum(inverse[j - 1] * b[p, j] for j in range(1, p)) / g[0] ** p
-    return series.compose(n, inverse)

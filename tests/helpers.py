@@ -260,3 +260,27 @@ RUN_ARRAYS = (
 def run_is_finite(run) -> bool:
     """True when every numeric array of a Run is finite."""
     return all(np.all(np.isfinite(np.asarray(getattr(run, k), float))) for k in RUN_ARRAYS)
+
+
+def curve_derivatives(state, jet) -> np.ndarray:
+    """All d^k r_i/dλ^k, k = 1..len(jet), of a KinematicState: (len(jet), K, 3) [m]."""
+    return np.array([state.curve_derivative(list(jet[:k])) for k in range(1, len(jet) + 1)])
+
+
+def convert_lead(n, new_lead: int) -> np.ndarray:
+    """Speed ratios with respect to another leading joint, orders 1..P (Sec. 2.6).
+
+    Inverts the series λ ↦ θ_new(λ) and composes: d/dθ_new = (dλ/dθ_new) d/dλ. For order 2
+    this gives 1/n, k/n, -n^(2)/n³ and (n k^(2) - k n^(2))/n³, the paper's formulas. The
+    tracker re-solves with the new lead instead; this oracle checks that both agree.
+    """
+    from speedratio_pin import series
+
+    order = len(n)
+    g = n[:, new_lead]  # derivatives of θ_new w.r.t. λ
+    inverse = np.zeros(order)  # derivatives of λ w.r.t. θ_new, by series reversion
+    inverse[0] = 1.0 / g[0]
+    for p in range(2, order + 1):
+        b = series.bell(g, p)
+        inverse[p - 1] = -sum(inverse[j - 1] * b[p, j] for j in range(1, p)) / g[0] ** p
+    return series.compose(n, inverse)

@@ -189,7 +189,6 @@ def test_solution_structure_and_consistency():
     assert full.n.shape == (3, robot.nv)
     assert full.u.shape == full.s.shape == (3, robot.num_points)
     assert full.curve.shape == (3, robot.num_points, 3)
-    assert full.singular_values.shape == (robot.nv - 1 + robot.num_points,)
     np.testing.assert_array_equal(full.n[:, lead], [1.0, 0.0, 0.0])
     for p in (1, 2):  # lower orders do not depend on the requested order
         lower = coordinate(robot, q, geometries, lead, p)

@@ -5,7 +5,14 @@ from math import factorial
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import fk_points, halving_ratios, joint_curve, random_configuration, random_unit
+from helpers import (
+    curve_derivatives,
+    fk_points,
+    halving_ratios,
+    joint_curve,
+    random_configuration,
+    random_unit,
+)
 
 from speedratio_pin import MAX_ORDER, PathGeometry, Robot, coordinate
 from speedratio_pin.jets import point_jets
@@ -20,7 +27,7 @@ def test_jets_agree_with_pinocchio_up_to_order_3(name, points):
     for _ in range(3):
         q = random_configuration(robot, rng)
         jet = rng.normal(size=(3, robot.nv))
-        expected = robot.state(q).curve_derivatives(list(jet))  # Pinocchio, orders 1-3
+        expected = curve_derivatives(robot.state(q), jet)  # Pinocchio, orders 1-3
         got = point_jets(robot.model, robot.model.createData(), q, robot.points_joint, jet)
         np.testing.assert_allclose(got, expected, atol=1e-10)
 
@@ -32,7 +39,7 @@ def test_jets_are_the_taylor_coefficients_of_the_forward_kinematics(name, points
     rng = np.random.default_rng(42)
     q = random_configuration(robot, rng)
     jet = 0.5 * rng.normal(size=(5, robot.nv))
-    derivs = robot.state(q).curve_derivatives(list(jet))  # orders 4 and 5 from the jets
+    derivs = curve_derivatives(robot.state(q), jet)  # orders 4 and 5 from the jets
     start = fk_points(robot, q)
 
     def error(h):

@@ -5,12 +5,18 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import fastest_joint, random_configuration, random_unit, skew, well_conditioned
+from helpers import (
+    convert_lead,
+    fastest_joint,
+    random_configuration,
+    random_unit,
+    skew,
+    well_conditioned,
+)
 
 from speedratio_pin import LeadJointError, PathGeometry, Robot, coordinate, paper_example, simulate
 from speedratio_pin.exceptions import LeadDwellWarning
 from speedratio_pin.lead import LeadSelector
-from speedratio_pin.temporal import lead_ratios_for
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +140,7 @@ def test_lead_conversion_agrees_with_re_solving(name):
             if new == old or abs(base.n[0, new]) < 0.05:  # a nearly dwelling joint cannot lead
                 continue
             direct = coordinate(robot, q, geometries, new, 3)
-            converted = lead_ratios_for(base.n, new)
+            converted = convert_lead(base.n, new)
             for p in range(3):
                 scale = max(1.0, np.abs(direct.n[p]).max())
                 np.testing.assert_allclose(

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import fk_points, joint_curve, random_configuration
+from helpers import curve_derivatives, fk_points, joint_curve, random_configuration
 
 from speedratio_pin import Robot, StateError
 
@@ -96,21 +96,13 @@ def test_curve_derivative_matches_finite_differences_along_the_joint_curve(robot
         )
 
 
-def test_curve_derivatives_stacks_every_order(robot):
-    q, jet = next(_cases(robot, 4))
-    state = robot.state(q)
-    stacked = state.curve_derivatives(jet)
-    assert stacked.shape == (3, robot.num_points, 3)
-    for k in range(1, 4):
-        np.testing.assert_allclose(stacked[k - 1], state.curve_derivative(jet[:k]), atol=1e-14)
-
-
 def test_states_stay_valid_while_the_robot_computes_other_configurations(robot):
     (qa, jet_a), (qb, jet_b), (qc, _) = _cases(robot, 5)
     alone = []
     for q, jet in ((qa, jet_a), (qb, jet_b)):
         state = robot.state(q)
-        alone.append((state.positions.copy(), state.jacobians.copy(), state.curve_derivatives(jet)))
+        curve = curve_derivatives(state, jet)
+        alone.append((state.positions.copy(), state.jacobians.copy(), curve))
     a, b = robot.state(qa), robot.state(qb)
     robot.positions(qc)
     for _ in range(2):  # interleave every kind of call between the two states
@@ -123,7 +115,7 @@ def test_states_stay_valid_while_the_robot_computes_other_configurations(robot):
             np.testing.assert_allclose(state.curve_derivative(jet), curve[2], atol=1e-14)
             np.testing.assert_allclose(state.jacobians, jacobians, atol=1e-14)
             np.testing.assert_allclose(state.positions, positions, atol=1e-14)
-    np.testing.assert_allclose(a.curve_derivatives(jet_a), alone[0][2], atol=1e-14)
+    np.testing.assert_allclose(curve_derivatives(a, jet_a), alone[0][2], atol=1e-14)
 
 
 def test_state_configuration_is_read_only_and_a_copy():

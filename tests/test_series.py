@@ -91,16 +91,16 @@ def test_compose_matches_exact_polynomial_composition():
         np.testing.assert_allclose(result, expected, rtol=1e-10, atol=1e-10)
 
 
-def test_mul_and_derivative():
+def _cauchy(a, b) -> np.ndarray:
+    """The product of two normalized series, truncated to the length of ``a``."""
+    return np.convolve(a, b)[: len(a)]
+
+
+def test_derivative():
     exp_series = np.array([1 / factorial(k) for k in range(6)])
-    # e^t e^t = e^(2t)
-    np.testing.assert_allclose(
-        series.mul(exp_series, exp_series), [2.0**k / factorial(k) for k in range(6)]
-    )
     np.testing.assert_allclose(series.derivative(exp_series), exp_series[:5])
     vector = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
     np.testing.assert_array_equal(series.derivative(vector), [[3.0, 4.0], [10.0, 12.0]])
-    assert len(series.mul(exp_series, exp_series[:3])) == 3
 
 
 def test_sqrt_and_reciprocal_are_binomial_series():
@@ -111,5 +111,5 @@ def test_sqrt_and_reciprocal_are_binomial_series():
     np.testing.assert_allclose(series.reciprocal(one_plus_t), (-1.0) ** k, rtol=1e-14)
     rng = np.random.default_rng(33)
     a = np.concatenate([[rng.uniform(0.5, 2.0)], rng.normal(size=5)])
-    np.testing.assert_allclose(series.mul(series.sqrt(a), series.sqrt(a)), a, atol=1e-12)
-    np.testing.assert_allclose(series.mul(a, series.reciprocal(a)), np.eye(6)[0], atol=1e-12)
+    np.testing.assert_allclose(_cauchy(series.sqrt(a), series.sqrt(a)), a, atol=1e-12)
+    np.testing.assert_allclose(_cauchy(a, series.reciprocal(a)), np.eye(6)[0], atol=1e-12)

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
+from helpers import convert_lead
 
 from speedratio_pin import SingularityError, series
 from speedratio_pin.temporal import (
     joint_derivatives,
     lead_rates,
-    lead_ratios_for,
     singular_lead_rates,
 )
 
@@ -76,9 +76,9 @@ def test_lead_conversion_matches_the_papers_formulas():
     """Sec. 2.6: dλ/dμ = 1/n, dν/dμ = k/n, d²λ/dμ² = -n2/n³, d²ν/dμ² = (n k2 - k n2)/n³."""
     n, k, n2, k2 = RNG.normal(size=4)
     ratios = np.array([[1.0, n, k], [0.0, n2, k2], [0.0, *RNG.normal(size=2)]])
-    converted = lead_ratios_for(ratios, 1)
+    converted = convert_lead(ratios, 1)
     np.testing.assert_allclose(converted[0], [1 / n, 1.0, k / n], atol=1e-14)
     np.testing.assert_allclose(
         converted[1], [-n2 / n**3, 0.0, (n * k2 - k * n2) / n**3], atol=1e-12
     )
-    np.testing.assert_allclose(lead_ratios_for(converted, 0), ratios, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(convert_lead(converted, 0), ratios, rtol=1e-10, atol=1e-12)
