@@ -128,15 +128,10 @@ def known_terms(arcs: np.ndarray, s: np.ndarray, p: int) -> np.ndarray:
     """(K, 3) part of d^p R_i/dλ^p fixed by s_1..s_{p-1}: Σ_{j>=2} R_i^(j) B_{p,j}(s_i) (Eq. 3)."""
     if p == 1:
         return np.zeros(arcs[:, 0].shape)
-    s1 = s[0][:, None]
-    if p == 2:
-        return arcs[:, 1] * s1**2
-    if p == 3:
-        return arcs[:, 2] * s1**3 + arcs[:, 1] * (3 * s1 * s[1][:, None])
-    x = np.zeros((p,) + s.shape[1:])
+    x = np.zeros((p,) + s.shape[1:])  # B_{p,j}, j >= 2, does not depend on s_p
     x[: p - 1] = s[: p - 1]
-    b = series.bell(x, p)  # (p+1, p+1, K)
-    return np.einsum("jk,kjc->kc", b[p, 2 : p + 1], arcs[:, 1:p])
+    b = series.chain_matrix(x)[p, 2 : p + 1]  # (p-1, K)
+    return (b.T[:, None, :] @ arcs[:, 1:p])[:, 0]
 
 
 def arc_length_derivatives(
@@ -282,19 +277,17 @@ class Helix:
         )
         self.pitch = real_number(pitch, "pitch", GeometryError, GeometryTypeError)
         self.u, self.v, self.w = _plane_axes(axis)
-        self._plane = self.radius * np.array([self.u, self.v])
-        u, v = self._plane
-        self._cos_rows = np.array([u, v, -u, -v])  # d^k/dq^k (cos q u + sin q v), k = 0..3
+        u, v = self.radius * np.array([self.u, self.v])
+        # d^k/dσ^k (cos σ u + sin σ v) = cos σ · cos_rows[k % 4] + sin σ · sin_rows[k % 4]
+        self._cos_rows = np.array([u, v, -u, -v])
         self._sin_rows = np.array([v, -u, -v, u])
 
     def derivatives(self, q: float, m: int) -> np.ndarray:
         """(m+1, 3) rows d^kR/dq^k at q."""
-        if m > 3:
-            c, s = math.cos(q), math.sin(q)
-            cycle = ((c, s), (-s, c), (-c, -s), (s, -c))  # d^k/dq^k (cos q, sin q)
-            out = np.array([cycle[k % 4] for k in range(m + 1)]) @ self._plane
-        else:
-            out = math.cos(q) * self._cos_rows[: m + 1] + math.sin(q) * self._sin_rows[: m + 1]
+        if m >= len(self._cos_rows):  # the tables repeat with period 4: extend them once
+            self._cos_rows = np.resize(self._cos_rows, (m + 1, 3))
+            self._sin_rows = np.resize(self._sin_rows, (m + 1, 3))
+        out = math.cos(q) * self._cos_rows[: m + 1] + math.sin(q) * self._sin_rows[: m + 1]
         out[0] += self.center
         if self.pitch:
             out[0] += self.pitch * q * self.w

@@ -35,15 +35,20 @@ def chain_matrix(inner) -> np.ndarray:
     """Faà di Bruno's formula as a matrix: F[n, k] = B_{n,k}(g', g'', ...), F[0, 0] = 1.
 
     With f^(k) the derivatives of the outer function at g(0), d^n f(g)/dt^n = Σ_k F[n, k]
-    f^(k) (App. B, Eq. B1). ``inner`` holds g', ..., g^(m); the result is (m+1, m+1), lower
-    triangular. Closed forms for m <= 3 (the hot path), Bell polynomials above.
+    f^(k) (App. B, Eq. B1). ``inner`` holds g', ..., g^(m) along axis 0 (trailing axes: several
+    inner functions at once); the result is (m+1, m+1, ...), lower triangular.
+
+    This is the package's one hand-written copy of the low orders: closed forms for m <= 3
+    (every step's hot path: the task's time derivatives, the arc-length terms of the
+    coordination equation, the lead rates and the joint command), the Bell polynomials of
+    :func:`bell` above.
     """
     m = len(inner)
     if m > 3:
         chain = bell(np.asarray(inner, dtype=float), m)
         chain[0, 0] = 1.0
         return chain
-    chain = np.zeros((m + 1, m + 1))
+    chain = np.zeros((m + 1, m + 1) + np.shape(inner)[1:])
     chain[0, 0] = 1.0
     if m >= 1:
         g1 = inner[0]

@@ -39,20 +39,11 @@ def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
     order = len(desired)
     r1 = curve[0]
     norm_sq = float(r1 @ r1)
-    rate1 = float(desired[0] @ r1) / norm_sq  # Eq. 20
-    if order == 1:
-        return np.array([rate1])
-    rate2 = float((desired[1] - rate1**2 * curve[1]) @ r1) / norm_sq  # Eq. 21
-    if order == 2:
-        return np.array([rate1, rate2])
-    if order == 3:  # Eq. 22
-        known = 3 * rate1 * rate2 * curve[1] + rate1**3 * curve[2]
-        return np.array([rate1, rate2, float((desired[2] - known) @ r1) / norm_sq])
     rates = np.zeros(order)
-    for p in range(1, order + 1):
-        b = series.bell(rates, p)
-        known = b[p, 2 : p + 1] @ curve[1:p] if p > 1 else np.zeros(3)
-        rates[p - 1] = (desired[p - 1] - known) @ r1 / norm_sq
+    rates[0] = float(desired[0] @ r1) / norm_sq  # Eq. 20
+    for p in range(2, order + 1):  # Eqs. 21, 22, ...: B_{p,j}, j >= 2, needs λ̇ .. λ^(p-1) only
+        known = series.chain_matrix(rates[:p])[p, 2:] @ curve[1:p]
+        rates[p - 1] = float((desired[p - 1] - known) @ r1) / norm_sq
     return rates
 
 
