@@ -31,6 +31,7 @@ from .cli_text import (
 )
 from .exceptions import LeadDwellWarning, ModelError, SpeedRatioError
 from .feedback import FEEDBACK_LAWS
+from .tolerances import TRACKING_TOLERANCE
 
 __all__ = ["main"]
 
@@ -154,7 +155,7 @@ def _add_simulation_options(parser: argparse.ArgumentParser, defaults: dict, own
         "--tolerance",
         type=float,
         metavar="M",
-        default=1e-3,
+        default=TRACKING_TOLERANCE,
         help="tracking tolerance [m]: a run with a larger error fails (exit status 3)",
     )
     parser.add_argument(

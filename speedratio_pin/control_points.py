@@ -7,6 +7,7 @@ import pinocchio as pin
 
 from .checks import real_array
 from .exceptions import ControlPointError, ControlPointTypeError
+from .tolerances import COLLINEAR_AREA
 
 __all__ = ["check_points", "add_point_frames"]
 
@@ -36,7 +37,7 @@ def check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
     if arr.shape[0] == 3:
         span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]))
         area = np.linalg.norm(np.cross(arr[1] - arr[0], arr[2] - arr[0]))
-        if span == 0.0 or area <= 1e-6 * span**2:
+        if span == 0.0 or area <= COLLINEAR_AREA * span**2:
             raise ControlPointError(
                 f"the three control points {arr.tolist()} are collinear; choose points "
                 "spanning a triangle",

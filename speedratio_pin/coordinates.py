@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from .exceptions import ModelError
 
-__all__ = ["JointLayout", "joint_layout", "VELOCITY_SUFFIXES", "NORM_TOLERANCE"]
+__all__ = ["JointLayout", "joint_layout", "VELOCITY_SUFFIXES"]
 
 #: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
 #: coordinate ``c`` of joint ``j`` is named ``f"{j}_{c}"`` (e.g. ``base_x``, ``base_theta``).
@@ -27,8 +27,6 @@ VELOCITY_SUFFIXES = {
     "JointModelSphericalZYX": ("z", "y", "x"),
     "JointModelTranslation": ("x", "y", "z"),
 }
-#: Largest |cos² + sin² - 1| (and |quaternion|² - 1) accepted in a configuration.
-NORM_TOLERANCE = 1e-6
 
 
 def _joint_kind(joint) -> str:

@@ -29,15 +29,17 @@ from .geometry import PathGeometry, known_terms
 from .lead import resolve_lead
 from .redundancy import SelfMotion
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
+from .tolerances import (
+    NORMAL_EQUATIONS_CONDITION,
+    RANK_TOLERANCE,
+    SINGULAR_TOLERANCE,
+    TINY,
+)
 
 __all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
 
 #: Highest coordination order: Pinocchio's derivative terms up to 3, Taylor-mode jets above.
 MAX_ORDER = MAX_CURVE_ORDER
-#: |u_1| / |∂r/∂λ| (per point) below which a configuration is singular (Sec. 2.5).
-SINGULAR_TOLERANCE = 1e-8
-#: Singular values below this fraction of the largest are truncated in the pseudoinverse.
-RANK_TOLERANCE = 1e-10
 
 
 class Coordination(NamedTuple):
@@ -159,7 +161,7 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
     increments[0, lead] = 0.0
     curve = phi + (jac @ increments.T).transpose(2, 0, 1)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
     scale = math.sqrt(float(rhs[0] @ rhs[0]) / k_points)  # |Φ_0| = |∂r/∂λ| per point
-    singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, 1e-300)
+    singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, TINY)
     return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix, solver.deficient)
 
 
@@ -223,9 +225,9 @@ class _StackedSolver:
                 inverse = np.linalg.inv(normal)
             except np.linalg.LinAlgError:
                 inverse = None
-            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²: below 1e8,
-            # the normal equations lose at most 8 digits; above, the SVD is used
-            if inverse is not None and normal.trace() * inverse.trace() < 1e8:
+            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²
+            condition = normal.trace() * inverse.trace() if inverse is not None else math.inf
+            if condition < NORMAL_EQUATIONS_CONDITION:
                 pinv = inverse @ matrix.T
         rank = cols
         self.null = np.zeros((0, cols))

@@ -17,6 +17,7 @@ import numpy as np
 from . import series
 from .checks import real_array, real_number
 from .exceptions import GeometryError, GeometryTypeError
+from .tolerances import STATIONARY_TANGENT, STRAIGHT_CURVATURE
 
 __all__ = [
     "PathGeometry",
@@ -27,9 +28,6 @@ __all__ = [
     "Circle",
     "Helix",
 ]
-
-_FLAT = 1e-12  # curvature [1/m] below which the path counts as straight
-
 
 @dataclass(frozen=True)
 class PathGeometry:
@@ -90,7 +88,7 @@ class PathGeometry:
     @property
     def N(self) -> np.ndarray:  # noqa: N802
         """Unit principal normal (Eq. 5); on a straight stretch, a fixed unit vector ⊥ T."""
-        if self.kappa > _FLAT:
+        if self.kappa > STRAIGHT_CURVATURE:
             return self.arc_derivatives[1] / self.kappa
         helper = np.eye(3)[int(np.argmin(np.abs(self.T)))]
         normal = helper - (helper @ self.T) * self.T
@@ -109,7 +107,7 @@ class PathGeometry:
     @property
     def tau(self) -> float:
         """Torsion τ [1/m], from R_sss · B = κτ; zero on a straight stretch."""
-        if self.order < 3 or self.kappa <= _FLAT:
+        if self.order < 3 or self.kappa <= STRAIGHT_CURVATURE:
             return 0.0
         return float(self.arc_derivatives[2] @ self.B) / self.kappa
 
@@ -163,7 +161,9 @@ def arc_length_derivatives(
     a = derivs[..., 1, :]
     aa = ((a * a) @ _ONES)[..., None]
     scale = 1.0 + (derivs[..., 0, :] * derivs[..., 0, :]) @ _ONES
-    still = [x <= 1e-24 * y for x, y in zip(aa.ravel().tolist(), scale.ravel().tolist())]
+    still = [
+        x <= STATIONARY_TANGENT * y for x, y in zip(aa.ravel().tolist(), scale.ravel().tolist())
+    ]
     if any(still) and allow_stationary and m <= 3:
         still = np.array(still).reshape(aa.shape)
         out = arc_length_derivatives(np.where(still[..., None], _UNIT_LINE[: m + 1], derivs))

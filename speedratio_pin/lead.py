@@ -26,6 +26,7 @@ import numpy as np
 from .exceptions import LeadDwellWarning, LeadJointError, LeadJointTypeError, SpeedRatioError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
+from .tolerances import RANK_TOLERANCE, TINY
 
 if TYPE_CHECKING:  # coordination imports robot only; keep lead importable from it
     from .coordination import Coordination
@@ -72,7 +73,7 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
     _, values, right_t = np.linalg.svd(augmented)
     full = np.zeros(nv + k_points)
     full[: len(values)] = values
-    null = right_t[full <= 1e-9 * max(values[0], 1e-300)]
+    null = right_t[full <= RANK_TOLERANCE * max(values[0], TINY)]
     if len(null) <= 1:
         motion = right_t[-1, :nv]  # smallest right singular vector
     else:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .simulate import Run
+from .tolerances import TINY
 
 __all__ = [
     "plot_position_error",
@@ -116,7 +117,7 @@ def plot_position_error(
     """Each control point's |r_i - P_i| against time (Fig. 3), log scale."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.4), dpi=120)
-    worst = max(run.max_position_error, 1e-300)
+    worst = max(run.max_position_error, TINY)
     every = max(len(run.sample_times) // 12, 1)
     for i in range(run.errors.shape[1]):
         style, width, marker = POINT_STYLES[i % len(POINT_STYLES)]

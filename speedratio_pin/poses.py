@@ -17,6 +17,7 @@ import pinocchio as pin
 from . import series
 from .checks import real_array
 from .exceptions import TaskError, TaskTypeError
+from .tolerances import ROTATION_TOLERANCE, ZERO_LENGTH
 
 __all__ = ["AxisRotation", "ScrewMotion", "WaypointPath", "smoothstep_derivatives"]
 
@@ -72,11 +73,11 @@ class AxisRotation:
 
 
 def _rotation(value, what: str) -> np.ndarray:
-    """A 3×3 rotation matrix (orthonormal, det +1 within 1e-6), or a :class:`TaskError`."""
+    """A 3×3 rotation matrix (orthonormal, det +1 within ROTATION_TOLERANCE), else a TaskError."""
     rotation = real_array(value, what, TaskError, TaskTypeError, shape=(3, 3))
     if (
-        np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-6
-        or abs(np.linalg.det(rotation) - 1) > 1e-6
+        np.abs(rotation.T @ rotation - np.eye(3)).max() > ROTATION_TOLERANCE
+        or abs(np.linalg.det(rotation) - 1) > ROTATION_TOLERANCE
     ):
         raise TaskError(f"{what} must be a rotation matrix, got {rotation.tolist()}", rotation)
     return rotation
@@ -124,7 +125,7 @@ class WaypointPath:
         )
         chords = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
         for i, (chord, tangent) in enumerate(zip(np.append(chords, 1.0), self.tangents)):
-            if chord < 1e-9 or np.linalg.norm(tangent) < 1e-9:
+            if chord < ZERO_LENGTH or np.linalg.norm(tangent) < ZERO_LENGTH:
                 raise TaskError(
                     f"waypoint {i}: it coincides in position with a neighbour, so the path "
                     "stalls or loops there; space the waypoints out",

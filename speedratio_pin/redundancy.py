@@ -44,12 +44,10 @@ from math import comb
 import numpy as np
 import pinocchio as pin
 
+from .tolerances import ANGULAR_ZERO, RANK_TOLERANCE
+
 __all__ = ["SelfMotion", "default_speed_scale", "linear_coordinates"]
 
-#: J' counts as singular (no self-motion rule) below this fraction of its largest singular value.
-SINGULAR_FRACTION = 1e-8
-#: Singular values of Zᵀ W N below this fraction of the largest are dropped (a dwelling lead).
-CONDITION_FRACTION = 1e-10
 
 
 def linear_coordinates(model: pin.Model) -> np.ndarray:
@@ -67,7 +65,7 @@ def linear_coordinates(model: pin.Model) -> np.ndarray:
             continue
         subspace = np.asarray(data.joints[j].S, dtype=float).reshape(6, joint.nv)
         angular = np.abs(subspace[3:]).max(axis=0)
-        linear[joint.idx_v : joint.idx_v + joint.nv] = angular <= 1e-12
+        linear[joint.idx_v : joint.idx_v + joint.nv] = angular <= ANGULAR_ZERO
     return linear
 
 
@@ -113,7 +111,7 @@ class SelfMotion:
         self.active = (
             0 < rank < nv
             and len(values) >= rank
-            and values[rank - 1] > SINGULAR_FRACTION * values[0]
+            and values[rank - 1] > RANK_TOLERANCE * values[0]  # J' singular: no rule
             and len(null) > 0
         )
         if not self.active:
@@ -125,7 +123,7 @@ class SelfMotion:
         self._basis = [right_t[rank:].T]  # Z^(0): (nv, d)
         self._rate: np.ndarray | None = None  # dJ'/dλ along n_1, once n_1 is known
         conditions = (self._basis[0].T * self._weight) @ joint_null.T  # Zᵀ W N: (d, d')
-        self._solve = np.linalg.pinv(conditions, rcond=CONDITION_FRACTION)
+        self._solve = np.linalg.pinv(conditions, rcond=RANK_TOLERANCE)  # a dwelling lead
 
     def adjust(self, x: np.ndarray, n: np.ndarray, p: int) -> np.ndarray:
         """x_p of Eq. 39 moved along null 𝕁 to meet (R_p).

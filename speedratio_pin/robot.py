@@ -20,15 +20,14 @@ import pinocchio as pin
 from .checks import name as check_name
 from .checks import real_array
 from .control_points import add_point_frames, check_points
+from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
 from .coordinates import (
-    NORM_TOLERANCE,
     _angles_of_joint,
     _joint_kind,
     _joint_of_angles,
     _mimic_master,
     joint_layout,
 )
-from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
 from .example_robots import EXAMPLE_ROBOTS, example_robot_path
 from .example_robots import ROBOTS_DIR as ROBOTS_DIR
 from .example_robots import _example_robot_data_dir as _example_robot_data_dir
@@ -44,6 +43,7 @@ from .frames import _find_frame, _link_names
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
 from .redundancy import default_speed_scale, linear_coordinates
+from .tolerances import NORM_TOLERANCE, RANK_TOLERANCE, TINY
 from .urdf_chain import load_chain
 
 __all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
@@ -257,7 +257,7 @@ class Robot:
             for _ in range(4):
                 jac = self.state(self.configuration(rng.uniform(low, high))).jacobians
                 values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
-                rank = max(rank, int(np.sum(values > 1e-9 * max(values[0], 1e-300))))
+                rank = max(rank, int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY))))
             self._task_rank = rank
         return self._task_rank
 

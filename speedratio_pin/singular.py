@@ -19,6 +19,14 @@ from .coordination import Coordination, resolve_lead
 from .exceptions import LeadJointError, SingularityError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
+from .tolerances import (
+    C1_RESIDUAL,
+    RANK_TOLERANCE,
+    REAL_ROOT,
+    REST_FRACTION,
+    TANGENT_IN_RANGE,
+    TINY,
+)
 
 __all__ = [
     "Singularity",
@@ -28,10 +36,6 @@ __all__ = [
     "near_singular",
 ]
 
-RANK_TOLERANCE = 1e-8
-#: "At rest" along the path: a speed below this fraction of the speed the desired
-#: acceleration reaches in one period.
-REST_FRACTION = 0.05
 
 
 class Singularity(str, enum.Enum):
@@ -44,7 +48,7 @@ class Singularity(str, enum.Enum):
 
 def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     _, values, right_t = np.linalg.svd(matrix)
-    rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], 1e-300)))
+    rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY)))
     return rank, values, right_t
 
 
@@ -122,7 +126,8 @@ def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity
     rank_a, _, right_t = _rank(augmented)
     null = right_t[rank_a:]  # rows span the null space of [J' | -T]
     scale = np.linalg.norm(jac, axis=0).max()
-    produces_tangent = np.abs(null[:, robot.nv :]).max(initial=0.0) > 1e-6 * max(1.0, scale)
+    speed_part = np.abs(null[:, robot.nv :]).max(initial=0.0)
+    produces_tangent = speed_part > TANGENT_IN_RANGE * max(1.0, scale)
     return Singularity.NON_ORDINARY if produces_tangent else Singularity.ORDINARY
 
 
@@ -149,7 +154,7 @@ def _c1_line(
     particular = np.zeros(3)
     particular[lead] = 1.0
     particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
-    if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
+    if np.linalg.norm(cross @ particular) > C1_RESIDUAL * max(1.0, np.abs(jac).max()):
         raise LeadJointError(
             f"joint {robot.velocity_names[lead]!r} dwells at this non-ordinary singularity "
             "(Eq. C1 has no solution with it leading); use another leading joint",
@@ -191,7 +196,7 @@ def _c3_first_order(
         column_normal @ a1 - 2 * c * u_p * u_d,
         column_normal @ a0 - c * u_p**2,
     ]
-    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < 1e-9 * (1 + abs(r))]
+    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < REAL_ROOT * (1 + abs(r))]
     candidates = [r for r in roots if u_p + r * u_d > 0]
     if not candidates:
         raise SingularityError(

@@ -19,6 +19,7 @@ from .checks import real_array
 from .exceptions import TaskError, TaskTypeError, TimeDomainError
 from .geometry import Line, PathGeometry
 from .poses import ScrewMotion, WaypointPath
+from .tolerances import TIME_SLACK
 
 __all__ = ["Curve", "Orientation", "ConstantOrientation", "PolynomialTiming", "Task"]
 
@@ -115,7 +116,7 @@ class PolynomialTiming:
 
     def derivatives(self, t: float, m: int) -> np.ndarray:
         """(m+1,) σ, σ̇, σ̈, ... at time t; a :class:`TimeDomainError` outside the domain."""
-        slack = 1e-9 * max(1.0, abs(self.t_end))
+        slack = TIME_SLACK * max(1.0, abs(self.t_end))
         if not np.isfinite(t) or t < self.t_start - slack or t > self.t_end + slack:
             raise TimeDomainError(
                 f"time t = {t!r} is outside the timing domain [{self.t_start}, {self.t_end}] s", t

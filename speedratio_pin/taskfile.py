@@ -62,6 +62,7 @@ from .limits import Limits
 from .poses import ScrewMotion
 from .robot import EXAMPLE_ROBOTS, Robot
 from .task import ConstantOrientation, PolynomialTiming, Task
+from .tolerances import RANGE_SLACK, ZERO_LENGTH
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -284,7 +285,7 @@ def _start(spec: dict, arm: Robot) -> np.ndarray:
     outside = [
         f"{name} = {a:g} not in [{lo:g}, {hi:g}]"
         for name, a, lo, hi in zip(arm.velocity_names, angles, arm.lower, arm.upper)
-        if lo <= hi and not lo - 1e-9 <= a <= hi + 1e-9
+        if lo <= hi and not lo - RANGE_SLACK <= a <= hi + RANGE_SLACK
     ]
     if outside:
         raise TaskError(f"task file: q0 is outside the joint limits: {'; '.join(outside)}", value)
@@ -349,7 +350,7 @@ def _circle_task(
     normal = _vector(path, "normal", default=[0, 0, 1], nonzero=True)
     normal = normal / np.linalg.norm(normal)  # σ is then the angle swept [rad]
     radius = float(np.linalg.norm(offset - (offset @ normal) * normal))
-    if not radius > 1e-9:
+    if not radius > ZERO_LENGTH:
         raise TaskError(
             f"task file: the circle's axis passes through the tool (radius {radius:g} m): "
             "'[path].center' must be off the tool along a direction not parallel to 'normal'",

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import series
 from .exceptions import SingularityError
+from .tolerances import SINGULAR_ACCELERATION, TINY
 
 __all__ = [
     "lead_rates",
@@ -61,15 +62,15 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
     """
     r2, r3 = curve[1], curve[2]
     norm_sq = r2 @ r2
-    if norm_sq <= 1e-300:
+    if norm_sq <= TINY:
         raise SingularityError(
             "r_λλ vanishes at the singular configuration: the singularity is not ordinary "
             "(App. C); choose another leading joint",
             norm_sq,
         )
     along = desired[1] @ r2 / norm_sq
-    scale = max(np.linalg.norm(desired[1]), 1e-300) / np.sqrt(norm_sq)
-    if along < -1e-12 * scale:
+    scale = max(np.linalg.norm(desired[1]), TINY) / np.sqrt(norm_sq)
+    if along < -SINGULAR_ACCELERATION * scale:
         raise SingularityError(
             f"at the singular configuration the desired acceleration points against r_λλ "
             f"(R̈·r_λλ / |r_λλ|² = {along:.3g}): the path leaves the reachable side of the "
@@ -77,7 +78,7 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
             along,
         )
     rates = np.zeros(3)
-    if along <= 0.0 or np.sqrt(along) <= 1e-12 * scale:
+    if along <= 0.0 or np.sqrt(along) <= SINGULAR_ACCELERATION * scale:
         return rates  # at rest with zero acceleration: hold still
     rates[0] = branch * np.sqrt(along)
     rates[1] = (desired[2] - rates[0] ** 3 * r3) @ r2 / (3.0 * rates[0] * norm_sq)

@@ -20,6 +20,7 @@ from .checks import name as check_name
 from .coordinates import _angles_of_joint, _joint_kind, _joint_of_angles, _mimic_master
 from .exceptions import FrameTypeError, ModelError, ModelTypeError, UnknownFrameError
 from .frames import _find_frame, _link_names
+from .tolerances import RANGE_SLACK
 from .urdf import ROOT_JOINTS, UrdfTree, captured_output, load_urdf, tip_candidates
 
 __all__ = ["Chain", "load_chain"]
@@ -232,7 +233,8 @@ def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np
             if kind == "1dof":
                 low = float(full.lowerPositionLimit[joint.idx_q])
                 high = float(full.upperPositionLimit[joint.idx_q])
-                if low > high or (low < high and not low - 1e-9 <= number <= high + 1e-9):
+                inside = low - RANGE_SLACK <= number <= high + RANGE_SLACK
+                if low > high or (low < high and not inside):
                     raise ModelError(
                         f"{what} is {number!r}, outside the joint's range [{low:g}, {high:g}]",
                         value,

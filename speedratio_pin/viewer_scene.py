@@ -27,6 +27,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
 from .exceptions import ModelError
 from .meshes import resolve_mesh
 from .simulate import Run
+from .tolerances import DUPLICATE_POINT, TIME_SLACK, ZERO_LENGTH
 
 __all__ = ["draw_run"]
 
@@ -126,11 +127,11 @@ def _tube(points: np.ndarray, radius: float, sides: int = 10, closed: bool = Fal
     """A tube mesh around a polyline (parallel-transported rings); None if it has no length."""
     points = np.vstack([points, points[:1]]) if closed else np.asarray(points, dtype=float)
     length = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    if length[-1] < 1e-9:
+    if length[-1] < ZERO_LENGTH:
         return None
     keep = np.unique(np.r_[np.searchsorted(length, np.linspace(0, length[-1], 600)[:-1]), -1])
     points = points[np.unique(keep % len(points))]
-    points = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]]
+    points = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > DUPLICATE_POINT]]
     tangents = np.gradient(points, axis=0)
     tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
     normal = np.cross(tangents[0], np.eye(3)[np.argmin(np.abs(tangents[0]))])
@@ -262,8 +263,8 @@ def _pose_function(run: Run, urdf: yourdfpy.URDF):
 def _frame_times(run: Run, fps: float) -> np.ndarray:
     """Animation frame times: every 1/``fps`` from the first sample, and the last sample."""
     t0, t1 = float(run.sample_times[0]), float(run.sample_times[-1])
-    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
-    return times if times[-1] >= t1 - 1e-9 else np.r_[times, t1]
+    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + TIME_SLACK)) + 1) / fps
+    return times if times[-1] >= t1 - TIME_SLACK else np.r_[times, t1]
 
 
 def _link_parts(urdf: yourdfpy.URDF, urdf_path: Path, folders=()) -> dict[str, list]:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..tolerances import TRACKING_TOLERANCE
 from .generate import combinations
 from .specs import make_spec
 
@@ -40,7 +41,8 @@ def plan(robots, tasks: int, seed: int = 0, shapes=("line", "screw", "waypoints"
         shapes: path shapes (:data:`.generate.SHAPES`).
         starts: "regular" and/or "singular" (:data:`.generate.STARTS`).
         servo: rate [Hz], hold, order, kp, kv, lead, velocity (None: the URDF's), acceleration.
-        tolerance: tracking tolerance of a run's status [m] (default the simulator's 1e-3).
+        tolerance: tracking tolerance of a run's status [m] (default
+            :data:`~speedratio_pin.tolerances.TRACKING_TOLERANCE`).
     """
     servo = {"rate": 100.0, "hold": 2, "order": 2, "kp": 250.0, "kv": 70.0,
              "acceleration": 15.0, **(servo or {})}  # fmt: skip
@@ -183,7 +185,8 @@ def _case_file(record: dict) -> str:
         f"# worst case {record['key']}: {record['status']}"
         + (f" ({record['reason']})" if record.get("reason") else ""),
         f"# max position error {record.get('max_position_error')!r} m, path error "
-        f"{record.get('max_path_error')!r} m, tolerance {settings.get('tolerance', 1e-3)} m",
+        f"{record.get('max_path_error')!r} m, tolerance "
+        f"{settings.get('tolerance', TRACKING_TOLERANCE)} m",
         f"# message: {record.get('message', '')}",
         f"# reproduce: {command}",
         "#   or: python -m speedratio_pin.sweep campaign --replay THIS.toml",

@@ -32,6 +32,7 @@ import numpy as np
 from ..exceptions import GainsError, SpeedRatioError, TaskError
 from ..feedback import Feedback
 from ..simulate import simulate
+from ..tolerances import TRACKING_TOLERANCE
 from ..tracker import Tracker
 from .specs import spec_key
 
@@ -263,7 +264,7 @@ def run_one(spec: dict) -> dict:
                 case.duration,
                 rate=settings.get("rate", case.rate),
                 hold=settings.get("hold", getattr(case, "hold", 2)),
-                tolerance=settings.get("tolerance", 1e-3),
+                tolerance=settings.get("tolerance", TRACKING_TOLERANCE),
             )
             record.update(_outcome(run))
         except SpeedRatioError as exc:
