@@ -30,11 +30,22 @@ from .exceptions import (
     UnknownFrameError,
     ViewerError,
 )
-from .geometry import Circle, Helix, Line, PathGeometry
+from .geometry import PathGeometry
 from .limits import Limits
+from .paths import (
+    AxisRotation,
+    Circle,
+    ConstantOrientation,
+    Curve,
+    Helix,
+    Line,
+    Orientation,
+    ScrewMotion,
+    WaypointPath,
+)
 from .robot import KinematicState, Robot
 from .simulate import Run, simulate
-from .task import ConstantOrientation, PolynomialTiming, Task
+from .task import PolynomialTiming, Task
 from .tracker import Command, StepInfo, Tracker
 
 __all__ = [
@@ -49,8 +60,10 @@ __all__ = [
     "GainsError",
     "FrameTypeError",
     "ControlPointTypeError",
+    "AxisRotation",
     "Command",
     "ConstantOrientation",
+    "Curve",
     "Limits",
     "PolynomialTiming",
     "Run",
@@ -70,6 +83,9 @@ __all__ = [
     "LeadJointError",
     "LimitsError",
     "Line",
+    "Orientation",
+    "ScrewMotion",
+    "WaypointPath",
     "ModelError",
     "OrderError",
     "PathGeometry",

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Circle
 from .limits import Limits
+from .paths import Circle
 from .robot import Robot
 from .task import PolynomialTiming, Task
 from .tracker import Tracker

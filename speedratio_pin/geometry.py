@@ -4,6 +4,9 @@
 point path at the current point. From them follow the paper's T, N, B, κ, τ and κ_s
 (Eqs. 4-6 and the Frenet-Serret relations R_ss = κN, R_sss = -κ²T + κ_s N + κτ B), and the
 known part of d^p R(s(λ))/dλ^p that enters the coordination equation (Eqs. 10-13).
+
+It works on any path's derivatives with respect to its own parameter σ; the path types
+themselves are in :mod:`speedratio_pin.paths`.
 """
 
 from __future__ import annotations
@@ -15,8 +18,7 @@ from math import factorial
 import numpy as np
 
 from . import series
-from .checks import real_array, real_number
-from .exceptions import GeometryError, GeometryTypeError
+from .exceptions import GeometryError
 from .tolerances import STATIONARY_TANGENT, STRAIGHT_CURVATURE
 
 __all__ = [
@@ -24,10 +26,8 @@ __all__ = [
     "arc_length_derivatives",
     "regular_arc_derivatives",
     "known_terms",
-    "Line",
-    "Circle",
-    "Helix",
 ]
+
 
 @dataclass(frozen=True)
 class PathGeometry:
@@ -43,11 +43,15 @@ class PathGeometry:
 
     @classmethod
     def from_derivatives(cls, derivs, direction: int = 1) -> PathGeometry:
-        """Geometry from R(q), dR/dq, ..., d^mR/dq^m for any regular path parameter q.
+        """Geometry from R(σ), dR/dσ, ..., d^mR/dσ^m for any regular path parameter σ.
 
         Args:
             derivs: (m+1, 3) array of parameter derivatives at the current point.
-            direction: +1 when the motion goes toward increasing q, -1 otherwise.
+            direction: +1 when the motion goes toward increasing σ, -1 otherwise.
+
+        Raises:
+            GeometryError: ``derivs`` of the wrong shape, not finite, or with R' = 0
+                (:func:`arc_length_derivatives`).
         """
         derivs = np.asarray(derivs, dtype=float)
         if derivs.ndim != 2:
@@ -61,6 +65,9 @@ class PathGeometry:
         """One geometry per row of a (K, m+1, 3) derivative array (vectorized).
 
         With ``allow_stationary``, a point whose tangent vanishes gets T = 0 (Sec. 3).
+
+        Raises:
+            GeometryError: as :func:`arc_length_derivatives`.
         """
         arcs = arc_length_derivatives(derivs, direction, allow_stationary)
         return [cls(d[0], a) for d, a in zip(derivs, arcs)]
@@ -135,18 +142,23 @@ def known_terms(arcs: np.ndarray, s: np.ndarray, p: int) -> np.ndarray:
 def arc_length_derivatives(
     derivs, direction: int = 1, allow_stationary: bool = False
 ) -> np.ndarray:
-    """Arc-length derivatives d^jR/ds^j, j = 1..m, from parameter derivatives d^kR/dq^k.
+    """Arc-length derivatives d^jR/ds^j, j = 1..m, from parameter derivatives d^kR/dσ^k.
 
     Args:
-        derivs: (..., m+1, 3) rows R, dR/dq, ..., d^mR/dq^m (leading axes: several points).
-        direction: +1 when the motion goes toward increasing q, -1 otherwise.
+        derivs: (..., m+1, 3) rows R, dR/dσ, ..., d^mR/dσ^m (leading axes: several points).
+        direction: +1 when the motion goes toward increasing σ, -1 otherwise.
         allow_stationary: give all-zero rows (T = 0) for a point whose tangent vanishes, e.g.
             on the screw axis of a pure rotation (Sec. 3), instead of a :class:`GeometryError`.
 
     Returns:
-        (..., m, 3). Closed forms for m <= 3, with a, b, c = R', R'', R^(3) and σ = |a|:
-        R_s = a/σ, R_ss = b/σ² - a σ'/σ³, R_sss = c/σ³ - 3bσ'/σ⁴ - aσ''/σ⁴ + 3aσ'²/σ⁵;
-        truncated Taylor series (d/ds = σ⁻¹ d/dq) above.
+        (..., m, 3). Closed forms for m <= 3, with a, b, c = R', R'', R^(3) and v = |a|
+        (the path's speed ds/dσ): R_s = a/v, R_ss = b/v² - a v'/v³,
+        R_sss = c/v³ - 3bv'/v⁴ - av''/v⁴ + 3av'²/v⁵; truncated Taylor series
+        (d/ds = v⁻¹ d/dσ) above.
+
+    Raises:
+        GeometryError: ``derivs`` of the wrong shape or not finite, ``direction`` not ±1, or
+            a vanishing tangent R' (without ``allow_stationary``).
     """
     derivs = np.asarray(derivs, dtype=float)
     if derivs.shape[-1] != 3 or derivs.ndim < 2 or derivs.shape[-2] < 2:
@@ -171,7 +183,7 @@ def arc_length_derivatives(
         return out
     if any(still):
         raise GeometryError(
-            f"the path tangent dR/dq = {a.tolist()} vanishes: no Frenet-Serret frame (Eq. 4); "
+            f"the path tangent dR/dσ = {a.tolist()} vanishes: no Frenet-Serret frame (Eq. 4); "
             "reparameterize the path or move the control point off the screw axis",
             a,
         )
@@ -194,11 +206,11 @@ def regular_arc_derivatives(derivs: np.ndarray) -> np.ndarray:
     out[..., 0, :] = a / speed
     if m >= 2:
         b = derivs[..., 2, :]
-        d1 = ((a * b) @ _ONES)[..., None] / speed  # dσ/dq
+        d1 = ((a * b) @ _ONES)[..., None] / speed  # dv/dσ
         out[..., 1, :] = (b - a * (d1 / speed)) / aa
     if m >= 3:
         c = derivs[..., 3, :]
-        d2 = (((b * b + a * c) @ _ONES)[..., None] - d1 * d1) / speed  # d²σ/dq²
+        d2 = (((b * b + a * c) @ _ONES)[..., None] - d1 * d1) / speed  # d²v/dσ²
         out[..., 2, :] = (c - (3 * b * d1 + a * d2 - 3 * a * (d1 * d1 / speed)) / speed) / (
             aa * speed
         )
@@ -220,84 +232,8 @@ def _arc_series(derivs: np.ndarray) -> np.ndarray:
     inv_speed = series.reciprocal(series.sqrt(speed_sq))
     arc = np.empty((m, 3))
     f = taylor
-    for j in range(m):  # d/ds = (dq/ds) d/dq
+    for j in range(m):  # d/ds = (dσ/ds) d/dσ
         df = series.derivative(f)
         f = np.array([sum(inv_speed[i] * df[k - i] for i in range(k + 1)) for k in range(len(df))])
         arc[j] = f[0]
     return arc
-
-
-def _vector3(value, what: str) -> np.ndarray:
-    return real_array(value, what, GeometryError, GeometryTypeError, shape=(3,))
-
-
-def _nonzero3(value, what: str) -> np.ndarray:
-    arr = _vector3(value, what)
-    if not np.linalg.norm(arr) > 0:
-        raise GeometryError(f"{what} must be a non-zero 3-vector, got {arr.tolist()}", arr)
-    return arr
-
-
-class Line:
-    """Straight line R(q) = point + q · direction (``direction`` non-zero, not normalized)."""
-
-    def __init__(self, point, direction):
-        self.point = _vector3(point, "line point")
-        self.direction = _nonzero3(direction, "line direction")
-
-    def derivatives(self, q: float, m: int) -> np.ndarray:
-        """(m+1, 3) rows d^kR/dq^k at q."""
-        out = np.zeros((m + 1, 3))
-        out[0] = self.point + q * self.direction
-        if m >= 1:
-            out[1] = self.direction
-        return out
-
-
-def _plane_axes(normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Orthonormal u, v, w with w along ``normal``; u is world x projected when possible."""
-    w = _nonzero3(normal, "axis")
-    w = w / np.linalg.norm(w)
-    helper = np.eye(3)[0] if abs(w[0]) < 0.9 else np.eye(3)[1]
-    u = helper - (helper @ w) * w
-    u /= np.linalg.norm(u)
-    return u, np.cross(w, u), w
-
-
-class Helix:
-    """R(q) = center + radius (cos q u + sin q v) + pitch · q w, with w the unit axis.
-
-    ``pitch`` is the rise per radian [m/rad]; pitch 0 is a circle. ``radius`` > 0.
-    """
-
-    def __init__(self, center, radius: float, axis=(0.0, 0.0, 1.0), pitch: float = 0.0):
-        self.center = _vector3(center, "center")
-        self.radius = real_number(
-            radius, "radius", GeometryError, GeometryTypeError, low=0.0, low_open=True
-        )
-        self.pitch = real_number(pitch, "pitch", GeometryError, GeometryTypeError)
-        self.u, self.v, self.w = _plane_axes(axis)
-        u, v = self.radius * np.array([self.u, self.v])
-        # d^k/dσ^k (cos σ u + sin σ v) = cos σ · cos_rows[k % 4] + sin σ · sin_rows[k % 4]
-        self._cos_rows = np.array([u, v, -u, -v])
-        self._sin_rows = np.array([v, -u, -v, u])
-
-    def derivatives(self, q: float, m: int) -> np.ndarray:
-        """(m+1, 3) rows d^kR/dq^k at q."""
-        if m >= len(self._cos_rows):  # the tables repeat with period 4: extend them once
-            self._cos_rows = np.resize(self._cos_rows, (m + 1, 3))
-            self._sin_rows = np.resize(self._sin_rows, (m + 1, 3))
-        out = math.cos(q) * self._cos_rows[: m + 1] + math.sin(q) * self._sin_rows[: m + 1]
-        out[0] += self.center
-        if self.pitch:
-            out[0] += self.pitch * q * self.w
-            if m >= 1:
-                out[1] += self.pitch * self.w
-        return out
-
-
-class Circle(Helix):
-    """Circle R(q) = center + radius (cos q u + sin q v) in the plane normal to ``normal``."""
-
-    def __init__(self, center, radius: float, normal=(0.0, 0.0, 1.0)):
-        super().__init__(center, radius, normal, pitch=0.0)

@@ -25,7 +25,7 @@ import pinocchio as pin
 from .example import Scenario
 from .exceptions import ModelError, SpeedRatioError
 from .limits import Limits
-from .poses import ScrewMotion
+from .paths import ScrewMotion
 from .robot import Robot
 from .task import PolynomialTiming, Task
 

@@ -9,7 +9,6 @@ their desired paths P_i(σ) = p(σ) + R(σ) b_i are consistent with a rigid body
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -17,45 +16,11 @@ import pinocchio as pin
 from . import series
 from .checks import real_array
 from .exceptions import TaskError, TaskTypeError, TimeDomainError
-from .geometry import Line, PathGeometry
-from .poses import ScrewMotion, WaypointPath
+from .geometry import PathGeometry
+from .paths import ConstantOrientation, Curve, Line, Orientation, ScrewMotion, WaypointPath
 from .tolerances import TIME_SLACK
 
-__all__ = ["Curve", "Orientation", "ConstantOrientation", "PolynomialTiming", "Task"]
-
-
-class Curve(Protocol):
-    """A position curve with analytic derivatives (see :mod:`speedratio_pin.geometry`)."""
-
-    def derivatives(self, q: float, m: int) -> np.ndarray:
-        """(m+1, 3) rows d^kR/dq^k at q."""
-
-
-class Orientation(Protocol):
-    """An orientation curve R(σ) with analytic derivatives."""
-
-    def derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(m+1, 3, 3) rows d^kR/dσ^k at σ."""
-
-
-class ConstantOrientation:
-    """A fixed orientation R (default identity): the body translates only (the lamina)."""
-
-    def __init__(self, rotation=None):
-        if rotation is None:
-            rotation = np.eye(3)
-        rotation = real_array(rotation, "rotation", TaskError, TaskTypeError, shape=(3, 3))
-        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(
-            rotation
-        ) <= 0:
-            raise TaskError(f"rotation must be a rotation matrix, got {rotation.tolist()}")
-        self.rotation = rotation
-
-    def derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(m+1, 3, 3): R, then zeros."""
-        out = np.zeros((m + 1, 3, 3))
-        out[0] = self.rotation
-        return out
+__all__ = ["PolynomialTiming", "Task"]
 
 
 @dataclass(frozen=True)
@@ -139,22 +104,33 @@ class PolynomialTiming:
 class Task:
     """Control points riding on a rigid-body path, with a timing law.
 
+    Any :class:`~.paths.Curve` and :class:`~.paths.Orientation` will do (:mod:`.paths`): the
+    task asks them for their σ-derivatives and nothing else.
+
     Args:
         curve: position p(σ) of the body origin [m].
         timing: σ(t); must move σ monotonically.
         offsets: (K, 3) control points in the body frame [m]; K = 1 for a point task.
         orientation: R(σ) of the body; default constant identity.
+
+    Raises:
+        TaskTypeError: ``offsets`` is not an array of numbers.
+        TaskError: ``offsets`` is not (K, 3) and finite.
     """
 
-    def __init__(self, curve: Curve, timing: PolynomialTiming, offsets, orientation=None):
+    def __init__(
+        self,
+        curve: Curve,
+        timing: PolynomialTiming,
+        offsets,
+        orientation: Orientation | None = None,
+    ):
         self.curve = curve
         self.timing = timing
         self.offsets = np.atleast_2d(real_array(offsets, "offsets", TaskError, TaskTypeError))
-        if self.offsets.shape[1] != 3:
+        if self.offsets.ndim != 2 or self.offsets.shape[1] != 3:
             raise TaskError(f"offsets must have shape (K, 3), got {self.offsets.shape}")
-        self.orientation = orientation or ConstantOrientation()
-        if isinstance(self.orientation, ConstantOrientation):
-            self._world_offsets = self.offsets @ self.orientation.rotation.T
+        self.orientation = ConstantOrientation() if orientation is None else orientation
 
     @classmethod
     def point(cls, curve: Curve, timing: PolynomialTiming) -> Task:
@@ -264,24 +240,15 @@ class Task:
         return self.timing.t_end
 
     def path_derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(K, m+1, 3) σ-derivatives d^kP_i/dσ^k of each point path [m]."""
-        position = self.curve.derivatives(sigma, m)
-        if isinstance(self.orientation, ConstantOrientation):
-            out = np.repeat(position[None], self.num_points, axis=0)
-            out[:, 0] += self.offsets @ self.orientation.rotation.T
-            return out
-        rotation = self.orientation.derivatives(sigma, m)
-        return position[None] + np.einsum("kab,ib->ika", rotation, self.offsets)
+        """(K, m+1, 3) σ-derivatives d^kP_i/dσ^k of each point path [m]: p^(k) + R^(k) b_i."""
+        position = self.curve.derivatives(sigma, m)  # (m+1, 3)
+        rotation = self.orientation.derivatives(sigma, m)  # (m+1, 3, 3)
+        return position + (rotation @ self.offsets.T).transpose(2, 0, 1)
 
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
         """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
         sigma = self.timing.derivatives(t, m)
         chain = series.chain_matrix(sigma[1:])  # Faà di Bruno through σ(t)
-        if isinstance(self.orientation, ConstantOrientation):  # one curve, shifted per point
-            out = np.empty((self.num_points, m + 1, 3))
-            out[:] = chain @ self.curve.derivatives(sigma[0], m)
-            out[:, 0] += self._world_offsets
-            return out
         return chain @ self.path_derivatives(sigma[0], m)
 
     def positions(self, t: float) -> np.ndarray:

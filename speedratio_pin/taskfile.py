@@ -56,12 +56,11 @@ import pinocchio as pin
 from .checks import is_file
 from .example import Scenario
 from .exceptions import StateError, TaskError, TaskTypeError
-from .geometry import Line
 from .lead import resolve_lead
 from .limits import Limits
-from .poses import ScrewMotion
+from .paths import ConstantOrientation, Line, ScrewMotion
 from .robot import EXAMPLE_ROBOTS, Robot
-from .task import ConstantOrientation, PolynomialTiming, Task
+from .task import PolynomialTiming, Task
 from .tolerances import RANGE_SLACK, ZERO_LENGTH
 
 if sys.version_info >= (3, 11):

@@ -26,7 +26,7 @@ from speedratio_pin import (
     UnknownFrameError,
     simulate,
 )
-from speedratio_pin.poses import ScrewMotion
+from speedratio_pin.paths import ScrewMotion
 from speedratio_pin.robot import EXAMPLE_ROBOTS
 
 #: A well-conditioned start of the toy arm (one angle per joint; the pan is past 90°).

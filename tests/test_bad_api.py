@@ -8,8 +8,7 @@ import pinocchio as pin
 import pytest
 
 from speedratio_pin import Robot, SpeedRatioError
-from speedratio_pin.geometry import Circle, Helix, Line
-from speedratio_pin.poses import AxisRotation, ScrewMotion, WaypointPath
+from speedratio_pin.paths import AxisRotation, Circle, Helix, Line, ScrewMotion, WaypointPath
 from speedratio_pin.taskfile import load_task_file
 
 

@@ -11,7 +11,7 @@ import pytest
 
 import speedratio_pin as srp
 from speedratio_pin.exceptions import GainsError, JointRangeError
-from speedratio_pin.poses import ScrewMotion
+from speedratio_pin.paths import ScrewMotion
 from speedratio_pin.scenarios import singular_start
 
 NO_VIOLATIONS = {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}

@@ -13,9 +13,8 @@ import pinocchio as pin
 import pytest
 
 from speedratio_pin import Limits, PolynomialTiming, Robot, Task, Tracker, simulate
-from speedratio_pin.geometry import Line
+from speedratio_pin.paths import ConstantOrientation, Line
 from speedratio_pin.robot import _example_robot_data_dir
-from speedratio_pin.task import ConstantOrientation
 
 DATA = Path(__file__).resolve().parent / "data"
 ERD = _example_robot_data_dir()

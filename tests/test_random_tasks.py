@@ -21,7 +21,7 @@ from speedratio_pin import (
     Tracker,
     simulate,
 )
-from speedratio_pin.poses import ScrewMotion
+from speedratio_pin.paths import ScrewMotion
 
 RUNS = 50
 DURATION, RATE = 0.5, 100.0

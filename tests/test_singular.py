@@ -33,7 +33,7 @@ from speedratio_pin import (
     paper_example,
     simulate,
 )
-from speedratio_pin.poses import ScrewMotion
+from speedratio_pin.paths import ScrewMotion
 from speedratio_pin.singular import Singularity, classify, coordinate_nonordinary
 
 #: spatial3r with the elbow straight (θ3 = 0): rank J = 2.

@@ -18,10 +18,9 @@ from speedratio_pin import (
     simulate,
 )
 from speedratio_pin.exceptions import FrameTypeError, ModelTypeError, StateError
-from speedratio_pin.geometry import Line
 from speedratio_pin.lead import resolve_lead
+from speedratio_pin.paths import ConstantOrientation, Line
 from speedratio_pin.robot import _example_robot_data_dir
-from speedratio_pin.task import ConstantOrientation
 
 DATA = Path(__file__).resolve().parent / "data"
 ERD = _example_robot_data_dir()

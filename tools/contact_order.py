@@ -18,7 +18,7 @@ import pinocchio as pin
 import yourdfpy
 
 import speedratio_pin as srp
-from speedratio_pin.geometry import Helix
+from speedratio_pin.paths import Helix
 
 STEPS = (0.04, 0.02, 0.01, 0.005, 0.0025)
 STEPS_HIGH = (0.16, 0.08, 0.04, 0.02)  # orders 4, 5: larger steps keep e(h) above round-off

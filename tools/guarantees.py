@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 import speedratio_pin as srp
-from speedratio_pin.poses import ScrewMotion
+from speedratio_pin.paths import ScrewMotion
 from speedratio_pin.scenarios import _tool_pose_and_lost_twist, singular_start
 
 warnings.simplefilter("ignore", srp.LeadDwellWarning)

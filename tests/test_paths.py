@@ -6,7 +6,7 @@ import pytest
 from helpers import central_derivatives, random_unit, rotation
 
 from speedratio_pin import PolynomialTiming, Task, TaskError
-from speedratio_pin.poses import AxisRotation, ScrewMotion, WaypointPath
+from speedratio_pin.paths import AxisRotation, ScrewMotion, WaypointPath
 
 SEED = 2011
 
