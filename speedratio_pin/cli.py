@@ -203,12 +203,12 @@ def _add_output_options(parser: argparse.ArgumentParser) -> None:
 
 def _robot_label(robot) -> str:
     """The known name of the robot's URDF (ur5, sixr, ...), else the URDF file's stem."""
-    from .robot import EXAMPLE_ROBOTS, example_robot_path
+    from . import named_robots
 
     path = Path(robot.urdf_path or "robot")
-    for name in EXAMPLE_ROBOTS:
+    for name in named_robots.names():
         try:
-            if example_robot_path(name).resolve() == path.resolve():
+            if named_robots.urdf_path(name).resolve() == path.resolve():
                 return name
         except ModelError:  # pragma: no cover - example-robot-data missing
             continue
@@ -382,7 +382,7 @@ def _lamina(args) -> int:
 
 
 def _track(args) -> int:
-    from .robot import EXAMPLE_ROBOTS
+    from . import named_robots
     from .taskfile import load_task_file
 
     try:
@@ -393,7 +393,7 @@ def _track(args) -> int:
             raise ModelError(
                 f"robot {name!r} is neither a URDF file nor a known robot name",
                 name,
-                sorted(EXAMPLE_ROBOTS),
+                sorted(named_robots.names()),
             ) from exc
         raise
     return _run(scenario, args)

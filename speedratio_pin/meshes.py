@@ -41,10 +41,10 @@ def package_folders(package: str, urdf_path: Path, folders: Iterable = ()) -> li
     """The folders that ``package://package/...`` may name, most specific first."""
     out = []
     if package == "example-robot-data":
-        from .example_robots import _example_robot_data_dir
+        from .named_robots import example_robot_data_dir
 
         with contextlib.suppress(ModelError):
-            out.append(_example_robot_data_dir().parent)
+            out.append(example_robot_data_dir().parent)
     out += [p for p in [urdf_path.parent, *urdf_path.parent.parents] if p.name == package][:1]
     for folder in _search_folders(folders):
         if folder.name == package:

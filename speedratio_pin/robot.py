@@ -6,7 +6,7 @@ one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicS
 configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
 curve θ(λ). :meth:`Robot.from_urdf` loads a URDF reduced to the chain (:mod:`.urdf_chain`); the
 joint kinds and velocity coordinates are in :mod:`.coordinates`, the named robots in
-:mod:`.example_robots` (all re-exported here).
+:mod:`.named_robots`.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from . import named_robots
 from .checks import name as check_name
 from .checks import real_array
 from .control_points import add_point_frames, check_points
@@ -28,9 +29,6 @@ from .coordinates import (
     _mimic_master,
     joint_layout,
 )
-from .example_robots import EXAMPLE_ROBOTS, example_robot_path
-from .example_robots import ROBOTS_DIR as ROBOTS_DIR
-from .example_robots import _example_robot_data_dir as _example_robot_data_dir
 from .exceptions import (
     FrameTypeError,
     ModelError,
@@ -42,11 +40,12 @@ from .exceptions import (
 from .frames import _find_frame, _link_names
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
+from .named_robots import ROBOTS_DIR as ROBOTS_DIR
 from .redundancy import default_speed_scale, linear_coordinates
 from .tolerances import NORM_TOLERANCE, RANK_TOLERANCE, TINY
 from .urdf_chain import load_chain
 
-__all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
+__all__ = ["Robot", "KinematicState", "ROBOTS_DIR"]
 
 
 def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
@@ -236,10 +235,19 @@ class Robot:
 
     @classmethod
     def from_example(cls, name: str, tip: str | None = None, points=None, **kwargs) -> Robot:
-        """A named robot: ``sixr``, ``spatial3r`` (ours) or an example-robot-data arm."""
-        path = example_robot_path(name)
-        tip = EXAMPLE_ROBOTS[name][1] if tip is None else tip
-        return cls.from_urdf(path, tip, points, **kwargs)
+        """A named robot (:mod:`.named_robots`): ``sixr``, ``spatial3r``, an example-robot-data arm.
+
+        Args:
+            name: a name of :func:`.named_robots.names`.
+            tip: as for :meth:`from_urdf`; default the named robot's own tip.
+            points: as for :meth:`from_urdf`.
+            **kwargs: ``locked`` and ``root_joint`` of :meth:`from_urdf`.
+
+        Raises:
+            ModelError: an unknown name (listing the known ones), or as :meth:`from_urdf`.
+        """
+        robot = named_robots.get(name)
+        return cls.from_urdf(robot.urdf_path(), robot.tip if tip is None else tip, points, **kwargs)
 
     @property
     def task_rank(self) -> int:

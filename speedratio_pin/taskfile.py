@@ -53,13 +53,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from . import named_robots
 from .checks import is_file
 from .example import Scenario
 from .exceptions import StateError, TaskError, TaskTypeError
 from .lead import resolve_lead
 from .limits import Limits
 from .paths import ConstantOrientation, Line, ScrewMotion
-from .robot import EXAMPLE_ROBOTS, Robot
+from .robot import Robot
 from .task import PolynomialTiming, Task
 from .tolerances import RANGE_SLACK, ZERO_LENGTH
 
@@ -229,13 +230,15 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
     name = robot if robot is not None else spec.get("robot")
     if not name:
         raise TaskError(
-            "task file: no robot (set robot = ... or pass --robot)", None, sorted(EXAMPLE_ROBOTS)
+            "task file: no robot (set robot = ... or pass --robot)",
+            None,
+            sorted(named_robots.names()),
         )
     if not isinstance(name, (str, os.PathLike)):
         raise TaskError(
             f"task file: 'robot' must be a robot name or a URDF path, got {name!r}",
             name,
-            sorted(EXAMPLE_ROBOTS),
+            sorted(named_robots.names()),
         )
     kwargs = {
         "tip": _string(spec, "tip"),
@@ -248,7 +251,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
             f"task file: 'locked' must be a table of joint values, got {kwargs['locked']!r}",
             kwargs["locked"],
         )
-    if name in EXAMPLE_ROBOTS:
+    if name in named_robots.ROBOTS:
         return Robot.from_example(name, **kwargs)
     path = Path(name)
     if robot is None and not path.is_absolute() and is_file(folder / path):

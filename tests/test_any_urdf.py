@@ -24,10 +24,10 @@ from speedratio_pin import (
     Task,
     Tracker,
     UnknownFrameError,
+    named_robots,
     simulate,
 )
 from speedratio_pin.paths import ScrewMotion
-from speedratio_pin.robot import EXAMPLE_ROBOTS
 
 #: A well-conditioned start of the toy arm (one angle per joint; the pan is past 90°).
 ANGLES = [2.5, 0.4, 1.2, -0.5, -1.3, 0.2]
@@ -188,7 +188,7 @@ def test_from_example_loads_every_named_robot(name):
     robot = Robot.from_example(name, points=points)
     expected_nv = {"ur5": 6, "panda": 7, "xarm7": 7, "sixr": 6, "spatial3r": 3}[name]
     assert robot.nv == expected_nv
-    assert robot.tip == EXAMPLE_ROBOTS[name][1]
+    assert robot.tip == named_robots.get(name).tip
     q = pin.neutral(robot.model)
     assert np.all(np.isfinite(robot.positions(q)))
 

@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 
 import speedratio_pin as srp
-from speedratio_pin import Run
+from speedratio_pin import Run, named_robots
 from speedratio_pin.cli import main
-from speedratio_pin.robot import EXAMPLE_ROBOTS
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
@@ -86,7 +85,7 @@ def test_unknown_robot_lists_the_known_names(where, tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "ModelError" in err and "'iiwa' is neither a URDF file nor a known robot name" in err
-    assert all(name in err for name in EXAMPLE_ROBOTS)
+    assert all(name in err for name in named_robots.names())
 
 
 def test_missing_urdf_path_is_still_reported(capsys):

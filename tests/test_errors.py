@@ -21,7 +21,7 @@ from speedratio_pin import (
     UnknownFrameError,
     coordinate,
 )
-from speedratio_pin.robot import example_robot_path
+from speedratio_pin.named_robots import urdf_path
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_unknown_tip_lists_the_frames():
 
 
 def test_unknown_tip_in_a_prebuilt_model():
-    model = pin.buildModelFromUrdf(str(example_robot_path("spatial3r")))
+    model = pin.buildModelFromUrdf(str(urdf_path("spatial3r")))
     with pytest.raises(UnknownFrameError, match="'tool'") as info:
         Robot(model, "tool")
     assert "wrist" in info.value.choices
@@ -226,6 +226,6 @@ def test_unknown_example_robot():
 
 
 def test_model_with_joints_outside_the_chain():
-    model = pin.buildModelFromUrdf(str(example_robot_path("panda")))  # fingers hang off the hand
+    model = pin.buildModelFromUrdf(str(urdf_path("panda")))  # fingers hang off the hand
     with pytest.raises(ModelError, match="outside the chain"):
         Robot(model, "panda_hand_tcp")

@@ -16,12 +16,12 @@ import pytest
 
 import speedratio_pin as srp
 from speedratio_pin.cli import main
-from speedratio_pin.robot import _example_robot_data_dir, example_robot_path
+from speedratio_pin.named_robots import example_robot_data_dir, urdf_path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPTS = sorted((ROOT / "examples").glob("*.py"))
 README = (ROOT / "README.md").read_text(encoding="utf-8")
-KINOVA = _example_robot_data_dir() / "kinova_description" / "robots" / "kinova.urdf"
+KINOVA = example_robot_data_dir() / "kinova_description" / "robots" / "kinova.urdf"
 
 
 def _run_script(script: Path, cwd: Path, *args: str) -> str:
@@ -131,6 +131,6 @@ def test_readme_own_arm_block_runs_as_written(tmp_path):
         if line.strip() and not line.startswith(("import", "from"))
     ]
     assert len(body) == 5, body
-    printed = _exec(code.replace('"my_arm.urdf"', repr(str(example_robot_path("ur5")))), tmp_path)
+    printed = _exec(code.replace('"my_arm.urdf"', repr(str(urdf_path("ur5")))), tmp_path)
     assert printed == ""
     assert (tmp_path / "out" / "my_arm.html").stat().st_size > 1000

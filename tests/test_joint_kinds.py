@@ -13,11 +13,11 @@ import pinocchio as pin
 import pytest
 
 from speedratio_pin import Limits, PolynomialTiming, Robot, Task, Tracker, simulate
+from speedratio_pin.named_robots import example_robot_data_dir
 from speedratio_pin.paths import ConstantOrientation, Line
-from speedratio_pin.robot import _example_robot_data_dir
 
 DATA = Path(__file__).resolve().parent / "data"
-ERD = _example_robot_data_dir()
+ERD = example_robot_data_dir()
 RATE, ACCELERATION = 100.0, 15.0
 #: Largest change of the commanded q̇ between consecutive steps the acceleration allows.
 STEP = ACCELERATION / RATE

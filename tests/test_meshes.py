@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from speedratio_pin.example_robots import _example_robot_data_dir
 from speedratio_pin.meshes import resolve_mesh
+from speedratio_pin.named_robots import example_robot_data_dir
 
 
 @pytest.fixture
@@ -46,7 +46,7 @@ def test_ros_package_path_and_given_folders_add_roots(tree, monkeypatch):
 
 
 def test_example_robot_data_meshes_resolve():
-    robots = _example_robot_data_dir()
+    robots = example_robot_data_dir()
     urdf = robots / "ur_description/urdf/ur5_robot.urdf"
     uri = "package://example-robot-data/robots/ur_description/meshes/ur5/visual/base.dae"
     found = resolve_mesh(uri, urdf)

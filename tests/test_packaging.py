@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from speedratio_pin.robot import EXAMPLE_ROBOTS, ROBOTS_DIR, Robot, example_robot_path
+from speedratio_pin import named_robots
+from speedratio_pin.robot import ROBOTS_DIR, Robot
 
 ROOT = Path(__file__).resolve().parent.parent
 URDFS = sorted(p.name for p in (ROOT / "robots").glob("*.urdf"))
@@ -65,9 +66,9 @@ def _wheel(source: Path, folder: Path) -> Path:
 def test_the_paper_robots_are_shipped():
     assert URDFS == ["sixr.urdf", "spatial3r.urdf"]
     assert sorted(p.name for p in ROBOTS_DIR.glob("*.urdf")) == URDFS
-    for name, (relative, _) in EXAMPLE_ROBOTS.items():
-        if relative.startswith("speedratio-pin:"):
-            assert example_robot_path(name).is_file()
+    for name in named_robots.names():
+        if named_robots.get(name).source == "speedratio-pin":
+            assert named_robots.urdf_path(name).is_file()
             assert Robot.from_example(name).nv in (3, 6)
 
 

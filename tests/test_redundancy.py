@@ -24,11 +24,11 @@ from speedratio_pin.coordination import coordinate
 from speedratio_pin.exceptions import StateError, StateTypeError
 from speedratio_pin.geometry import PathGeometry
 from speedratio_pin.lead import initial_lead
+from speedratio_pin.named_robots import example_robot_data_dir
 from speedratio_pin.redundancy import SelfMotion
-from speedratio_pin.robot import _example_robot_data_dir
 
 DATA = Path(__file__).resolve().parent / "data"
-ERD = _example_robot_data_dir()
+ERD = example_robot_data_dir()
 CHAINS = {  # redundant chains: (URDF, tip, points)
     "pr2": (ERD / "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame", None),
     "talos": (ERD / "talos_data/robots/talos_reduced.urdf", "arm_right_7_link", None),

@@ -19,11 +19,11 @@ from speedratio_pin import (
 )
 from speedratio_pin.exceptions import FrameTypeError, ModelTypeError, StateError
 from speedratio_pin.lead import resolve_lead
+from speedratio_pin.named_robots import example_robot_data_dir
 from speedratio_pin.paths import ConstantOrientation, Line
-from speedratio_pin.robot import _example_robot_data_dir
 
 DATA = Path(__file__).resolve().parent / "data"
-ERD = _example_robot_data_dir()
+ERD = example_robot_data_dir()
 
 
 def _line_task(robot, q0, direction, length=0.15, duration=2.0):

@@ -374,10 +374,11 @@ def ur5_run() -> Run:
 @pytest.mark.parametrize("which", ["lamina", "ur5", "kinova"])
 def test_browser_camera_frames_the_whole_motion(which, short_run, ur5_run, tmp_path):
     """At the start and the end pose, robot and paths lie inside the view, and fill it."""
-    from speedratio_pin.robot import Robot, _example_robot_data_dir
+    from speedratio_pin.named_robots import example_robot_data_dir
+    from speedratio_pin.robot import Robot
 
     if which == "kinova":  # a larger arm (continuous joints, .dae meshes) on a fake run
-        urdf = _example_robot_data_dir() / "kinova_description/robots/kinova.urdf"
+        urdf = example_robot_data_dir() / "kinova_description/robots/kinova.urdf"
         robot = Robot.from_urdf(urdf, tip="j2s6s200_end_effector")
         run = _fake_run(urdf, robot.joint_names, robot.tip)
         run.positions[:] = run.desired[:] = [[0.3, 0.0, 0.6]]  # a point path in its reach
@@ -480,10 +481,11 @@ def test_unreadable_mesh_draws_placeholder_and_warns(tmp_path):
 
 def test_example_robot_data_meshes_resolve(tmp_path):
     """package://example-robot-data/... meshes (ur5: .dae visuals) load without placeholders."""
-    from speedratio_pin.robot import Robot, example_robot_path
+    from speedratio_pin.named_robots import urdf_path
+    from speedratio_pin.robot import Robot
 
     robot = Robot.from_example("ur5")
-    run = _fake_run(example_robot_path("ur5"), robot.joint_names, robot.tip)
+    run = _fake_run(urdf_path("ur5"), robot.joint_names, robot.tip)
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         path = viewer.export_html(run, tmp_path / "ur5.html")

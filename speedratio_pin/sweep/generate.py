@@ -29,8 +29,9 @@ import zlib
 import numpy as np
 import pinocchio as pin
 
+from .. import named_robots
 from ..exceptions import SpeedRatioError, TaskError
-from ..robot import EXAMPLE_ROBOTS, Robot
+from ..robot import Robot
 
 __all__ = ["SHAPES", "STARTS", "REGULAR", "random_task_text", "combinations", "robot_for"]
 
@@ -52,7 +53,7 @@ def combinations(shapes, starts) -> list[tuple[str, str]]:
 @functools.lru_cache(maxsize=16)
 def _robot(name: str, locked_json: str) -> Robot:
     locked = json.loads(locked_json) or None
-    if name in EXAMPLE_ROBOTS:
+    if name in named_robots.ROBOTS:
         return Robot.from_example(name, locked=locked)
     return Robot.from_urdf(name, locked=locked)
 
