@@ -1,7 +1,6 @@
 """speedratio-pin: speed-ratio trajectory tracking (Ambike et al. 2011) on Pinocchio."""
 
 from .coordination import MAX_ORDER, Coordination, coordinate
-from .example import paper_example
 from .exceptions import (
     ControlPointError,
     ControlPointTypeError,
@@ -32,6 +31,7 @@ from .exceptions import (
 )
 from .geometry import PathGeometry
 from .limits import Limits
+from .paper import paper_example
 from .paths import (
     AxisRotation,
     Circle,

@@ -8,35 +8,27 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.metadata
-import json
 import os
-import re
 import sys
 import textwrap
 import warnings
 from pathlib import Path
 
-import numpy as np
-
-from .checks import is_file
+from . import cli_commands as commands_
+from . import named_robots, scenarios
 from .cli_text import (
     DESCRIPTION,
-    ERROR_DEFINITION,
     LAMINA_DESCRIPTION,
-    LAMINA_DWELL_NOTE,
     SCENARIO_DESCRIPTION,
     TRACK_DESCRIPTION,
     TRACK_EPILOG,
     VIEW_DESCRIPTION,
 )
-from .exceptions import LeadDwellWarning, ModelError, SpeedRatioError
+from .exceptions import LeadDwellWarning, SpeedRatioError
 from .feedback import FEEDBACK_LAWS
 from .tolerances import TRACKING_TOLERANCE
 
 __all__ = ["main"]
-
-SCENARIOS = [f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end")]
-
 
 def _fill(text: str, width: int = 79) -> str:
     """Wrap each paragraph of ``text``; indented lines (command examples) stay as they are."""
@@ -201,220 +193,6 @@ def _add_output_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
-def _robot_label(robot) -> str:
-    """The known name of the robot's URDF (ur5, sixr, ...), else the URDF file's stem."""
-    from . import named_robots
-
-    path = Path(robot.urdf_path or "robot")
-    for name in named_robots.names():
-        try:
-            if named_robots.urdf_path(name).resolve() == path.resolve():
-                return name
-        except ModelError:  # pragma: no cover - example-robot-data missing
-            continue
-    return path.stem
-
-
-def _rows(summary: dict) -> list[tuple[str, str]]:
-    lead = summary["lead_joint"]
-    first = summary["first_lead_joint"]
-    switches = len(summary["lead_switches"])
-    if summary["lead"] != "auto":
-        how = "fixed"
-    elif switches:
-        how = f"auto, from {first}"
-    else:
-        how = "auto, no switch"
-    violations = sum(summary["limit_violations"].values())
-    return [
-        ("status", summary["status"]),
-        ("robot", summary["robot"]),
-        ("task", summary["task"]),
-        (
-            "rate [Hz], kp [1/s^2], kv [1/s]",
-            f"{summary['rate']:g}, {summary['kp']:g}, {summary['kv']:g}",
-        ),
-        ("max position error", f"{summary['max_position_error']:.3g}"),
-        ("max path error", f"{summary['max_path_error']:.3g}"),
-        ("final position error", f"{summary['final_position_error']:.3g}"),
-        ("max delay [s]", f"{summary['max_delay']:.3g}"),
-        ("samples outside the limits", str(violations)),
-        ("max joint velocity [rad/s]", f"{summary['max_joint_velocity']:.3g}"),
-        ("max joint acceleration [rad/s^2]", f"{summary['max_joint_acceleration']:.3g}"),
-        ("singular at start", str(summary["singular_at_start"])),
-        ("final lead joint", f"{lead} ({how})"),
-        ("steps", str(summary["steps"])),
-        ("median step time [us]", f"{summary['step_time_median_us']:.0f}"),
-        (
-            "final joint angles [deg]",
-            " ".join(f"{a:.2f}" for a in summary["final_joint_angles_deg"]),
-        ),
-    ]
-
-
-def _text(summary: dict, dwell_note: str = "") -> list[str]:
-    """The summary table and its notes, as printed and as written to summary.txt."""
-    rows = _rows(summary)
-    width = max(len(name) for name, _ in rows)
-    table = [f"{name:<{width}}  {value}" for name, value in rows]
-    lines = [f"failed: {summary['failure']}"] if summary["failure"] else []
-    for switch in summary["lead_switches"]:
-        lines.append(f"lead switch at t = {switch['t']:.3f} s: {switch['from']} -> {switch['to']}")
-    for t in summary["lead_dwells"]:
-        lines.append(
-            f"note: the fixed lead {summary['lead_joint']} dwells at t = {t:.3f} s (Sec. 2.6): "
-            f"its velocity changes sign, so the speed ratios d(theta)/d({summary['lead_joint']})"
-            " peak there while the joint rates stay finite; the errors above include that "
-            "instant."
-        )
-    if summary["lead_dwells"] and dwell_note:
-        lines.append(dwell_note)
-    lines.append(
-        "position error: the largest |r_i - P_i| over the control points and over 10 "
-        "sub-samples of every feedback interval."
-    )
-    return table + [_wrap(line) for line in lines]
-
-
-def _wrap(line: str) -> str:
-    """``line`` filled to 79 columns, never breaking inside "t = 1.756 s"."""
-    keep = re.sub(r"t = [-\d.e]+ s\b", lambda m: m[0].replace(" ", "\0"), line)
-    return textwrap.fill(keep, 79, subsequent_indent="  ").replace("\0", " ")
-
-
-def _limit_list(value, nv: int) -> list:
-    """Per-joint limits as plain floats, None where there is none (for run.meta)."""
-    values = np.broadcast_to(np.asarray(value, dtype=float), nv)
-    return [float(v) if np.isfinite(v) else None for v in values]
-
-
-def _report(run, tracker, scenario, args, dwell_note: str = "") -> None:
-    robot, nv = _robot_label(scenario.robot), len(run.joint_names)
-    run.meta.update(  # for the plots, the replay and run.npz
-        robot=robot,
-        task=scenario.name or "task",
-        limits={
-            "velocity": _limit_list(tracker.limits.velocity, nv),
-            "acceleration": _limit_list(tracker.limits.acceleration, nv),
-        },
-    )
-    summary = run.summary()
-    summary.update(
-        robot=robot,
-        task=run.meta["task"],
-        rate=run.meta["rate"],
-        kp=run.meta["kp"],
-        kv=run.meta["kv"],
-        order=run.meta["order"],
-        hold=run.meta["hold"],
-        lead="auto" if tracker.auto_lead else run.meta["lead"],
-        first_lead_joint=run.joint_names[int(run.lead[0])],
-        position_error_definition=ERROR_DEFINITION,
-    )
-    files = []
-    if args.out:
-        from .plots import write_plots
-
-        args.out.mkdir(parents=True, exist_ok=True)
-        files += write_plots(run, args.out) + [run.save(args.out / "run.npz")]
-        if not args.html:
-            args.html = args.out / "replay.html"
-    if args.html:
-        from .viewer import export_html
-
-        files.append(export_html(run, args.html))
-    lines = _text(summary, dwell_note)
-    if args.out:
-        files += [args.out / "summary.txt", args.out / "summary.json"]
-    summary["files"] = [str(p) for p in files]
-    if args.out:
-        (args.out / "summary.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
-        (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-        return
-    for line in lines:
-        print(line)
-    for path in summary["files"]:
-        print(f"wrote {path}")
-
-
-def _run(scenario, args, dwell_note: str = "") -> int:
-    """Simulate ``scenario`` with the command line's overrides, report it; the exit status."""
-    from dataclasses import replace
-
-    from .simulate import simulate
-
-    gains = {k: getattr(args, k) for k in ("kp", "kv") if getattr(args, k) is not None}
-    limits = scenario.limits
-    if args.count_jumps is not None:
-        limits = replace(limits, count_jumps=args.count_jumps)
-    rate = args.rate if args.rate is not None else scenario.rate
-    tracker = scenario.tracker(
-        lead=args.lead or scenario.lead,
-        order=args.order if args.order is not None else getattr(scenario, "order", 2),
-        branch=args.branch,
-        on_dwell=args.on_dwell,
-        feedback=args.feedback,
-        limits=limits,
-        period=1.0 / rate if rate > 0 else rate,
-        **gains,
-    )
-    hold = args.hold if args.hold is not None else getattr(scenario, "hold", tracker.order)
-    run = simulate(
-        tracker,
-        scenario.q0,
-        scenario.duration,
-        rate=rate,
-        hold=hold,
-        tolerance=args.tolerance,
-        noise=args.noise,
-        seed=args.seed,
-    )
-    _report(run, tracker, scenario, args, dwell_note)
-    return 3 if run.status == "failed" else 0
-
-
-def _lamina(args) -> int:
-    from .example import paper_example
-
-    return _run(paper_example(), args, LAMINA_DWELL_NOTE)
-
-
-def _track(args) -> int:
-    from . import named_robots
-    from .taskfile import load_task_file
-
-    try:
-        scenario = load_task_file(args.task, robot=args.robot)
-    except ModelError as exc:  # a robot that is neither a file nor a known name
-        name = exc.value
-        if exc.choices is None and isinstance(name, str) and not is_file(name):
-            raise ModelError(
-                f"robot {name!r} is neither a URDF file nor a known robot name",
-                name,
-                sorted(named_robots.names()),
-            ) from exc
-        raise
-    return _run(scenario, args)
-
-
-def _scenario(args) -> int:
-    from .scenarios import singular_end, singular_start
-
-    robot, _, which = args.name.partition("-singular-")
-    return _run((singular_start if which == "start" else singular_end)(robot), args)
-
-
-def _view(args) -> None:
-    from .viewer import export_html, serve
-
-    if args.html:
-        print(f"wrote {export_html(args.runfile, args.html)}")
-    else:
-        serve(args.runfile, open_browser=args.open)
-
-
 def _add_command(commands, name: str, summary: str, description: str, **kwargs):
     """A new command's parser: ``summary`` in the command list, ``description`` atop its help."""
     return commands.add_parser(
@@ -438,7 +216,7 @@ def _add_lamina_command(commands) -> None:
             "count_jumps": False,
         },
     )
-    lamina.set_defaults(handler=_lamina)
+    lamina.set_defaults(handler=commands_.lamina)
 
 
 def _add_track_command(commands) -> None:
@@ -461,11 +239,11 @@ def _add_track_command(commands) -> None:
     track.add_argument(
         "--robot",
         metavar="NAME|URDF",
-        help="a known robot name (panda, sixr, spatial3r, ur3, ur5, ur10, xarm7) or a URDF "
+        help=f"a known robot name ({', '.join(sorted(named_robots.names()))}) or a URDF "
         "path; overrides the task file's robot",
     )
     _add_run_options(track, None, "task file")
-    track.set_defaults(handler=_track)
+    track.set_defaults(handler=commands_.track)
 
 
 def _add_scenario_command(commands) -> None:
@@ -473,14 +251,12 @@ def _add_scenario_command(commands) -> None:
     scenario = _add_command(
         commands, "scenario", "UR5 / Panda singular start and end tasks", SCENARIO_DESCRIPTION
     )
+    names = scenarios.names()
     scenario.add_argument(
-        "name",
-        choices=SCENARIOS,
-        metavar="NAME",
-        help="the scenario: " + ", ".join(SCENARIOS),
+        "name", choices=names, metavar="NAME", help="the scenario: " + ", ".join(names)
     )
     _add_run_options(scenario, None, "scenario")
-    scenario.set_defaults(handler=_scenario)
+    scenario.set_defaults(handler=commands_.scenario)
 
 
 def _add_view_command(commands) -> None:
@@ -493,7 +269,7 @@ def _add_view_command(commands) -> None:
     view.add_argument(
         "--html", type=Path, metavar="FILE", help="write a standalone HTML replay instead"
     )
-    view.set_defaults(handler=_view)
+    view.set_defaults(handler=commands_.view)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -57,10 +57,12 @@ axes, from the tool pose at q0, so that the motion starts where the robot is:
 Examples: examples/*.toml in the repository."""
 
 SCENARIO_DESCRIPTION = (
-    "Start at rest in a singular configuration and leave it along the motion the arm "
-    "cannot make at first order (singular-start), or run that motion backwards into the "
-    "singularity (singular-end). The scenario's own settings: 100 Hz, kp 250, kv 70, "
-    "lead auto, the URDF's velocity limits and 15 rad/s^2."
+    "Run a registered scenario (speedratio_pin.scenarios) with its own settings. The "
+    "singular ones start at rest in a singular configuration and leave it along the motion "
+    "the arm cannot make at first order (singular-start), or run that motion backwards into "
+    "the singularity (singular-end), at 100 Hz, kp 250, kv 70, lead auto, the URDF's "
+    "velocity limits and 15 rad/s^2; lamina is the paper's run (the lamina command shows its "
+    "settings)."
 )
 
 VIEW_DESCRIPTION = (

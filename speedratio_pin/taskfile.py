@@ -55,12 +55,12 @@ import pinocchio as pin
 
 from . import named_robots
 from .checks import is_file
-from .example import Scenario
 from .exceptions import StateError, TaskError, TaskTypeError
 from .lead import resolve_lead
 from .limits import Limits
 from .paths import ConstantOrientation, Line, ScrewMotion
 from .robot import Robot
+from .scenarios import Scenario
 from .task import PolynomialTiming, Task
 from .tolerances import RANGE_SLACK, ZERO_LENGTH
 
@@ -101,7 +101,7 @@ _PATH_KEYS = {
 
 @dataclass(frozen=True)
 class TaskFile(Scenario):
-    """A :class:`~.example.Scenario` read from a task file, with its ``order`` and ``hold``.
+    """A :class:`~.scenarios.Scenario` read from a task file, with its ``order`` and ``hold``.
 
     Attributes:
         order: tracker order (2 or 3); :meth:`tracker` uses it unless overridden.

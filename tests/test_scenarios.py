@@ -7,7 +7,7 @@ import pytest
 from helpers import run_is_finite
 
 from speedratio_pin import ModelError, simulate
-from speedratio_pin.scenarios import SINGULAR_CONFIGURATIONS, singular_end, singular_start
+from speedratio_pin.scenarios import SINGULAR_POSES, singular_end, singular_start
 
 CASES = [("ur5", "start"), ("ur5", "end"), ("panda", "start"), ("panda", "end")]
 #: Slack on the limits for floating-point round-off only.
@@ -47,7 +47,7 @@ def test_scenario_tracks_accurately_and_finitely(runs, name, which):
     assert summary["max_position_error"] <= 1e-4
     assert summary["singular_at_start"] is (which == "start")
     robot = scenario.robot
-    singular_q = SINGULAR_CONFIGURATIONS[name]
+    singular_q = SINGULAR_POSES.get(name).q
     if which == "start":
         np.testing.assert_array_equal(scenario.q0, singular_q)
         assert _smallest_singular_value(robot, scenario.q0) < 1e-8

@@ -91,21 +91,16 @@ def _cached(task_json: str):
 
 
 def scenario(task: dict):
-    """The :class:`~speedratio_pin.example.Scenario` of a task spec, built once per process."""
+    """The :class:`~speedratio_pin.scenarios.Scenario` of a task spec, built once per process."""
     return _cached(json.dumps(task, sort_keys=True))
 
 
 def _build(task: dict):
     kind = task.get("kind")
-    if kind == "lamina":
-        from ..example import paper_example
+    if kind in ("lamina", "scenario"):  # {"kind": "lamina"}: the spec of older sweeps
+        from .. import scenarios
 
-        return paper_example()
-    if kind == "scenario":
-        from ..scenarios import singular_end, singular_start
-
-        robot, _, which = task["name"].partition("-singular-")
-        return (singular_start if which == "start" else singular_end)(robot)
+        return scenarios.get(task.get("name", "lamina"))
     if kind == "file":
         from ..taskfile import load_task_file
 

@@ -8,8 +8,8 @@ Task specs (``"kind"``):
 
 - ``{"kind": "lamina"}``: the paper's 6R lamina example (Sec. 4,
   :func:`~speedratio_pin.paper_example`);
-- ``{"kind": "scenario", "name": "ur5-singular-start"}``: a registry scenario
-  (``ur5``/``panda`` × ``singular-start``/``singular-end``);
+- ``{"kind": "scenario", "name": "ur5-singular-start"}``: any other registered scenario
+  (:func:`speedratio_pin.scenarios.names`);
 - ``{"kind": "file", "path": "/abs/task.toml", "sha256": "..."}``: a TOML task file, read
   where the run executes (a cluster needs a shared file system), checked against its hash;
 - ``{"kind": "toml", "text": "...", "name": "..."}``: a task file's text (campaign tasks).
@@ -37,7 +37,6 @@ from ..runfile import plain_json
 
 __all__ = [
     "SETTINGS",
-    "SCENARIOS",
     "make_spec",
     "spec_key",
     "grid",
@@ -59,8 +58,6 @@ SETTINGS = {
     "tolerance": float,
     "gain_check": bool,
 }
-#: Registry scenarios a task spec may name.
-SCENARIOS = tuple(f"{r}-singular-{w}" for r in ("ur5", "panda") for w in ("start", "end"))
 
 
 def _setting(name: str, value):
@@ -90,17 +87,23 @@ def spec_key(spec: dict) -> str:
 
 
 def task_spec(name: str) -> dict:
-    """The task spec of "lamina", a registry scenario name, or a task-file path."""
+    """The task spec of a registered scenario's name (:mod:`..scenarios`) or a task-file path.
+
+    Raises:
+        TaskError: ``name`` is neither (listing the scenario names).
+    """
+    from .. import scenarios
+
     if name == "lamina":
-        return {"kind": "lamina"}
-    if name in SCENARIOS:
+        return {"kind": "lamina"}  # the spec (and spec key) sweeps have always written
+    if name in scenarios.SCENARIOS:
         return {"kind": "scenario", "name": name}
     path = Path(name)
     if not path.is_file():
         raise TaskError(
-            f"task {name!r} is neither 'lamina', a scenario, nor a task file",
+            f"task {name!r} is neither a scenario nor a task file",
             name,
-            ["lamina", *SCENARIOS, "PATH.toml"],
+            [*scenarios.names(), "PATH.toml"],
         )
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return {"kind": "file", "path": str(path.resolve()), "sha256": digest}
