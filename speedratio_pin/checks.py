@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["real_array", "real_number", "name"]
+__all__ = ["real_array", "real_number", "name", "vector"]
 
 
 def _short(value: Any, limit: int = 120) -> str:
@@ -120,3 +120,19 @@ def is_file(path) -> bool:
         return Path(path).is_file()
     except (OSError, ValueError):
         return False
+
+
+def vector(x, size: int, what: str, error, type_error, hint: str = "") -> np.ndarray:
+    """``x`` as a finite float array of shape (size,), else ``error``.
+
+    ``type_error`` for a value that is not numbers; ``hint`` ends the shape error's message.
+    """
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
+        arr = x
+    else:
+        arr = real_array(x, what, error, type_error, finite=False)
+        if arr.shape != (size,):
+            raise error(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
+    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
+        raise error(f"{what} has non-finite entries: {arr.tolist()}", arr)
+    return arr

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from .exceptions import ModelError
 
-__all__ = ["JointLayout", "joint_layout", "VELOCITY_SUFFIXES"]
+__all__ = ["JointLayout", "joint_layout", "VELOCITY_SUFFIXES", "chain_mimics"]
 
 #: Names of the velocity coordinates of multi-DOF joints, by Pinocchio joint type: the
 #: coordinate ``c`` of joint ``j`` is named ``f"{j}_{c}"`` (e.g. ``base_x``, ``base_theta``).
@@ -187,3 +187,28 @@ def _add_unit_entry(joint, kind: str, unit_pairs: list[int], quaternions: list[i
         quaternions.append(joint.idx_q + 3)
     elif kind == "spherical":
         quaternions.append(joint.idx_q)
+
+
+def chain_mimics(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
+    """The mimic joints (name -> master) of a model that is one chain to ``tip``.
+
+    Raises:
+        ModelError: joints off the chain to ``tip``, no movable joint, or control-point frames
+            of a Robot already in the model.
+    """
+    chain = set(model.supports[tip_frame.parentJoint])
+    mimic = {}
+    for j in range(1, model.njoints):
+        if _joint_kind(model.joints[j]) == "mimic":
+            master = _mimic_master(model, j)
+            mimic[model.names[j]] = master
+    if any(j not in chain for j in range(1, model.njoints)):
+        raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
+    if model.nv == 0:
+        raise ModelError(f"no movable joint between the base and {tip!r}", tip)
+    if any(f.name.startswith("speedratio_point") for f in model.frames):
+        raise ModelError(
+            "model already has speedratio_point frames (a Robot's model); use "
+            "robot.with_points(...) for other control points"
+        )
+    return mimic

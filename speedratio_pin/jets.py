@@ -32,14 +32,14 @@ def _twist_matrix(motion: np.ndarray) -> np.ndarray:
     )
 
 
-def point_jets(model: pin.Model, data: pin.Data, q, points_joint, jet) -> np.ndarray:
+def point_jets(model: pin.Model, data: pin.Data, q, points_in_joint, jet) -> np.ndarray:
     """d^k r_i/dλ^k, k = 1..p, of points fixed to the model's last joint.
 
     Args:
         model: a Pinocchio chain (every joint supports the last one).
         data: a Data of ``model``.
         q: (nq,) configuration.
-        points_joint: (K, 3) points in the last joint's frame [m].
+        points_in_joint: (K, 3) points in the last joint's frame [m].
         jet: (p, nv) joint-curve derivatives θ', θ'', ..., θ^(p).
 
     Returns:
@@ -61,6 +61,6 @@ def point_jets(model: pin.Model, data: pin.Data, q, points_joint, jet) -> np.nda
         placement = np.array(
             [np.einsum("iab,ibc->ac", local[: k + 1], motion[k::-1]) for k in range(p + 1)]
         )
-    homogeneous = np.hstack([points_joint, np.ones((len(points_joint), 1))])
+    homogeneous = np.hstack([points_in_joint, np.ones((len(points_in_joint), 1))])
     coefficients = np.einsum("kab,ib->kia", placement[1:, :3], homogeneous)
     return coefficients / inverse_factorials[1:, None, None]

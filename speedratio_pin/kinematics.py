@@ -43,9 +43,9 @@ class KinematicState:
         self.q.setflags(write=False)
         model, data = robot.model, robot.data
         pin.computeJointJacobians(model, data, self.q)
-        joint = data.oMi[robot.point_joint]
+        joint = data.oMi[robot.tip_joint]
         #: (K, 3) world positions r_i of the control points [m].
-        self.positions = robot.points_joint @ joint.rotation.T + joint.translation
+        self.positions = robot.points_in_joint @ joint.rotation.T + joint.translation
         #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
         self.jacobians = np.array(
             [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
@@ -80,21 +80,21 @@ class KinematicState:
                 [1, 2, 3] if not robot._has_mimic else [1, 2],
             )
         if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
+            return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         if order == 3:
             pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
             jerk = bool(jet[2].any())
             out = np.empty((robot.num_points, 3))
-            for i, placement in enumerate(robot.point_placements):
+            for i, placement in enumerate(robot.point_frame_placements):
                 _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
-                    model, data, robot.point_joint, placement, _LWA
+                    model, data, robot.tip_joint, placement, _LWA
                 )
                 out[i] = a_dq @ jet[0] + a_dv @ jet[1]
                 if jerk:
                     out[i] += a_da @ jet[2]
             return out
         if 3 < order <= MAX_CURVE_ORDER:
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
+            return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         raise OrderError(
             f"curve derivatives of order {order} are not available",
             order,

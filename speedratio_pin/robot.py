@@ -19,25 +19,17 @@ import pinocchio as pin
 
 from . import named_robots
 from .checks import name as check_name
-from .checks import real_array
+from .checks import real_array, vector
 from .control_points import add_point_frames, check_points
 from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
-from .coordinates import (
-    _angles_of_joint,
-    _joint_kind,
-    _joint_of_angles,
-    _mimic_master,
-    joint_layout,
-)
+from .coordinates import _angles_of_joint, _joint_of_angles, chain_mimics, joint_layout
 from .exceptions import (
     FrameTypeError,
-    ModelError,
-    ModelTypeError,
     StateError,
     StateTypeError,
     UnknownFrameError,
 )
-from .frames import _find_frame, _link_names
+from .frames import tip_frame_id
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
 from .named_robots import ROBOTS_DIR as ROBOTS_DIR
@@ -48,16 +40,8 @@ from .urdf_chain import load_chain
 __all__ = ["Robot", "KinematicState", "ROBOTS_DIR"]
 
 
-def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
-        arr = x
-    else:
-        arr = real_array(x, what, StateError, StateTypeError, finite=False)
-        if arr.shape != (size,):
-            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
-    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
-        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
-    return arr
+def _state_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
+    return vector(x, size, what, StateError, StateTypeError, hint)
 
 
 class Robot:
@@ -82,6 +66,10 @@ class Robot:
         model: Pinocchio model of the chain (other joints locked), with one OP frame per point.
         tip: name of the tip frame; tip_frame_id its id in ``model``.
         points: (K, 3) control points in the tip frame [m]; K is 1 or 3 (non-collinear).
+        tip_joint: id of the joint the tip link, and so the control points, ride on.
+        points_in_joint: (K, 3) the control points in the frame of ``tip_joint`` [m].
+        point_frame_placements: the placements (``pin.SE3``) of the control points' OP frames
+            in the frame of ``tip_joint``; ``frame_ids`` their ids in ``model``.
         urdf_path: the URDF the model was built from.
         nq, nv: configuration and velocity dimensions.
         joint_names: the movable joints, one name per joint, in velocity order (mimic joints
@@ -118,58 +106,27 @@ class Robot:
         root_joint: str | None = None,
         parser_output: str = "",
     ):
-        tip_id = self._check_tip(model, tip)
+        tip_id = tip_frame_id(model, tip)
         self.tip = tip
         self.urdf_path = urdf_path
         self.locked = dict(locked or {})
         self.root_joint = root_joint
         self.parser_output = parser_output
         tip_frame = model.frames[tip_id]
-        self.mimic = self._check_chain(model, tip, tip_frame)
+        self.mimic = chain_mimics(model, tip, tip_frame)
         self._chain_model = pin.Model(model)
         model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
         self.model = model
         self.tip_frame_id = tip_id
         self.points = check_points(points, model, tip_frame)
         self.frame_ids = add_point_frames(model, self.points, tip_id, tip_frame)
-        self.point_joint = tip_frame.parentJoint
-        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
-        self.points_joint = np.array([p.translation for p in self.point_placements])
+        self.tip_joint = tip_frame.parentJoint
+        self.point_frame_placements = [model.frames[f].placement for f in self.frame_ids]
+        self.points_in_joint = np.array([p.translation for p in self.point_frame_placements])
         self.nq, self.nv = model.nq, model.nv
         self._bookkeeping(model)
         self.data = model.createData()
         self._task_rank: int | None = None
-
-    @staticmethod
-    def _check_tip(model: pin.Model, tip: str) -> int:
-        """Frame id of ``tip`` in ``model``, or an error for a bad model or tip."""
-        if not isinstance(model, pin.Model):
-            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
-        check_name(tip, "tip", FrameTypeError, _link_names(model))
-        tip_id = _find_frame(model, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
-        return tip_id
-
-    @staticmethod
-    def _check_chain(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
-        """The mimic joints of a model that is one chain to ``tip``, or a :class:`ModelError`."""
-        chain = set(model.supports[tip_frame.parentJoint])
-        mimic = {}
-        for j in range(1, model.njoints):
-            if _joint_kind(model.joints[j]) == "mimic":
-                master = _mimic_master(model, j)
-                mimic[model.names[j]] = master
-        if any(j not in chain for j in range(1, model.njoints)):
-            raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
-        if model.nv == 0:
-            raise ModelError(f"no movable joint between the base and {tip!r}", tip)
-        if any(f.name.startswith("speedratio_point") for f in model.frames):
-            raise ModelError(
-                "model already has speedratio_point frames (a Robot's model); use "
-                "robot.with_points(...) for other control points"
-            )
-        return mimic
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
@@ -298,7 +255,7 @@ class Robot:
                 f" (continuous and planar joints take (cos, sin) in q; "
                 f"robot.configuration(angles) converts {self.nv} angles)"
             )
-        arr = _check_vector(q, self.nq, "q", hint)
+        arr = _state_vector(q, self.nq, "q", hint)
         for i in self._unit_pairs:
             if abs(arr[i] * arr[i] + arr[i + 1] * arr[i + 1] - 1.0) > NORM_TOLERANCE:
                 raise StateError(
@@ -313,7 +270,7 @@ class Robot:
 
     def check_velocity(self, v, name: str = "dq") -> np.ndarray:
         """A tangent vector as a float array of size nv, or a :class:`StateError`."""
-        return _check_vector(v, self.nv, name)
+        return _state_vector(v, self.nv, name)
 
     def configuration(self, angles) -> np.ndarray:
         """Configuration q from one angle [rad] or position [m] per velocity coordinate.
@@ -321,7 +278,7 @@ class Robot:
         Continuous joints get (cos θ, sin θ), a planar joint (x, y, cos θ, sin θ), a free-flyer
         (position, quaternion of the rotation vector). Inverse of :meth:`angles`.
         """
-        values = _check_vector(angles, self.nv, "angles")
+        values = _state_vector(angles, self.nv, "angles")
         q = np.array(pin.neutral(self.model), dtype=float)
         for kind, q_slice, v_slice in self._blocks:
             q[q_slice] = _joint_of_angles(kind, values[v_slice])
@@ -405,8 +362,8 @@ class Robot:
     def positions(self, q) -> np.ndarray:
         """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
         pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
-        joint = self.data.oMi[self.point_joint]
-        return self.points_joint @ joint.rotation.T + joint.translation
+        joint = self.data.oMi[self.tip_joint]
+        return self.points_in_joint @ joint.rotation.T + joint.translation
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"

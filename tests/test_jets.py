@@ -28,7 +28,7 @@ def test_jets_agree_with_pinocchio_up_to_order_3(name, points):
         q = random_configuration(robot, rng)
         jet = rng.normal(size=(3, robot.nv))
         expected = curve_derivatives(robot.state(q), jet)  # Pinocchio, orders 1-3
-        got = point_jets(robot.model, robot.model.createData(), q, robot.points_joint, jet)
+        got = point_jets(robot.model, robot.model.createData(), q, robot.points_in_joint, jet)
         np.testing.assert_allclose(got, expected, atol=1e-10)
 
 
