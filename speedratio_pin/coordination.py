@@ -154,13 +154,19 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
             x[p - 1] = resolver.adjust(x[p - 1], n, p)
         n[p - 1, others] = x[p - 1, :split]
         s[p - 1] = x[p - 1, split:] - known_t
+    return _result(solver, jac, lead, n, s, x, phi, rhs)
+
+
+def _result(solver, jac, lead, n, s, x, phi, rhs) -> Coordination:
+    """The :class:`Coordination` of the solved x_p: u, residuals, curve terms, the class."""
+    split = jac.shape[2] - 1
     u = x[:, split:]
     misfit = x @ solver.matrix.T - rhs
     residual = np.sqrt((misfit * misfit).sum(axis=1))
     increments = n.copy()
     increments[0, lead] = 0.0
     curve = phi + (jac @ increments.T).transpose(2, 0, 1)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
-    scale = math.sqrt(float(rhs[0] @ rhs[0]) / k_points)  # |Φ_0| = |∂r/∂λ| per point
+    scale = math.sqrt(float(rhs[0] @ rhs[0]) / len(jac))  # |Φ_0| = |∂r/∂λ| per point
     singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, TINY)
     return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix, solver.deficient)
 

@@ -160,13 +160,7 @@ def arc_length_derivatives(
         GeometryError: ``derivs`` of the wrong shape or not finite, ``direction`` not ±1, or
             a vanishing tangent R' (without ``allow_stationary``).
     """
-    derivs = np.asarray(derivs, dtype=float)
-    if derivs.shape[-1] != 3 or derivs.ndim < 2 or derivs.shape[-2] < 2:
-        raise GeometryError(f"derivs must have shape (..., m+1, 3), m >= 1; got {derivs.shape}")
-    if direction not in (1, -1):
-        raise GeometryError(f"direction must be +1 or -1, got {direction!r}", direction, [1, -1])
-    if not math.isfinite(derivs.sum()):
-        raise GeometryError("path derivatives contain NaN or inf", derivs)
+    derivs = _checked(derivs, direction)
     m = derivs.shape[-2] - 1
     if direction == -1:
         derivs = derivs * (-1.0) ** np.arange(m + 1)[:, None]
@@ -191,6 +185,18 @@ def arc_length_derivatives(
         flat = derivs.reshape(-1, m + 1, 3)
         return np.array([_arc_series(d) for d in flat]).reshape(derivs.shape[:-2] + (m, 3))
     return regular_arc_derivatives(derivs)
+
+
+def _checked(derivs, direction: int) -> np.ndarray:
+    """``derivs`` as a finite (..., m+1, 3) float array, m >= 1, and ``direction`` ±1."""
+    derivs = np.asarray(derivs, dtype=float)
+    if derivs.shape[-1] != 3 or derivs.ndim < 2 or derivs.shape[-2] < 2:
+        raise GeometryError(f"derivs must have shape (..., m+1, 3), m >= 1; got {derivs.shape}")
+    if direction not in (1, -1):
+        raise GeometryError(f"direction must be +1 or -1, got {direction!r}", direction, [1, -1])
+    if not math.isfinite(derivs.sum()):
+        raise GeometryError("path derivatives contain NaN or inf", derivs)
+    return derivs
 
 
 def regular_arc_derivatives(derivs: np.ndarray) -> np.ndarray:
