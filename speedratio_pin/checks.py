@@ -70,6 +70,10 @@ def real_array(
         type_error: raised for strings, mappings, None, booleans, complex or other non-numbers.
         shape: required shape; None entries match any size. None: any shape.
         finite: reject NaN and inf.
+
+    Raises:
+        type_error: ``value`` is not numbers (a string, a mapping, None, a boolean, complex).
+        error: a ragged array, a shape other than ``shape``, or (with ``finite``) NaN or inf.
     """
     if isinstance(value, np.ndarray) and value.dtype == np.float64:
         arr = value
@@ -95,7 +99,12 @@ def real_number(
     high: float = math.inf,
     low_open: bool = False,
 ) -> float:
-    """``value`` as a finite float in [low, high] (low excluded with ``low_open``)."""
+    """``value`` as a finite float in [low, high] (low excluded with ``low_open``).
+
+    Raises:
+        type_error: ``value`` is not a real number.
+        error: not finite, or outside [low, high].
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise type_error(f"{what} must be a real number, got {_short(value)}", value)
     number = float(value)
@@ -108,7 +117,11 @@ def real_number(
 
 
 def name(value: Any, what: str, type_error: type[Exception], choices: Sequence[str] | None = None):
-    """``value`` if it is a string, else ``type_error`` listing ``choices``."""
+    """``value`` if it is a string, else ``type_error`` listing ``choices``.
+
+    Raises:
+        type_error: ``value`` is not a string.
+    """
     if not isinstance(value, str):
         raise type_error(f"{what} must be a name (a string), got {_short(value)}", value, choices)
     return value
@@ -126,6 +139,10 @@ def vector(x, size: int, what: str, error, type_error, hint: str = "") -> np.nda
     """``x`` as a finite float array of shape (size,), else ``error``.
 
     ``type_error`` for a value that is not numbers; ``hint`` ends the shape error's message.
+
+    Raises:
+        type_error: ``x`` is not numbers.
+        error: another shape, or a NaN or inf entry.
     """
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
         arr = x

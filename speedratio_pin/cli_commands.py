@@ -59,7 +59,12 @@ def lamina(args) -> int:
 
 
 def track(args) -> int:
-    """``speedratio-pin track --task FILE``: a task file, on its robot or ``--robot``."""
+    """``speedratio-pin track --task FILE``: a task file, on its robot or ``--robot``.
+
+    Raises:
+        ModelError: a ``--robot`` that is neither a URDF file nor a known name (listing the names).
+        SpeedRatioError: the task file's own errors (:func:`.taskfile.load_task_file`).
+    """
     from . import named_robots
     from .taskfile import load_task_file
 

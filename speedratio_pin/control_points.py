@@ -13,7 +13,12 @@ __all__ = ["check_points", "add_point_frames"]
 
 
 def check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
-    """Validate control points; default to the tip origin and two points on its x, y axes."""
+    """Validate control points; default to the tip origin and two points on its x, y axes.
+
+    Raises:
+        ControlPointTypeError: ``points`` is not numbers.
+        ControlPointError: not (1, 3) or (3, 3), not finite, or three collinear points.
+    """
     if points is None:
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))

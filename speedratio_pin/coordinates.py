@@ -116,7 +116,11 @@ class JointLayout(NamedTuple):
 
 
 def joint_layout(model: pin.Model) -> JointLayout:
-    """Names, index maps and limits per joint and per velocity coordinate of ``model``."""
+    """Names, index maps and limits per joint and per velocity coordinate of ``model``.
+
+    Raises:
+        ModelError: a joint kind the tracker cannot index (the message names it).
+    """
     joint_names, velocity_names, velocity_joint = [], [], []
     blocks = []  # (kind, q slice, v slice) per joint with coordinates
     lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)

@@ -89,6 +89,12 @@ def coordinate(
         geometries: one :class:`PathGeometry` per control point, each of order >= ``order``.
         lead: leading joint, by index (velocity order) or name.
         order: highest coordination order p, 1 <= p <= :data:`MAX_ORDER`.
+
+    Raises:
+        OrderError: ``order`` outside 1..:data:`MAX_ORDER` (listing them).
+        LeadJointError, LeadJointTypeError: an unknown lead (listing the velocity names).
+        GeometryError: not one geometry per control point, or one of too low an order.
+        StateError: ``q`` of the wrong size or not finite.
     """
     if (
         isinstance(order, bool)

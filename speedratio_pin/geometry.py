@@ -123,6 +123,9 @@ class PathGeometry:
 
         d^p R/dλ^p = s_p T + Σ_{j>=2} R^(j)(s) B_{p,j}(s_1, ...). Its component along T is
         u_p - s_p; its normal part is v_p N + w_p B of Eq. 11. ``s`` holds s_1..s_{p-1}.
+
+        Raises:
+            GeometryError: ``p`` above the geometry's order.
         """
         if p > self.order:
             raise GeometryError(f"order {p} needs {p} path derivatives, geometry has {self.order}")

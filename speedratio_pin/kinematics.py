@@ -58,6 +58,10 @@ class KinematicState:
         ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3); above, a
         Taylor-mode propagation through the chain (:mod:`.jets`). With the top entry of ``jet``
         zero, this is the paper's Φ_{p-1} (Eq. 9).
+
+        Raises:
+            OrderError: an order above :data:`MAX_CURVE_ORDER`, or above 3 (2 with a mimic
+                joint) on a chain with a multi-DOF joint.
         """
         order = len(jet)
         robot, data = self.robot, self.robot.data

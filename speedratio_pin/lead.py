@@ -42,6 +42,11 @@ def resolve_lead(robot: Robot, lead: int | str) -> int:
 
     A multi-DOF joint's name (``base``), a mimic or a locked joint, an unknown name, an index
     out of range or a value of another type give a :class:`LeadJointError` with the choices.
+
+    Raises:
+        LeadJointTypeError: ``lead`` is neither a name nor an index.
+        LeadJointError: an unknown, multi-DOF, mimic or locked joint, or an index out of range
+            (``choices`` lists the valid ones).
     """
     if isinstance(lead, (bool, np.bool_)) or not isinstance(lead, (str, int, np.integer)):
         raise LeadJointTypeError(
@@ -105,6 +110,9 @@ def check_dwell(
 
     The lead dwells when its velocity λ̇ reverses between two steps, or when its largest
     first-order speed ratio passes :data:`DWELL_RATIO` (Sec. 2.6). Returns True at a dwell.
+
+    Raises:
+        LeadJointError: the lead dwells and ``on_dwell`` is "raise".
     """
     ratios = np.abs(coordination.n[0])
     reversed_ = previous_rate is not None and rate * previous_rate < 0.0
@@ -128,6 +136,9 @@ class LeadSelector:
 
     Args:
         switch_ratio: switch when the largest first-order ratio |dθ_j/dλ| exceeds this (> 1).
+
+    Raises:
+        LeadJointError: ``switch_ratio`` is not above 1.
     """
 
     def __init__(self, switch_ratio: float = 2.0):

@@ -93,6 +93,12 @@ class Robot:
             joint held with its master appears with its derived value.
         root_joint: None, "planar" or "freeflyer" (the mobile base of :meth:`from_urdf`).
         parser_output: what the URDF parser printed while loading (warnings), else "".
+
+    Raises:
+        ModelTypeError: ``model`` is not a ``pinocchio.Model``.
+        FrameTypeError, UnknownFrameError: a ``tip`` that is not a name, or no frame of the model.
+        ModelError: joints off the chain to ``tip``, no movable joint, or a Robot's model again.
+        ControlPointError, ControlPointTypeError: bad ``points`` (:func:`.check_points`).
     """
 
     def __init__(
@@ -178,6 +184,14 @@ class Robot:
                 "planar" (a mobile base in the world's xy plane: velocity coordinates
                 ``base_x``, ``base_y``, ``base_theta``) or "freeflyer" (``base_x`` ...
                 ``base_wz``).
+
+        Raises:
+            ModelTypeError: ``path`` is not a string or a Path, or ``locked`` not a mapping.
+            ModelError: no such file, a URDF Pinocchio cannot parse, an unknown ``root_joint``, a
+                default tip that is ambiguous (the candidates are listed), or a locked value outside
+                its joint's range.
+            UnknownFrameError: an unknown ``tip`` or locked joint (the valid ones are listed).
+            ControlPointError, ControlPointTypeError: bad ``points``.
         """
         chain = load_chain(path, tip, locked, root_joint)
         return cls(
@@ -228,7 +242,11 @@ class Robot:
 
     @property
     def speed_scale(self) -> np.ndarray:
-        """(nv,) speed scales s_j of the redundancy metric Σ (θ'_j / s_j)² [rad/s or m/s]."""
+        """(nv,) speed scales s_j of the redundancy metric Σ (θ'_j / s_j)² [rad/s or m/s].
+
+        Raises:
+            StateTypeError, StateError: (setter) not nv positive finite numbers.
+        """
         return self._speed_scale
 
     @speed_scale.setter
@@ -248,6 +266,11 @@ class Robot:
 
         The (cos, sin) pair of a continuous or planar joint and the quaternion of a free-flyer
         must have unit norm (within :data:`NORM_TOLERANCE`).
+
+        Raises:
+            StateTypeError: ``q`` is not numbers.
+            StateError: not nq finite numbers, or a (cos, sin) pair or a quaternion that is not
+                of unit norm.
         """
         hint = ""
         if self.nq != self.nv:
@@ -269,7 +292,12 @@ class Robot:
         return arr
 
     def check_velocity(self, v, name: str = "dq") -> np.ndarray:
-        """A tangent vector as a float array of size nv, or a :class:`StateError`."""
+        """A tangent vector as a float array of size nv, or a :class:`StateError`.
+
+        Raises:
+            StateTypeError: ``v`` is not numbers.
+            StateError: not nv finite numbers.
+        """
         return _state_vector(v, self.nv, name)
 
     def configuration(self, angles) -> np.ndarray:
@@ -277,6 +305,9 @@ class Robot:
 
         Continuous joints get (cos θ, sin θ), a planar joint (x, y, cos θ, sin θ), a free-flyer
         (position, quaternion of the rotation vector). Inverse of :meth:`angles`.
+
+        Raises:
+            StateTypeError, StateError: ``angles`` is not nv finite numbers.
         """
         values = _state_vector(angles, self.nv, "angles")
         q = np.array(pin.neutral(self.model), dtype=float)
@@ -288,6 +319,9 @@ class Robot:
         """(nv,) one angle [rad] or position [m] per velocity coordinate at ``q``.
 
         Continuous joints give atan2(sin, cos) in (-π, π]; see :meth:`configuration`.
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
         """
         q = self.check_configuration(q)
         out = np.empty(self.nv)
@@ -300,6 +334,11 @@ class Robot:
 
         Names are :attr:`velocity_names`: a 1-DOF joint's name, or ``base_x`` ... for the
         coordinates of a multi-DOF joint. An :class:`UnknownFrameError` names the valid ones.
+
+        Raises:
+            FrameTypeError: ``joint`` is neither a name nor an index.
+            UnknownFrameError: an unknown name, a multi-DOF, mimic or locked joint, or an index
+                out of range (``choices`` lists the valid ones).
         """
         choices = self.velocity_names
         if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool):
@@ -332,7 +371,11 @@ class Robot:
         raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
 
     def state(self, q) -> KinematicState:
-        """Kinematics at configuration ``q`` (computed once, then cached)."""
+        """Kinematics at configuration ``q`` (computed once, then cached).
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         return KinematicState(self, self.check_configuration(q))
 
     def integrate(self, q, v) -> np.ndarray:
@@ -340,7 +383,11 @@ class Robot:
         return pin.integrate(self.model, q, v)
 
     def with_points(self, points) -> Robot:
-        """The same arm with other control points (tip frame) [m] and the same speed scales."""
+        """The same arm with other control points (tip frame) [m] and the same speed scales.
+
+        Raises:
+            ControlPointError, ControlPointTypeError: bad ``points``.
+        """
         robot = Robot(
             self._chain_model,
             self.tip,
@@ -354,13 +401,21 @@ class Robot:
         return robot
 
     def tip_pose(self, q) -> pin.SE3:
-        """World pose of the tip frame at ``q``."""
+        """World pose of the tip frame at ``q``.
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self.check_configuration(q))
         return pin.SE3(data.oMf[self.tip_frame_id])
 
     def positions(self, q) -> np.ndarray:
-        """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
+        """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only).
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
         joint = self.data.oMi[self.tip_joint]
         return self.points_in_joint @ joint.rotation.T + joint.translation

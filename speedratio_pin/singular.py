@@ -96,6 +96,9 @@ def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) ->
     At a non-ordinary singularity (App. C) the desired tangents lie in the column space of the
     rank-deficient Jacobian, and the speed ratios are not unique; App. C is implemented for one
     point on a 3-DOF arm only (:func:`coordinate_nonordinary`).
+
+    Raises:
+        SingularityError: a three-point start at a non-ordinary singularity.
     """
     if robot.num_points == 1 or robot.nv > robot.task_rank:
         return
@@ -111,7 +114,11 @@ def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) ->
 
 
 def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:
-    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C)."""
+    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C).
+
+    Raises:
+        StateError: ``q`` of the wrong size or not finite (when ``q`` is not a KinematicState).
+    """
     state = q if isinstance(q, KinematicState) else robot.state(q)
     k_points = robot.num_points
     jac = state.jacobians.reshape(3 * k_points, robot.nv)
@@ -257,6 +264,11 @@ def coordinate_nonordinary(
     (App. C: the end effector progresses along the path) and, among them, the smallest joint
     rates. The second-order ratios keep one free parameter (App. C): the minimum-norm one is
     returned. ``singular`` is False in the result, since u_1 ≠ 0.
+
+    Raises:
+        SingularityError: not one point on a 3-DOF arm, or no real first-order solution with
+            u_1 > 0.
+        LeadJointError: the lead dwells at this singularity (Eq. C1 has no solution with it).
     """
     if robot.num_points != 1 or robot.nv != 3:
         raise SingularityError(

@@ -30,6 +30,10 @@ class PolynomialTiming:
     Attributes:
         coefficients: c_0, c_1, ... in increasing powers of t.
         t_start, t_end: time domain [s].
+
+    Raises:
+        TaskTypeError: a time or coefficient that is not a number.
+        TaskError: an empty domain, or no coefficients.
     """
 
     coefficients: tuple[float, ...]
@@ -62,6 +66,9 @@ class PolynomialTiming:
         acceleration at both ends. ``degree=3``: start + Δ(3τ² - 2τ³), zero velocity but a
         non-zero acceleration at the ends, like the paper's cubic; a motion that starts at a
         singularity needs it, since Eq. 32 takes the lead's velocity from that acceleration.
+
+        Raises:
+            TaskError: a duration that is not positive and finite, or a degree other than 3 or 5.
         """
         if not (np.isfinite(duration) and duration > 0):
             raise TaskError(f"duration must be positive and finite, got {duration!r}", duration)
@@ -80,7 +87,12 @@ class PolynomialTiming:
         return self.t_end - self.t_start
 
     def derivatives(self, t: float, m: int) -> np.ndarray:
-        """(m+1,) σ, σ̇, σ̈, ... at time t; a :class:`TimeDomainError` outside the domain."""
+        """(m+1,) σ, σ̇, σ̈, ... at time t; a :class:`TimeDomainError` outside the domain.
+
+        Raises:
+            TimeDomainError: ``t`` outside [t_start, t_end] (beyond the rounding of
+                :data:`~.tolerances.TIME_SLACK`), or not finite.
+        """
         slack = TIME_SLACK * max(1.0, abs(self.t_end))
         if not np.isfinite(t) or t < self.t_start - slack or t > self.t_end + slack:
             raise TimeDomainError(
@@ -145,6 +157,9 @@ class Task:
             poses: ``pin.SE3`` body poses, the first being the start pose.
             duration: motion time [s] (quintic rest-to-rest timing).
             offsets: (K, 3) control points in the body frame [m].
+
+        Raises:
+            TaskTypeError, TaskError: as :class:`~.paths.WaypointPath` and :class:`Task`.
         """
         path = WaypointPath(poses)
         timing = PolynomialTiming.rest_to_rest(duration, 0.0, path.sigma_end)
@@ -161,6 +176,10 @@ class Task:
             offsets: (K, 3) control points in the body frame [m], e.g. ``robot.points``.
             degree: 5 (quintic, at rest with zero acceleration at both ends) or 3 (the cubic
                 a start at a singularity needs, see :meth:`PolynomialTiming.rest_to_rest`).
+
+        Raises:
+            TaskError: a start that is not a pose, a zero or non-finite displacement, a bad
+                duration or degree, or bad offsets.
         """
         pose = _pose(start)
         displacement = _vector3(displacement, "displacement")
@@ -190,6 +209,10 @@ class Task:
             offsets: (K, 3) control points in the body frame [m].
             normal: (3,) axis direction, world axes.
             degree: timing degree, 5 or 3 (as for :meth:`line`).
+
+        Raises:
+            TaskError: a start that is not a pose, a zero normal, a zero or non-finite angle, a bad
+                duration or degree, or bad offsets.
         """
         pose = _pose(start)
         normal = _vector3(normal, "normal")
@@ -212,6 +235,10 @@ class Task:
             duration: motion time [s].
             offsets: (K, 3) control points in the body frame [m].
             degree: timing degree, 5 or 3 (as for :meth:`line`).
+
+        Raises:
+            TaskError: a start that is not a pose, a twist that is not 6 finite numbers (not all
+                zero), a bad duration or degree, or bad offsets.
         """
         pose = _pose(start)
         twist = np.asarray(twist, dtype=float)
@@ -246,18 +273,32 @@ class Task:
         return position + (rotation @ self.offsets.T).transpose(2, 0, 1)
 
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
-        """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
+        """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t)).
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+        """
         sigma = self.timing.derivatives(t, m)
         chain = series.chain_matrix(sigma[1:])  # Faà di Bruno through σ(t)
         return chain @ self.path_derivatives(sigma[0], m)
 
     def positions(self, t: float) -> np.ndarray:
-        """(K, 3) desired control-point positions at time t [m]."""
+        """(K, 3) desired control-point positions at time t [m].
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+        """
         sigma = self.timing.derivatives(t, 0)[0]
         return self.path_derivatives(sigma, 0)[:, 0]
 
     def path_geometries(self, t: float, m: int = 3) -> list[PathGeometry]:
-        """Geometry of each point path at the desired point at time t, in the motion's direction."""
+        """Geometry of each point path at the desired point at time t, in the motion's direction.
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+            GeometryError: a point path whose tangent vanishes at ``t`` in a way no rigid motion
+                explains (a stationary point is given T = 0).
+        """
         sigma = self.timing.derivatives(t, 0)[0]
         derivs = self.path_derivatives(sigma, m)
         return PathGeometry.batch(derivs, self.timing.direction, allow_stationary=True)

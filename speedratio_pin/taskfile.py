@@ -100,7 +100,11 @@ class TaskFile(Scenario):
 
 
 def check_steps(duration: float, rate: float, where: str = "task") -> int:
-    """Number of feedback steps of a run, or a :class:`TaskError` above :data:`MAX_STEPS`."""
+    """Number of feedback steps of a run, or a :class:`TaskError` above :data:`MAX_STEPS`.
+
+    Raises:
+        TaskError: more than :data:`MAX_STEPS` steps, or less than one.
+    """
     steps = duration * rate
     if not steps <= MAX_STEPS:
         raise TaskError(

@@ -66,6 +66,9 @@ def check_keys(
 
     It names the closest valid key (a typo) or the table the key belongs to
     (:data:`FORMAT_KEYS`, or a path type's keys in ``path_keys``).
+
+    Raises:
+        TaskError: the first unknown key, with the closest valid one or its right table.
     """
     for key in table:
         if key in valid:
@@ -84,7 +87,11 @@ def check_keys(
 
 
 def table(spec: dict, key: str, required: bool = False) -> dict:
-    """The table ``spec[key]`` ({} when absent and not ``required``), else a TaskError."""
+    """The table ``spec[key]`` ({} when absent and not ``required``), else a TaskError.
+
+    Raises:
+        TaskError: a missing required table, or a value that is not a table.
+    """
     if key not in spec:
         if required:
             raise TaskError(f"task file: no [{key}] table", key)
@@ -97,7 +104,11 @@ def table(spec: dict, key: str, required: bool = False) -> dict:
 
 def number(table: dict, key: str, default=None, section: str = "", low=-math.inf,
             high=math.inf, positive=False, nonzero=False) -> float:  # fmt: skip
-    """``table[key]`` (or ``default``) as a finite float in [low, high], else a TaskError."""
+    """``table[key]`` (or ``default``) as a finite float in [low, high], else a TaskError.
+
+    Raises:
+        TaskError: missing (with no default), not a finite number, or out of its range.
+    """
     value = table.get(key, default)
     name = where(section, key)
     if value is None:
@@ -113,7 +124,11 @@ def number(table: dict, key: str, default=None, section: str = "", low=-math.inf
 
 
 def integer(table: dict, key: str, default: int, choices: tuple[int, ...], section="") -> int:
-    """``table[key]`` (or ``default``) as one of the integers ``choices``, else a TaskError."""
+    """``table[key]`` (or ``default``) as one of the integers ``choices``, else a TaskError.
+
+    Raises:
+        TaskError: not one of ``choices``.
+    """
     value = table.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value not in choices:
         raise TaskError(
@@ -127,7 +142,11 @@ def integer(table: dict, key: str, default: int, choices: tuple[int, ...], secti
 
 def vector(table: dict, key: str, size: int = 3, default=None, nonzero=False,
             section: str = "path", bound: float = MAX_MAGNITUDE) -> np.ndarray:  # fmt: skip
-    """``table[key]`` (or ``default``): ``size`` finite numbers within ``bound``, or a TaskError."""
+    """``table[key]`` (or ``default``): ``size`` finite numbers within ``bound``, or a TaskError.
+
+    Raises:
+        TaskError: not ``size`` finite numbers within ``bound`` (or zero with ``nonzero``).
+    """
     value = table.get(key, default)
     ok = (
         isinstance(value, list)
@@ -151,7 +170,11 @@ def vector(table: dict, key: str, size: int = 3, default=None, nonzero=False,
 
 
 def string(spec: dict, key: str) -> str | None:
-    """``spec[key]`` as a string, None when absent, else a TaskError."""
+    """``spec[key]`` as a string, None when absent, else a TaskError.
+
+    Raises:
+        TaskError: a value that is not a string.
+    """
     value = spec.get(key)
     if value is not None and not isinstance(value, str):
         raise TaskError(f"task file: {key!r} must be a string, got {value!r}", value)
@@ -159,7 +182,11 @@ def string(spec: dict, key: str) -> str | None:
 
 
 def read_toml(path: Path) -> dict:
-    """The TOML of a task file; a TaskError when unreadable, not UTF-8, bad TOML or too deep."""
+    """The TOML of a task file; a TaskError when unreadable, not UTF-8, bad TOML or too deep.
+
+    Raises:
+        TaskError: the file cannot be read, is not UTF-8, not valid TOML, or nests too deeply.
+    """
     try:
         raw = path.read_bytes()
     except OSError as exc:

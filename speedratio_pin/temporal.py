@@ -59,6 +59,10 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
         curve: (3, 3) r_λ (≈ 0), r_λλ, r_λλλ of the point, from third-order coordination.
         desired: (3, 3) Ṙ, R̈, R⃛ of the point.
         branch: sign of λ̇.
+
+    Raises:
+        SingularityError: r_λλ vanishes (the singularity is not ordinary), or the desired
+            acceleration points to the side of the singularity the arm cannot reach.
     """
     r2, r3 = curve[1], curve[2]
     norm_sq = r2 @ r2

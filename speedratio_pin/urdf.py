@@ -127,7 +127,11 @@ def _floats(text: str | None, default: tuple[float, ...] | None, what: str) -> t
 
 
 def read_tree(path: Path, text: bytes) -> UrdfTree:
-    """The link tree and joint table of the URDF ``text`` (read from ``path``)."""
+    """The link tree and joint table of the URDF ``text`` (read from ``path``).
+
+    Raises:
+        ModelError: XML that is not a URDF robot, or a joint axis or origin that is not numbers.
+    """
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -176,6 +180,9 @@ def load_urdf(path: Path, root_joint: str | None = None) -> tuple[pin.Model, Urd
     Args:
         path: an existing file.
         root_joint: None or "fixed" (the root link is the world), "planar" or "freeflyer".
+
+    Raises:
+        ModelError: the file cannot be read, or Pinocchio cannot parse it (its message is kept).
     """
     try:
         text = path.read_bytes()

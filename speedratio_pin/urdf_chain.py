@@ -52,7 +52,11 @@ def load_chain(
     locked: Mapping[str, float] | None = None,
     root_joint: str | None = None,
 ) -> Chain:
-    """Load a URDF and reduce it to the chain to ``tip`` (arguments of :meth:`Robot.from_urdf`)."""
+    """Load a URDF and reduce it to the chain to ``tip`` (arguments of :meth:`Robot.from_urdf`).
+
+    Raises:
+        ModelTypeError, ModelError, UnknownFrameError: as :meth:`.Robot.from_urdf`.
+    """
     path, root = _checked_arguments(path, locked, root_joint)
     full, tree = load_urdf(path, root)
     if full.nv == 0:

@@ -105,6 +105,9 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
 
     Yields:
         The ``meshcat.Visualizer``; ``vis.window.server_proc`` is the server process.
+
+    Raises:
+        ViewerError: the meshcat server did not start within ``timeout`` seconds, or exited.
     """
     errors = tempfile.TemporaryFile()
     proc = subprocess.Popen(

@@ -28,7 +28,12 @@ def _nonzero3(value, what: str) -> np.ndarray:
 
 
 class Line:
-    """Straight line R(σ) = point + σ · direction (``direction`` non-zero, not normalized)."""
+    """Straight line R(σ) = point + σ · direction (``direction`` non-zero, not normalized).
+
+    Raises:
+        GeometryTypeError: ``point`` or ``direction`` is not numbers.
+        GeometryError: not 3 finite numbers, or a zero direction.
+    """
 
     def __init__(self, point, direction):
         self.point = _vector3(point, "line point")
@@ -57,6 +62,10 @@ class Helix:
     """R(σ) = center + radius (cos σ u + sin σ v) + pitch · σ w, with w the unit axis.
 
     ``pitch`` is the rise per radian [m/rad]; pitch 0 is a circle. ``radius`` > 0.
+
+    Raises:
+        GeometryTypeError: a value that is not numbers.
+        GeometryError: a non-positive radius, a zero axis, or a value that is not finite.
     """
 
     def __init__(self, center, radius: float, axis=(0.0, 0.0, 1.0), pitch: float = 0.0):

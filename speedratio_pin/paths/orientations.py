@@ -76,6 +76,10 @@ class AxisRotation:
         axis: rotation axis (world frame), normalized here.
         angle: polynomial coefficients of φ(σ) [rad] in increasing powers of σ.
         rotation0: orientation R0 at φ = 0.
+
+    Raises:
+        TaskTypeError: ``axis``, ``angle`` or ``rotation0`` is not numbers.
+        TaskError: a zero axis, no angle coefficients, or a ``rotation0`` that is not a rotation.
     """
 
     def __init__(self, axis, angle: Sequence[float], rotation0=None):

@@ -39,6 +39,11 @@ class WaypointPath:
     at the waypoints. Orientations: R_i exp(s(u) log(R_iᵀ R_{i+1})) with the quintic
     smoothstep s, so the angular velocity and acceleration vanish at the waypoints. Use
     ``.position`` and ``.orientation`` as a Task's curve and orientation.
+
+    Raises:
+        TaskTypeError: ``poses`` is not a list of ``pinocchio.SE3``.
+        TaskError: fewer than 2 poses, a pose that is not finite or not a rotation, or two
+            neighbours at the same position (the path would stall there).
     """
 
     def __init__(self, poses: Sequence[pin.SE3]):
@@ -126,6 +131,10 @@ class ScrewMotion:
 
     ``.position`` is the body origin's helix and ``.orientation`` its rotation exp(σ[ω]×) R0;
     every body point follows a helix (a line when ω = 0), exactly as a rigid body can.
+
+    Raises:
+        TaskTypeError: ``twist`` is not numbers, or ``pose0`` not a ``pinocchio.SE3``.
+        TaskError: a zero or non-finite twist, or a ``pose0`` that is not a finite rigid motion.
     """
 
     def __init__(self, twist, pose0: pin.SE3):

@@ -43,7 +43,11 @@ _ATTEMPTS = 60
 
 
 def combinations(shapes, starts) -> list[tuple[str, str]]:
-    """The (shape, start) pairs a campaign cycles through (waypoints start regular only)."""
+    """The (shape, start) pairs a campaign cycles through (waypoints start regular only).
+
+    Raises:
+        TaskError: no pair left (waypoints with singular starts only).
+    """
     pairs = [(s, t) for s in shapes for t in starts if not (s == "waypoints" and t == "singular")]
     if not pairs:
         raise TaskError("no task kind left: waypoints start regular only", list(shapes))
@@ -59,7 +63,12 @@ def _robot(name: str, locked_json: str) -> Robot:
 
 
 def robot_for(name: str, start: str) -> tuple[Robot, dict]:
-    """The robot (built once per process) and the joints locked for this kind of start."""
+    """The robot (built once per process) and the joints locked for this kind of start.
+
+    Raises:
+        TaskError: a singular start on an arm that is not 6-DOF (once its third joint is locked).
+        ModelError: as :meth:`.Robot.from_urdf`.
+    """
     robot = _robot(name, "{}")
     locked: dict = {}
     if start == "singular" and robot.nv > 6:
@@ -244,6 +253,9 @@ def random_task_text(robot_name: str, seed: int, index: int, shape: str, start: 
         shape: "line", "screw" or "waypoints".
         start: "regular" or "singular".
         servo_json: JSON of rate, hold, order, kp, kv, optional lead, velocity, acceleration.
+
+    Raises:
+        TaskError: an unknown shape or start (listing the valid ones), or as :func:`robot_for`.
     """
     if shape not in SHAPES or start not in STARTS:
         raise TaskError(f"unknown task kind {shape!r}/{start!r}", (shape, start), SHAPES + STARTS)

@@ -61,7 +61,12 @@ class SweepTracker(Tracker):
         super().__init__(*args, **kwargs)
 
     def set_period(self, value: float | None, hold: int | None = None) -> None:
-        """The tracker's :meth:`~Tracker.set_period`, past its GainsError without the check."""
+        """The tracker's :meth:`~Tracker.set_period`, past its GainsError without the check.
+
+        Raises:
+            GainsError: with the gain check on, gains that make the loop unstable at this period.
+            LimitsError: a period that is not a positive number.
+        """
         try:
             super().set_period(value, hold)
         except GainsError:

@@ -155,6 +155,9 @@ def parse_axis(text: str) -> list:
 
     ``"10,30,90"`` (a list), ``"1:3000:12:log"`` (12 log-spaced values), ``"0:100:11"``
     (11 evenly spaced values). Values that are not numbers stay strings ("auto", "theta2").
+
+    Raises:
+        TaskError: a fourth field other than "log".
     """
     parts = text.split(":")
     if len(parts) in (3, 4) and all(_is_number(p) for p in parts[:3]):
