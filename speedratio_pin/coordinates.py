@@ -14,7 +14,9 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ModelError
+from .checks import name as check_name
+from .exceptions import FrameTypeError, ModelError, StateError, UnknownFrameError
+from .tolerances import NORM_TOLERANCE
 
 __all__ = ["JointLayout", "joint_layout", "VELOCITY_SUFFIXES", "chain_mimics"]
 
@@ -113,6 +115,74 @@ class JointLayout(NamedTuple):
     upper: np.ndarray
     unit_pairs: list[int]
     quaternions: list[int]
+
+    def check_unit_norms(self, q: np.ndarray, hint: str = "") -> None:
+        """A :class:`StateError` for a (cos, sin) pair or a quaternion of ``q`` off unit norm.
+
+        Raises:
+            StateError: a norm off 1 by more than :data:`~.tolerances.NORM_TOLERANCE`.
+        """
+        for i in self.unit_pairs:
+            if abs(q[i] * q[i] + q[i + 1] * q[i + 1] - 1.0) > NORM_TOLERANCE:
+                raise StateError(
+                    f"q[{i}:{i + 2}] = {q[i : i + 2].tolist()} must be (cos, sin) of an angle"
+                    f"{hint}",
+                    q,
+                )
+        for i in self.quaternions:
+            if abs(q[i : i + 4] @ q[i : i + 4] - 1.0) > NORM_TOLERANCE:
+                raise StateError(f"q[{i}:{i + 4}] must be a unit quaternion (x, y, z, w)", q)
+
+    def configuration(self, values: np.ndarray, neutral: np.ndarray) -> np.ndarray:
+        """Q from one angle or position per velocity coordinate (``neutral`` elsewhere)."""
+        q = neutral
+        for kind, q_slice, v_slice in self.blocks:
+            q[q_slice] = _joint_of_angles(kind, values[v_slice])
+        return q
+
+    def angles(self, q: np.ndarray) -> np.ndarray:
+        """(nv,) one angle or position per velocity coordinate of a checked ``q``."""
+        out = np.empty(len(self.velocity_names))
+        for kind, q_slice, v_slice in self.blocks:
+            out[v_slice] = _angles_of_joint(kind, q[q_slice])
+        return out
+
+    def index(self, joint: str | int, mimic: dict, locked: dict) -> int:
+        """Index of a velocity coordinate by name or index (see ``Robot.velocity_index``).
+
+        Raises:
+            FrameTypeError: ``joint`` is neither a name nor an index.
+            UnknownFrameError: an unknown name, a multi-DOF, mimic (``mimic``) or locked
+                (``locked``) joint, or an index out of range, with the valid choices.
+        """
+        choices, nv = self.velocity_names, len(self.velocity_names)
+        if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool):
+            if 0 <= joint < nv:
+                return int(joint)
+            raise UnknownFrameError(
+                f"velocity coordinate index {joint!r} out of range", joint, list(range(nv))
+            )
+        check_name(joint, "joint", FrameTypeError, choices)
+        if joint in choices:
+            return choices.index(joint)
+        if joint in self.joint_names:
+            coordinates = [
+                n for n, k in zip(choices, self.velocity_joint) if self.joint_names[k] == joint
+            ]
+            raise UnknownFrameError(
+                f"joint {joint!r} has {len(coordinates)} velocity coordinates; name one",
+                joint,
+                coordinates,
+            )
+        if joint in mimic:
+            raise UnknownFrameError(
+                f"joint {joint!r} mimics {mimic[joint][0]!r} and has no coordinate of its own",
+                joint,
+                [mimic[joint][0]],
+            )
+        if joint in locked:
+            raise UnknownFrameError(f"joint {joint!r} is locked", joint, choices)
+        raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
 
 
 def joint_layout(model: pin.Model) -> JointLayout:

@@ -86,17 +86,7 @@ class KinematicState:
         if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
             return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         if order == 3:
-            pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
-            jerk = bool(jet[2].any())
-            out = np.empty((robot.num_points, 3))
-            for i, placement in enumerate(robot.point_frame_placements):
-                _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
-                    model, data, robot.tip_joint, placement, _LWA
-                )
-                out[i] = a_dq @ jet[0] + a_dv @ jet[1]
-                if jerk:
-                    out[i] += a_da @ jet[2]
-            return out
+            return self._third_derivative(jet)
         if 3 < order <= MAX_CURVE_ORDER:
             return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         raise OrderError(
@@ -104,6 +94,22 @@ class KinematicState:
             order,
             list(range(1, MAX_CURVE_ORDER + 1)),
         )
+
+    def _third_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
+        """d³r_i/dλ³ = a_dq θ' + a_dv θ'' + a_da θ^(3), from Pinocchio (a chain without mimics)."""
+        robot, data = self.robot, self.robot.data
+        model = robot.model
+        pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
+        jerk = bool(jet[2].any())
+        out = np.empty((robot.num_points, 3))
+        for i, placement in enumerate(robot.point_frame_placements):
+            _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
+                model, data, robot.tip_joint, placement, _LWA
+            )
+            out[i] = a_dq @ jet[0] + a_dv @ jet[1]
+            if jerk:
+                out[i] += a_da @ jet[2]
+        return out
 
     def jacobian_rate(self, velocity: np.ndarray) -> np.ndarray:
         """dJ_i/dλ along θ' = ``velocity``: (K, 3, nv), so that d²r_i/dλ² = J_i θ'' + (dJ_i/dλ) θ'.

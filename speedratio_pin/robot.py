@@ -18,23 +18,20 @@ import numpy as np
 import pinocchio as pin
 
 from . import named_robots
-from .checks import name as check_name
 from .checks import real_array, vector
 from .control_points import add_point_frames, check_points
 from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
-from .coordinates import _angles_of_joint, _joint_of_angles, chain_mimics, joint_layout
+from .coordinates import chain_mimics, joint_layout
 from .exceptions import (
-    FrameTypeError,
     StateError,
     StateTypeError,
-    UnknownFrameError,
 )
 from .frames import tip_frame_id
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
 from .named_robots import ROBOTS_DIR as ROBOTS_DIR
 from .redundancy import default_speed_scale, linear_coordinates
-from .tolerances import NORM_TOLERANCE, RANK_TOLERANCE, TINY
+from .tolerances import RANK_TOLERANCE, TINY
 from .urdf_chain import load_chain
 
 __all__ = ["Robot", "KinematicState", "ROBOTS_DIR"]
@@ -136,7 +133,7 @@ class Robot:
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
-        layout = joint_layout(model)
+        layout = self._layout = joint_layout(model)
         self.joint_names, self.velocity_names = layout.joint_names, layout.velocity_names
         self._blocks = layout.blocks  # (kind, q slice, v slice) per joint with coordinates
         self._unit_pairs, self._quaternions = layout.unit_pairs, layout.quaternions
@@ -279,16 +276,8 @@ class Robot:
                 f"robot.configuration(angles) converts {self.nv} angles)"
             )
         arr = _state_vector(q, self.nq, "q", hint)
-        for i in self._unit_pairs:
-            if abs(arr[i] * arr[i] + arr[i + 1] * arr[i + 1] - 1.0) > NORM_TOLERANCE:
-                raise StateError(
-                    f"q[{i}:{i + 2}] = {arr[i : i + 2].tolist()} must be (cos, sin) of an angle"
-                    f"{hint}",
-                    arr,
-                )
-        for i in self._quaternions:
-            if abs(arr[i : i + 4] @ arr[i : i + 4] - 1.0) > NORM_TOLERANCE:
-                raise StateError(f"q[{i}:{i + 4}] must be a unit quaternion (x, y, z, w)", arr)
+        if self._unit_pairs or self._quaternions:
+            self._layout.check_unit_norms(arr, hint)
         return arr
 
     def check_velocity(self, v, name: str = "dq") -> np.ndarray:
@@ -310,10 +299,7 @@ class Robot:
             StateTypeError, StateError: ``angles`` is not nv finite numbers.
         """
         values = _state_vector(angles, self.nv, "angles")
-        q = np.array(pin.neutral(self.model), dtype=float)
-        for kind, q_slice, v_slice in self._blocks:
-            q[q_slice] = _joint_of_angles(kind, values[v_slice])
-        return q
+        return self._layout.configuration(values, np.array(pin.neutral(self.model), dtype=float))
 
     def angles(self, q) -> np.ndarray:
         """(nv,) one angle [rad] or position [m] per velocity coordinate at ``q``.
@@ -323,11 +309,7 @@ class Robot:
         Raises:
             StateTypeError, StateError: as :meth:`check_configuration`.
         """
-        q = self.check_configuration(q)
-        out = np.empty(self.nv)
-        for kind, q_slice, v_slice in self._blocks:
-            out[v_slice] = _angles_of_joint(kind, q[q_slice])
-        return out
+        return self._layout.angles(self.check_configuration(q))
 
     def velocity_index(self, joint: str | int) -> int:
         """Index of a velocity coordinate given by name or index.
@@ -340,35 +322,7 @@ class Robot:
             UnknownFrameError: an unknown name, a multi-DOF, mimic or locked joint, or an index
                 out of range (``choices`` lists the valid ones).
         """
-        choices = self.velocity_names
-        if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool):
-            if 0 <= joint < self.nv:
-                return int(joint)
-            raise UnknownFrameError(
-                f"velocity coordinate index {joint!r} out of range", joint, list(range(self.nv))
-            )
-        check_name(joint, "joint", FrameTypeError, choices)
-        if joint in choices:
-            return choices.index(joint)
-        if joint in self.joint_names:
-            coordinates = [
-                n for n, k in zip(choices, self.velocity_joint) if self.joint_names[k] == joint
-            ]
-            raise UnknownFrameError(
-                f"joint {joint!r} has {len(coordinates)} velocity coordinates; name one",
-                joint,
-                coordinates,
-            )
-        if joint in self.mimic:
-            master = self.mimic[joint][0]
-            raise UnknownFrameError(
-                f"joint {joint!r} mimics {master!r} and has no coordinate of its own",
-                joint,
-                [master],
-            )
-        if joint in self.locked:
-            raise UnknownFrameError(f"joint {joint!r} is locked", joint, choices)
-        raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
+        return self._layout.index(joint, self.mimic, self.locked)
 
     def state(self, q) -> KinematicState:
         """Kinematics at configuration ``q`` (computed once, then cached).

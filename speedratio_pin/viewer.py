@@ -93,6 +93,24 @@ def _pump(stream, lines: queue.Queue) -> None:
     lines.put(None)
 
 
+def _server_urls(lines: queue.Queue, errors, timeout: float) -> dict[str, str]:
+    """The server's zmq_url and web_url, read from its output lines within ``timeout``."""
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + timeout
+    while len(urls) < 2:
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
+        except queue.Empty:
+            raise ViewerError(f"the meshcat server did not start in {timeout} s") from None
+        if line is None:
+            errors.seek(0)
+            detail = errors.read().decode(errors="replace")[-2000:]
+            raise ViewerError(f"the meshcat server exited: {detail}")
+        if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
+            urls[match[1]] = match[2]
+    return urls
+
+
 @contextlib.contextmanager
 def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
     """Start a meshcat server subprocess on 127.0.0.1 and connect a visualizer to it.
@@ -122,19 +140,7 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
     cleanup, window = partial(_stop, proc), None
     atexit.register(cleanup)
     try:
-        urls, deadline = {}, time.monotonic() + timeout
-        while len(urls) < 2:
-            try:
-                line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
-            except queue.Empty:
-                raise ViewerError(f"the meshcat server did not start in {timeout} s") from None
-            if line is None:
-                errors.seek(0)
-                detail = errors.read().decode(errors="replace")[-2000:]
-                raise ViewerError(f"the meshcat server exited: {detail}")
-            if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
-                urls[match[1]] = match[2]
-        window = _Window(proc, urls, timeout)
+        window = _Window(proc, _server_urls(lines, errors, timeout), timeout)
         yield meshcat.Visualizer(window=window)
     finally:
         if window is not None:
