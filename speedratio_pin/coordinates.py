@@ -147,7 +147,7 @@ class JointLayout(NamedTuple):
             out[v_slice] = _angles_of_joint(kind, q[q_slice])
         return out
 
-    def index(self, joint: str | int, mimic: dict, locked: dict) -> int:
+    def coordinate_index(self, joint: str | int, mimic: dict, locked: dict) -> int:
         """Index of a velocity coordinate by name or index (see ``Robot.velocity_index``).
 
         Raises:
@@ -191,10 +191,13 @@ def joint_layout(model: pin.Model) -> JointLayout:
     Raises:
         ModelError: a joint kind the tracker cannot index (the message names it).
     """
-    joint_names, velocity_names, velocity_joint = [], [], []
-    blocks = []  # (kind, q slice, v slice) per joint with coordinates
+    joint_names: list[str] = []
+    velocity_names: list[str] = []
+    velocity_joint: list[int] = []
+    blocks: list[tuple[str, slice, slice]] = []  # (kind, q slice, v slice) per joint
     lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
-    unit_pairs, quaternions = [], []
+    unit_pairs: list[int] = []
+    quaternions: list[int] = []
     for j in range(1, model.njoints):
         joint = model.joints[j]
         kind = _joint_kind(joint)

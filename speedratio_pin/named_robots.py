@@ -66,7 +66,7 @@ def example_robot_data_dir() -> Path:
         parts = Path(file).parts
         if "example-robot-data" in parts and "robots" in parts:
             root = Path(*parts[: parts.index("robots") + 1])
-            return Path(dist.locate_file(root))
+            return Path(str(dist.locate_file(root)))
     raise ModelError("cannot locate the robots/ folder of example-robot-data")  # pragma: no cover
 
 

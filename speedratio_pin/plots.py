@@ -62,8 +62,8 @@ def run_title(run: Run, robot: str | None = None, task: str | None = None) -> st
         settings.append(f"k_p {meta['kp']:g} 1/s², k_v {meta['kv']:g} 1/s")
     if "order" in meta:
         settings.append(f"order {meta['order']}")
-    settings = ", ".join(settings)
-    return f"{robot}, {task}: " + (f"{settings}; " if settings else "") + f"lead {lead}"
+    text = ", ".join(settings)
+    return f"{robot}, {task}: " + (f"{text}; " if text else "") + f"lead {lead}"
 
 
 def _title(what: str, run: Run, robot: str | None, task: str | None) -> str:

@@ -322,7 +322,7 @@ class Robot:
             UnknownFrameError: an unknown name, a multi-DOF, mimic or locked joint, or an index
                 out of range (``choices`` lists the valid ones).
         """
-        return self._layout.index(joint, self.mimic, self.locked)
+        return self._layout.coordinate_index(joint, self.mimic, self.locked)
 
     def state(self, q) -> KinematicState:
         """Kinematics at configuration ``q`` (computed once, then cached).

@@ -33,8 +33,10 @@ Singular configurations [rad]:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -83,7 +85,7 @@ class Scenario:
         Raises:
             SpeedRatioError: as :class:`Tracker` (bad settings, each naming the valid choices).
         """
-        settings = dict(
+        settings: dict[str, Any] = dict(
             lead=self.lead, order=2, kp=self.kp, kv=self.kv, limits=self.limits,
             period=1.0 / self.rate,
         )  # fmt: skip
@@ -211,6 +213,11 @@ def singular_start(name: str) -> Scenario:
         ModelError: no singular pose for ``name`` (listing the robots that have one), or no
             direction out of it that the tracker accepts.
     """
+    return _leave(name)[0]
+
+
+def _leave(name: str) -> tuple[Scenario, ScrewMotion]:
+    """:func:`singular_start` and the screw motion it follows."""
     pose_spec = SINGULAR_POSES.get(name)
     robot = Robot.from_example(name, locked=pose_spec.locked or None)
     q0 = pose_spec.q
@@ -224,7 +231,7 @@ def singular_start(name: str) -> Scenario:
             scenario.tracker().step(0.0, q0, np.zeros(robot.nv))
         except SpeedRatioError:
             continue
-        return scenario
+        return scenario, screw
     raise ModelError(f"no feasible direction out of the singular configuration of {name}")
 
 
@@ -236,12 +243,11 @@ def singular_end(name: str) -> Scenario:
     """
     from .simulate import simulate
 
-    start = singular_start(name)
+    start, screw = _leave(name)
     run = simulate(start.tracker(), start.q0, rate=start.rate)
     robot = start.robot
     q0 = run.q[-1]
     pose = robot.tip_pose(q0)
-    screw = start.task.curve.screw
     return _scenario(
         robot, q0, ScrewMotion(-screw.twist, pose), f"{name}-singular-end", start.duration
     )
@@ -262,4 +268,4 @@ for _robot in SINGULAR_POSES:
     for _which, (_motion, _make) in _MOTIONS.items():
         register(
             f"{_robot}-singular-{_which}", f"{SINGULAR_POSES.get(_robot).label}: {_motion}"
-        )(lambda make=_make, robot=_robot: make(robot))
+        )(functools.partial(_make, _robot))

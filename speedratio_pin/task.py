@@ -8,7 +8,7 @@ their desired paths P_i(σ) = p(σ) + R(σ) b_i are consistent with a rigid body
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -39,6 +39,10 @@ class PolynomialTiming:
     coefficients: tuple[float, ...]
     t_start: float
     t_end: float
+    #: Horner tables of σ, σ̇, σ̈, ... (highest power first), made once.
+    _derivative_coefficients: tuple[tuple[float, ...], ...] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self):
         ends = real_array([self.t_start, self.t_end], "timing domain", TaskError, TaskTypeError)
@@ -75,6 +79,7 @@ class PolynomialTiming:
         if degree not in (3, 5):
             raise TaskError(f"degree must be 3 or 5, got {degree!r}", degree, [3, 5])
         d, T = end - start, float(duration)
+        coefficients: tuple[float, ...]
         if degree == 3:
             coefficients = (start, 0.0, 3 * d / T**2, -2 * d / T**3)
         else:

@@ -51,6 +51,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +136,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
             name,
             sorted(named_robots.names()),
         )
-    kwargs = {
+    kwargs: dict[str, Any] = {
         "tip": string(spec, "tip"),
         "points": spec.get("points"),
         "locked": spec.get("locked"),
@@ -146,7 +147,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
             f"task file: 'locked' must be a table of joint values, got {kwargs['locked']!r}",
             kwargs["locked"],
         )
-    if name in named_robots.ROBOTS:
+    if isinstance(name, str) and name in named_robots.ROBOTS:
         return Robot.from_example(name, **kwargs)
     path = Path(name)
     if robot is None and not path.is_absolute() and is_file(folder / path):

@@ -79,7 +79,7 @@ def build_task(path: dict, pose: pin.SE3, timing: dict, offsets: np.ndarray) -> 
             value the path type refuses.
     """
     kind = path.get("type")
-    if kind not in PATH_TYPES:
+    if not isinstance(kind, str) or kind not in PATH_TYPES:
         raise TaskError(f"task file: unknown path type {kind!r}", kind, PATH_TYPES.names())
     entry = PATH_TYPES.get(kind)
     check_keys(path, "path", ("type", *entry.keys), path_type_keys())

@@ -114,7 +114,8 @@ def captured_output() -> Iterator[list[str]]:
             captured.append(sink.read().decode("utf-8", errors="replace").strip())
 
 
-def _floats(text: str | None, default: tuple[float, ...] | None, what: str) -> tuple | None:
+def _floats(text: str | None, default: tuple[float, ...], what: str) -> tuple[float, ...]:
+    """The numbers of an attribute (``default`` when it is absent), else a ModelError."""
     if text is None:
         return default
     try:
@@ -146,12 +147,13 @@ def read_tree(path: Path, text: bytes) -> UrdfTree:
         if parent is None or child is None:
             continue  # the parser has reported it
         axis_element = element.find("axis")
-        axis = None
+        axis: tuple[float, float, float] | None = None
         if kind in ("revolute", "continuous", "prismatic", "planar"):
             text_axis = axis_element.get("xyz") if axis_element is not None else None
-            axis = _floats(text_axis, (1.0, 0.0, 0.0), f"joint {name!r} axis")
-            if len(axis) != 3:
+            values = _floats(text_axis, (1.0, 0.0, 0.0), f"joint {name!r} axis")
+            if len(values) != 3:
                 raise ModelError(f"joint {name!r}: axis {text_axis!r} must have 3 numbers", name)
+            axis = (values[0], values[1], values[2])
         mimic = None
         mimic_element = element.find("mimic")
         if mimic_element is not None and kind in MOVABLE:

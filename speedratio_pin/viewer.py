@@ -77,8 +77,8 @@ class _Window(ViewerWindow):
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    with contextlib.suppress(OSError):
-        proc.stdin.close()
+    with contextlib.suppress(OSError, AttributeError):  # AttributeError: no pipe
+        proc.stdin.close()  # type: ignore[union-attr]
     if proc.poll() is None:
         proc.kill()
     with contextlib.suppress(subprocess.TimeoutExpired):
@@ -148,7 +148,7 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
         cleanup()
         atexit.unregister(cleanup)
         pump.join(timeout=5)
-        proc.stdout.close()
+        proc.stdout.close()  # type: ignore[union-attr]  # Popen(stdout=PIPE) has one
         errors.close()
 
 
@@ -233,7 +233,7 @@ def _decorate(html: str, run: Run, robot: str | None, task: str | None) -> str:
 
     robot, task = run_names(run, robot, task)
     title = escape(f"{robot}, {task}: speedratio-pin replay")
-    count = int(run.meta.get("num_points", np.asarray(run.positions).shape[1]))
+    count = int(run.meta.get("num_points") or np.asarray(run.positions).shape[1])
     points = "control points and their triangle" if count == 3 else "control point"
     legend = f"""<div id="speedratio-legend">
   <div class="title">{escape(f"{robot}, {task}")}</div>

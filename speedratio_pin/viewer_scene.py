@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -47,7 +48,8 @@ def _material(rgba=None, color: int = DEFAULT_COLOR, opacity: float = 1.0):
 
 def _mesh_parts(filename: str, urdf_path: Path, folders=()) -> list:
     """(geometry, rgba or None, transform) per part of a mesh file; [] + a warning if unusable."""
-    path, scene = resolve_mesh(filename, urdf_path, folders), None
+    path = resolve_mesh(filename, urdf_path, folders)
+    scene: Any = None  # a trimesh.Scene (trimesh's annotations say Geometry)
     problem = "not found under the URDF's package roots (skipped)"
     if path is not None:
         try:
@@ -59,11 +61,12 @@ def _mesh_parts(filename: str, urdf_path: Path, folders=()) -> list:
         transform, name = scene.graph[node]
         mesh = scene.geometry[name]
         if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
-            kind, rgba = mesh.visual.kind, None
-            if kind == "texture" and hasattr(mesh.visual.material, "main_color"):
-                rgba = mesh.visual.material.main_color / 255.0
+            visual: Any = mesh.visual  # ColorVisuals or TextureVisuals, by its kind
+            kind, rgba = visual.kind, None
+            if kind == "texture" and hasattr(visual.material, "main_color"):
+                rgba = visual.material.main_color / 255.0
             elif kind in ("face", "vertex"):
-                rgba = mesh.visual.main_color / 255.0
+                rgba = visual.main_color / 255.0
             shaded = mesh.smooth_shaded  # vertices split at sharp edges, for browser normals
             geometry = mg.TriangularMeshGeometry(shaded.vertices, shaded.faces)
             parts.append((geometry, rgba, transform))
@@ -182,11 +185,11 @@ def _part_points(shape) -> np.ndarray:
 
 def _swept_corners(frames: list[dict], link: str, parts: list) -> np.ndarray:
     """World points on a link's visuals (and its origin) over the animation frames."""
-    local = [np.zeros((1, 3))]
+    pieces = [np.zeros((1, 3))]
     for shape, _, transform in parts:
         corners = _part_points(shape)
-        local.append(corners @ np.asarray(transform)[:3, :3].T + np.asarray(transform)[:3, 3])
-    local = np.concatenate(local)
+        pieces.append(corners @ np.asarray(transform)[:3, :3].T + np.asarray(transform)[:3, 3])
+    local = np.concatenate(pieces)
     poses = np.array([frame[link] for frame in frames])  # (F, 4, 4)
     return (np.einsum("fij,pj->fpi", poses[:, :3, :3], local) + poses[:, None, :3, 3]).reshape(
         -1, 3

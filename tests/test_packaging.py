@@ -86,6 +86,8 @@ def test_wheel_ships_the_urdfs(tree):
     for urdf in URDFS:
         assert f"speedratio_pin/robots/{urdf}" in names
     assert not any(n.startswith("robots/") for n in names), "robots/ must live in the package"
+    assert "speedratio_pin/py.typed" in names  # the type information (PEP 561)
+    assert "speedratio_pin/paths/__init__.py" in names
 
 
 def test_sdist_ships_the_urdfs_and_builds_a_wheel_with_them(sdist, tmp_path):

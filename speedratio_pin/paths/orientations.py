@@ -34,7 +34,7 @@ class ConstantOrientation:
         TaskTypeError, TaskError: ``rotation`` is not a rotation matrix (:func:`check_rotation`).
     """
 
-    def __init__(self, rotation=None):
+    def __init__(self, rotation=None) -> None:
         self.rotation = np.eye(3) if rotation is None else check_rotation(rotation, "rotation")
         self._rows: dict[int, np.ndarray] = {}
 

@@ -16,6 +16,7 @@ import collections
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ def plan(robots, tasks: int, seed: int = 0, shapes=("line", "screw", "waypoints"
     servo = {"rate": 100.0, "hold": 2, "order": 2, "kp": 250.0, "kv": 70.0,
              "acceleration": 15.0, **(servo or {})}  # fmt: skip
     kinds = combinations(shapes, starts)
-    settings = {"gain_check": True}
+    settings: dict[str, Any] = {"gain_check": True}
     if tolerance is not None:
         settings["tolerance"] = tolerance
     specs = []
@@ -92,7 +93,7 @@ def counts_table(records: list[dict]) -> str:
     robots = sorted(summary)
     lines = ["| robot | runs | " + " | ".join(STATUSES) + " |",
              "|---|---:|" + "---:|" * len(STATUSES)]  # fmt: skip
-    total = collections.Counter()
+    total: collections.Counter[str] = collections.Counter()
     for robot in robots:
         entry = summary[robot]
         total.update(entry["status"])
@@ -112,12 +113,12 @@ def counts_table(records: list[dict]) -> str:
     lines += ["", "| task kind: succeeded / runs | " + " | ".join(robots) + " |",
               "|---|" + "---:|" * len(robots)]  # fmt: skip
     for kind in kinds:
-        cells = []
+        row = []
         for robot in robots:
             counter = summary[robot]["kinds"]
             ok, runs = counter[(kind, True)], counter[(kind, True)] + counter[(kind, False)]
-            cells.append(f"{ok} / {runs}")
-        lines.append(f"| {kind} | {' | '.join(cells)} |")
+            row.append(f"{ok} / {runs}")
+        lines.append(f"| {kind} | {' | '.join(row)} |")
     return "\n".join(lines)
 
 
@@ -200,15 +201,16 @@ def write_report(records: list[dict], folder: str | Path, worst: int = 10) -> di
     (folder / "worst").mkdir(parents=True, exist_ok=True)
     table = counts_table(records)
     (folder / "counts.md").write_text(table + "\n", encoding="utf-8")
+    worst_files: list[Path] = []
     written = {"counts": folder / "counts.md", "histograms": histograms(records,
-               folder / "errors.png"), "worst": []}  # fmt: skip
+               folder / "errors.png"), "worst": worst_files}  # fmt: skip
     for rank, record in enumerate(_worst(records, worst)):
         if "task_file" not in record:
             continue
         name = f"{rank:02d}_{_robot_label(record).replace('.urdf', '')}_{record['key']}.toml"
         path = folder / "worst" / name
         path.write_text(_case_file(record), encoding="utf-8")
-        written["worst"].append(path)
+        worst_files.append(path)
     (folder / "summary.json").write_text(
         json.dumps({r: {"runs": e["runs"], "status": dict(e["status"]),
                         "reasons": dict(e["reasons"])} for r, e in summarize(records).items()},

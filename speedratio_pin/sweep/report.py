@@ -30,7 +30,7 @@ def _task_label(task: dict) -> str:
         return task["name"]
     if kind == "file":
         return Path(task["path"]).stem
-    return task.get("name", kind)
+    return str(task.get("name", kind))
 
 
 def group_label(key: tuple) -> str:
@@ -55,13 +55,13 @@ def _error(record: dict) -> float:
     return value if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
 
 
-def best_gains(records: list[dict], predicted_stable: bool = False) -> dict[float, dict]:
+def best_gains(records: list[dict], predicted_stable: bool = False) -> dict[float, dict | None]:
     """Per rate, the succeeded run with the smallest max position error (None if none did).
 
     With ``predicted_stable``, only among gains the tracker's check predicts stable: a
     short run can succeed on a slightly unstable loop before its error has grown.
     """
-    out: dict[float, dict] = {}
+    out: dict[float, dict | None] = {}
     for rate in sorted({r["settings"].get("rate") for r in records}, key=lambda x: x or 0):
         runs = [r for r in records if r["settings"].get("rate") == rate]
         ok = [r for r in runs if r["status"] == "succeeded" and math.isfinite(_error(r))
@@ -113,8 +113,8 @@ def _edges(values: np.ndarray) -> np.ndarray:
 
 
 def _predicted_radius(law: str, rate: float, hold: int, kp_range, kv_range, size=120):
-    kps = np.geomspace(*kp_range, size)
-    kvs = np.geomspace(*kv_range, size)
+    kps = np.geomspace(kp_range[0], kp_range[1], size)
+    kvs = np.geomspace(kv_range[0], kv_range[1], size)
     radius = np.empty((size, size))
     for i, kp in enumerate(kps):
         for j, kv in enumerate(kvs):

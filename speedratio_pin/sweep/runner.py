@@ -26,6 +26,7 @@ import time
 import traceback
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,7 @@ class SweepTracker(Tracker):
     def __init__(self, *args, noise: float = 0.0, seed: int = 0, gain_check: bool = True,
                  **kwargs):  # fmt: skip
         self.noise, self.seed, self.gain_check = float(noise), int(seed), bool(gain_check)
-        self._rng = None
+        self._rng: np.random.Generator | None = None
         super().__init__(*args, **kwargs)
 
     def set_period(self, value: float | None, hold: int | None = None) -> None:
@@ -72,9 +73,11 @@ class SweepTracker(Tracker):
         except GainsError:
             if self.gain_check:
                 raise
-            # as Tracker.set_period ends when the loop is stable (the gains are kept)
-            self.stability = self.feedback.stability(value, self._hold)
-            self._period = self.scaler.period = float(value)
+            # as Tracker.set_period ends when the loop is stable (the gains are kept); a None
+            # period never reaches the gain check
+            period = float(value)  # type: ignore[arg-type]
+            self.stability = self.feedback.stability(period, self._hold)
+            self._period = self.scaler.period = period
 
     def reset(self) -> None:
         """Forget the run, and restart the noise."""
@@ -237,7 +240,8 @@ def _outcome(run) -> dict:
 
 
 def _error_record(exc: BaseException, typed: bool) -> dict:
-    record = {"status": "typed-error" if typed else "untyped-error", "reason": type(exc).__name__,
+    record: dict[str, Any] = {
+              "status": "typed-error" if typed else "untyped-error", "reason": type(exc).__name__,
               "error_type": type(exc).__name__, "message": str(exc)[:300]}  # fmt: skip
     if not typed:
         frames = traceback.extract_tb(exc.__traceback__)[-4:]
