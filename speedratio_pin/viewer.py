@@ -77,8 +77,9 @@ class _Window(ViewerWindow):
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    with contextlib.suppress(OSError, AttributeError):  # AttributeError: no pipe
-        proc.stdin.close()  # type: ignore[union-attr]
+    with contextlib.suppress(OSError):
+        if proc.stdin is not None:
+            proc.stdin.close()
     if proc.poll() is None:
         proc.kill()
     with contextlib.suppress(subprocess.TimeoutExpired):
@@ -148,7 +149,8 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
         cleanup()
         atexit.unregister(cleanup)
         pump.join(timeout=5)
-        proc.stdout.close()  # type: ignore[union-attr]  # Popen(stdout=PIPE) has one
+        if proc.stdout is not None:
+            proc.stdout.close()
         errors.close()
 
 

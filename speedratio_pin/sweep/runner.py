@@ -71,11 +71,10 @@ class SweepTracker(Tracker):
         try:
             super().set_period(value, hold)
         except GainsError:
-            if self.gain_check:
+            if self.gain_check or value is None:  # (a None period has no gain check)
                 raise
-            # as Tracker.set_period ends when the loop is stable (the gains are kept); a None
-            # period never reaches the gain check
-            period = float(value)  # type: ignore[arg-type]
+            # as Tracker.set_period ends when the loop is stable (the gains are kept)
+            period = float(value)
             self.stability = self.feedback.stability(period, self._hold)
             self._period = self.scaler.period = period
 
