@@ -136,8 +136,10 @@ def known_terms(arcs: np.ndarray, s: np.ndarray, p: int) -> np.ndarray:
     """(K, 3) part of d^p R_i/dλ^p fixed by s_1..s_{p-1}: Σ_{j>=2} R_i^(j) B_{p,j}(s_i) (Eq. 3)."""
     if p == 1:
         return np.zeros(arcs[:, 0].shape)
-    x = np.zeros((p,) + s.shape[1:])  # B_{p,j}, j >= 2, does not depend on s_p
-    x[: p - 1] = s[: p - 1]
+    if len(s) >= p:  # B_{p,j}, j >= 2, does not read s_p: any value will do
+        x = s[:p]
+    else:
+        x = np.concatenate([s[: p - 1], np.zeros((1,) + s.shape[1:])])
     b = series.chain_matrix(x)[p, 2 : p + 1]  # (p-1, K)
     return (b.T[:, None, :] @ arcs[:, 1:p])[:, 0]
 
@@ -208,22 +210,23 @@ def regular_arc_derivatives(derivs: np.ndarray) -> np.ndarray:
     For the hot path: ``derivs`` (..., m+1, 3) must be finite with non-zero R'.
     """
     m = derivs.shape[-2] - 1
-    a = derivs[..., 1, :]
-    aa = ((a * a) @ _ONES)[..., None]
-    speed = np.sqrt(aa)
-    out = np.empty(derivs.shape[:-2] + (m, 3))
-    out[..., 0, :] = a / speed
-    if m >= 2:
-        b = derivs[..., 2, :]
-        d1 = ((a * b) @ _ONES)[..., None] / speed  # dv/dσ
-        out[..., 1, :] = (b - a * (d1 / speed)) / aa
-    if m >= 3:
-        c = derivs[..., 3, :]
-        d2 = (((b * b + a * c) @ _ONES)[..., None] - d1 * d1) / speed  # d²v/dσ²
-        out[..., 2, :] = (c - (3 * b * d1 + a * d2 - 3 * a * (d1 * d1 / speed)) / speed) / (
-            aa * speed
-        )
-    return out
+    rows = derivs[..., 1:, :]  # a, b, c = R', R'', R^(3)
+    gram = rows @ np.swapaxes(rows, -1, -2)  # their dot products
+    inv = 1.0 / np.sqrt(gram[..., 0, 0])  # 1/v, v = |R'| = ds/dσ
+    if m == 1:
+        return rows * inv[..., None, None]
+    inv2 = inv * inv
+    u = gram[..., 0, 1] * inv2  # v'/v
+    weights = np.zeros(derivs.shape[:-2] + (m, m))  # d^j R/ds^j = Σ_k weights[j, k] R^(k+1)
+    weights[..., 0, 0] = inv
+    weights[..., 1, 0] = -u * inv2
+    weights[..., 1, 1] = inv2
+    if m == 3:  # v''/v = (b·b + a·c)/v² - (v'/v)²
+        inv3 = inv2 * inv
+        weights[..., 2, 0] = (4 * u * u - (gram[..., 1, 1] + gram[..., 0, 2]) * inv2) * inv3
+        weights[..., 2, 1] = -3 * u * inv3
+        weights[..., 2, 2] = inv3
+    return weights @ rows
 
 
 _ONES = np.ones(3)

@@ -48,7 +48,7 @@ def chain_matrix(inner) -> np.ndarray:
         chain = bell(np.asarray(inner, dtype=float), m)
         chain[0, 0] = 1.0
         return chain
-    chain = np.zeros((m + 1, m + 1) + np.shape(inner)[1:])
+    chain = np.zeros((m + 1, m + 1) + (inner.shape[1:] if isinstance(inner, np.ndarray) else ()))
     chain[0, 0] = 1.0
     if m >= 1:
         g1 = inner[0]
