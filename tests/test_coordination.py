@@ -17,6 +17,7 @@ from helpers import (
     rotation,
     skew,
     taylor,
+    well_conditioned,
 )
 
 from speedratio_pin import Circle, Helix, Line, PathGeometry, Robot, coordinate
@@ -25,15 +26,10 @@ ORDERS = (1, 2, 3)
 RATIO_TOLERANCE = 0.1  # relative, on the last halving (h = 0.01 -> 0.005)
 
 
-def _well_conditioned(robot, rng, tolerance=0.05):
-    """A random configuration whose stacked point Jacobian is far from singular."""
-    while True:
-        q = random_configuration(robot, rng)
-        jac = robot.state(q).jacobians.reshape(-1, robot.nv)
-        values = np.linalg.svd(jac, compute_uv=False)
-        rank = min(robot.nv, 6 if robot.num_points == 3 else 3)  # rigid motions of the points
-        if values[rank - 1] > tolerance * values[0]:
-            return q, jac
+def _well_conditioned(robot, rng):
+    """A random configuration whose stacked point Jacobian is far from singular, and it."""
+    q = well_conditioned(robot, rng, lambda r: random_configuration(robot, r))
+    return q, robot.state(q).jacobians.reshape(-1, robot.nv)
 
 
 def _screw_task(points, rng):
