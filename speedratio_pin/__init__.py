@@ -1,7 +1,6 @@
 """speedratio-pin: speed-ratio trajectory tracking (Ambike et al. 2011) on Pinocchio."""
 
 from .coordination import MAX_ORDER, Coordination, coordinate
-from .example import PaperExample, paper_example
 from .exceptions import (
     ControlPointError,
     ControlPointTypeError,
@@ -30,11 +29,23 @@ from .exceptions import (
     UnknownFrameError,
     ViewerError,
 )
-from .geometry import Circle, Helix, Line, PathGeometry
+from .geometry import PathGeometry
 from .limits import Limits
+from .paper import paper_example
+from .paths import (
+    AxisRotation,
+    Circle,
+    ConstantOrientation,
+    Curve,
+    Helix,
+    Line,
+    Orientation,
+    ScrewMotion,
+    WaypointPath,
+)
 from .robot import KinematicState, Robot
 from .simulate import Run, simulate
-from .task import ConstantOrientation, PolynomialTiming, Task
+from .task import PolynomialTiming, Task
 from .tracker import Command, StepInfo, Tracker
 
 __all__ = [
@@ -49,10 +60,11 @@ __all__ = [
     "GainsError",
     "FrameTypeError",
     "ControlPointTypeError",
+    "AxisRotation",
     "Command",
     "ConstantOrientation",
+    "Curve",
     "Limits",
-    "PaperExample",
     "PolynomialTiming",
     "Run",
     "StepInfo",
@@ -71,6 +83,9 @@ __all__ = [
     "LeadJointError",
     "LimitsError",
     "Line",
+    "Orientation",
+    "ScrewMotion",
+    "WaypointPath",
     "ModelError",
     "OrderError",
     "PathGeometry",

@@ -7,12 +7,18 @@ import pinocchio as pin
 
 from .checks import real_array
 from .exceptions import ControlPointError, ControlPointTypeError
+from .tolerances import COLLINEAR_AREA
 
 __all__ = ["check_points", "add_point_frames"]
 
 
 def check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
-    """Validate control points; default to the tip origin and two points on its x, y axes."""
+    """Validate control points; default to the tip origin and two points on its x, y axes.
+
+    Raises:
+        ControlPointTypeError: ``points`` is not numbers.
+        ControlPointError: not (1, 3) or (3, 3), not finite, or three collinear points.
+    """
     if points is None:
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))
@@ -36,7 +42,7 @@ def check_points(points, model: pin.Model, tip_frame: pin.Frame) -> np.ndarray:
     if arr.shape[0] == 3:
         span = max(np.linalg.norm(arr[1] - arr[0]), np.linalg.norm(arr[2] - arr[0]))
         area = np.linalg.norm(np.cross(arr[1] - arr[0], arr[2] - arr[0]))
-        if span == 0.0 or area <= 1e-6 * span**2:
+        if span == 0.0 or area <= COLLINEAR_AREA * span**2:
             raise ControlPointError(
                 f"the three control points {arr.tolist()} are collinear; choose points "
                 "spanning a triangle",

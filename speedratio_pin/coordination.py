@@ -29,15 +29,17 @@ from .geometry import PathGeometry, known_terms
 from .lead import resolve_lead
 from .redundancy import SelfMotion
 from .robot import MAX_CURVE_ORDER, KinematicState, Robot
+from .tolerances import (
+    NORMAL_EQUATIONS_CONDITION,
+    RANK_TOLERANCE,
+    SINGULAR_TOLERANCE,
+    TINY,
+)
 
 __all__ = ["Coordination", "coordinate", "solve", "resolve_lead", "MAX_ORDER", "SINGULAR_TOLERANCE"]
 
 #: Highest coordination order: Pinocchio's derivative terms up to 3, Taylor-mode jets above.
 MAX_ORDER = MAX_CURVE_ORDER
-#: |u_1| / |∂r/∂λ| (per point) below which a configuration is singular (Sec. 2.5).
-SINGULAR_TOLERANCE = 1e-8
-#: Singular values below this fraction of the largest are truncated in the pseudoinverse.
-RANK_TOLERANCE = 1e-10
 
 
 class Coordination(NamedTuple):
@@ -67,11 +69,6 @@ class Coordination(NamedTuple):
     deficient: bool = False
 
     @property
-    def singular_values(self) -> np.ndarray:
-        """Singular values of 𝕁 (Eq. 39), largest first."""
-        return np.linalg.svd(self.stacked, compute_uv=False)
-
-    @property
     def order(self) -> int:
         """Number of orders solved."""
         return len(self.n)
@@ -92,6 +89,12 @@ def coordinate(
         geometries: one :class:`PathGeometry` per control point, each of order >= ``order``.
         lead: leading joint, by index (velocity order) or name.
         order: highest coordination order p, 1 <= p <= :data:`MAX_ORDER`.
+
+    Raises:
+        OrderError: ``order`` outside 1..:data:`MAX_ORDER` (listing them).
+        LeadJointError, LeadJointTypeError: an unknown lead (listing the velocity names).
+        GeometryError: not one geometry per control point, or one of too low an order.
+        StateError: ``q`` of the wrong size or not finite.
     """
     if (
         isinstance(order, bool)
@@ -157,14 +160,20 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
             x[p - 1] = resolver.adjust(x[p - 1], n, p)
         n[p - 1, others] = x[p - 1, :split]
         s[p - 1] = x[p - 1, split:] - known_t
+    return _result(solver, jac, lead, n, s, x, phi, rhs)
+
+
+def _result(solver, jac, lead, n, s, x, phi, rhs) -> Coordination:
+    """The :class:`Coordination` of the solved x_p: u, residuals, curve terms, the class."""
+    split = jac.shape[2] - 1
     u = x[:, split:]
     misfit = x @ solver.matrix.T - rhs
     residual = np.sqrt((misfit * misfit).sum(axis=1))
     increments = n.copy()
     increments[0, lead] = 0.0
     curve = phi + (jac @ increments.T).transpose(2, 0, 1)  # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
-    scale = math.sqrt(float(rhs[0] @ rhs[0]) / k_points)  # |Φ_0| = |∂r/∂λ| per point
-    singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, 1e-300)
+    scale = math.sqrt(float(rhs[0] @ rhs[0]) / len(jac))  # |Φ_0| = |∂r/∂λ| per point
+    singular = float(np.abs(u[0]).max()) <= SINGULAR_TOLERANCE * max(scale, TINY)
     return Coordination(n, u, s, curve, singular, residual, lead, solver.matrix, solver.deficient)
 
 
@@ -228,9 +237,9 @@ class _StackedSolver:
                 inverse = np.linalg.inv(normal)
             except np.linalg.LinAlgError:
                 inverse = None
-            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²: below 1e8,
-            # the normal equations lose at most 8 digits; above, the SVD is used
-            if inverse is not None and normal.trace() * inverse.trace() < 1e8:
+            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²
+            condition = normal.trace() * inverse.trace() if inverse is not None else math.inf
+            if condition < NORMAL_EQUATIONS_CONDITION:
                 pinv = inverse @ matrix.T
         rank = cols
         self.null = np.zeros((0, cols))

@@ -43,9 +43,9 @@ class KinematicState:
         self.q.setflags(write=False)
         model, data = robot.model, robot.data
         pin.computeJointJacobians(model, data, self.q)
-        joint = data.oMi[robot.point_joint]
+        joint = data.oMi[robot.tip_joint]
         #: (K, 3) world positions r_i of the control points [m].
-        self.positions = robot.points_joint @ joint.rotation.T + joint.translation
+        self.positions = robot.points_in_joint @ joint.rotation.T + joint.translation
         #: (K, 3, nv) point Jacobians dr_i/dθ, LOCAL_WORLD_ALIGNED [m/rad] (Eq. 8).
         self.jacobians = np.array(
             [pin.getFrameJacobian(model, data, f, _LWA)[:3] for f in robot.frame_ids]
@@ -58,6 +58,10 @@ class KinematicState:
         ``getPointClassicAccelerationDerivatives``: a_dq θ' + a_dv θ'' + a_da θ^(3); above, a
         Taylor-mode propagation through the chain (:mod:`.jets`). With the top entry of ``jet``
         zero, this is the paper's Φ_{p-1} (Eq. 9).
+
+        Raises:
+            OrderError: an order above :data:`MAX_CURVE_ORDER`, or above 3 (2 with a mimic
+                joint) on a chain with a multi-DOF joint.
         """
         order = len(jet)
         robot, data = self.robot, self.robot.data
@@ -80,26 +84,32 @@ class KinematicState:
                 [1, 2, 3] if not robot._has_mimic else [1, 2],
             )
         if order == 3 and robot._has_mimic:  # Pinocchio's derivatives do not take mimics
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
+            return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         if order == 3:
-            pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
-            jerk = bool(jet[2].any())
-            out = np.empty((robot.num_points, 3))
-            for i, placement in enumerate(robot.point_placements):
-                _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
-                    model, data, robot.point_joint, placement, _LWA
-                )
-                out[i] = a_dq @ jet[0] + a_dv @ jet[1]
-                if jerk:
-                    out[i] += a_da @ jet[2]
-            return out
+            return self._third_derivative(jet)
         if 3 < order <= MAX_CURVE_ORDER:
-            return point_jets(model, data, self.q, robot.points_joint, jet)[-1]
+            return point_jets(model, data, self.q, robot.points_in_joint, jet)[-1]
         raise OrderError(
             f"curve derivatives of order {order} are not available",
             order,
             list(range(1, MAX_CURVE_ORDER + 1)),
         )
+
+    def _third_derivative(self, jet: Sequence[np.ndarray]) -> np.ndarray:
+        """d³r_i/dλ³ = a_dq θ' + a_dv θ'' + a_da θ^(3), from Pinocchio (a chain without mimics)."""
+        robot, data = self.robot, self.robot.data
+        model = robot.model
+        pin.computeForwardKinematicsDerivatives(model, data, self.q, jet[0], jet[1])
+        jerk = bool(jet[2].any())
+        out = np.empty((robot.num_points, 3))
+        for i, placement in enumerate(robot.point_frame_placements):
+            _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
+                model, data, robot.tip_joint, placement, _LWA
+            )
+            out[i] = a_dq @ jet[0] + a_dv @ jet[1]
+            if jerk:
+                out[i] += a_da @ jet[2]
+        return out
 
     def jacobian_rate(self, velocity: np.ndarray) -> np.ndarray:
         """dJ_i/dλ along θ' = ``velocity``: (K, 3, nv), so that d²r_i/dλ² = J_i θ'' + (dJ_i/dλ) θ'.
@@ -122,7 +132,3 @@ class KinematicState:
         return np.array(
             [pin.getFrameJacobianTimeVariation(model, data, f, _LWA)[:3] for f in robot.frame_ids]
         ).reshape(robot.num_points, 3, robot.nv)
-
-    def curve_derivatives(self, jet: Sequence[np.ndarray]) -> np.ndarray:
-        """All d^k r_i/dλ^k, k = 1..len(jet): a (len(jet), K, 3) array [m]."""
-        return np.array([self.curve_derivative(jet[:k]) for k in range(1, len(jet) + 1)])

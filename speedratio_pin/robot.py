@@ -6,7 +6,7 @@ one OP frame per control point. :meth:`Robot.state` returns a :class:`KinematicS
 configuration and gives the derivatives d^k r_i / dλ^k of every control point along a joint
 curve θ(λ). :meth:`Robot.from_urdf` loads a URDF reduced to the chain (:mod:`.urdf_chain`); the
 joint kinds and velocity coordinates are in :mod:`.coordinates`, the named robots in
-:mod:`.example_robots` (all re-exported here).
+:mod:`.named_robots`.
 """
 
 from __future__ import annotations
@@ -17,48 +17,28 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .checks import name as check_name
-from .checks import real_array
+from . import named_robots
+from .checks import real_array, vector
 from .control_points import add_point_frames, check_points
-from .coordinates import (
-    NORM_TOLERANCE,
-    _angles_of_joint,
-    _joint_kind,
-    _joint_of_angles,
-    _mimic_master,
-    joint_layout,
-)
 from .coordinates import VELOCITY_SUFFIXES as VELOCITY_SUFFIXES
-from .example_robots import EXAMPLE_ROBOTS, example_robot_path
-from .example_robots import ROBOTS_DIR as ROBOTS_DIR
-from .example_robots import _example_robot_data_dir as _example_robot_data_dir
+from .coordinates import chain_mimics, joint_layout
 from .exceptions import (
-    FrameTypeError,
-    ModelError,
-    ModelTypeError,
     StateError,
     StateTypeError,
-    UnknownFrameError,
 )
-from .frames import _find_frame, _link_names
+from .frames import tip_frame_id
 from .kinematics import MAX_CURVE_ORDER as MAX_CURVE_ORDER
 from .kinematics import KinematicState
+from .named_robots import ROBOTS_DIR as ROBOTS_DIR
 from .redundancy import default_speed_scale, linear_coordinates
+from .tolerances import RANK_TOLERANCE, TINY
 from .urdf_chain import load_chain
 
-__all__ = ["Robot", "KinematicState", "example_robot_path", "EXAMPLE_ROBOTS", "ROBOTS_DIR"]
+__all__ = ["Robot", "KinematicState", "ROBOTS_DIR"]
 
 
-def _check_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,):
-        arr = x
-    else:
-        arr = real_array(x, what, StateError, StateTypeError, finite=False)
-        if arr.shape != (size,):
-            raise StateError(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
-    if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
-        raise StateError(f"{what} has non-finite entries: {arr.tolist()}", arr)
-    return arr
+def _state_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
+    return vector(x, size, what, StateError, StateTypeError, hint)
 
 
 class Robot:
@@ -83,6 +63,10 @@ class Robot:
         model: Pinocchio model of the chain (other joints locked), with one OP frame per point.
         tip: name of the tip frame; tip_frame_id its id in ``model``.
         points: (K, 3) control points in the tip frame [m]; K is 1 or 3 (non-collinear).
+        tip_joint: id of the joint the tip link, and so the control points, ride on.
+        points_in_joint: (K, 3) the control points in the frame of ``tip_joint`` [m].
+        point_frame_placements: the placements (``pin.SE3``) of the control points' OP frames
+            in the frame of ``tip_joint``; ``frame_ids`` their ids in ``model``.
         urdf_path: the URDF the model was built from.
         nq, nv: configuration and velocity dimensions.
         joint_names: the movable joints, one name per joint, in velocity order (mimic joints
@@ -106,6 +90,12 @@ class Robot:
             joint held with its master appears with its derived value.
         root_joint: None, "planar" or "freeflyer" (the mobile base of :meth:`from_urdf`).
         parser_output: what the URDF parser printed while loading (warnings), else "".
+
+    Raises:
+        ModelTypeError: ``model`` is not a ``pinocchio.Model``.
+        FrameTypeError, UnknownFrameError: a ``tip`` that is not a name, or no frame of the model.
+        ModelError: joints off the chain to ``tip``, no movable joint, or a Robot's model again.
+        ControlPointError, ControlPointTypeError: bad ``points`` (:func:`.check_points`).
     """
 
     def __init__(
@@ -119,62 +109,31 @@ class Robot:
         root_joint: str | None = None,
         parser_output: str = "",
     ):
-        tip_id = self._check_tip(model, tip)
+        tip_id = tip_frame_id(model, tip)
         self.tip = tip
         self.urdf_path = urdf_path
         self.locked = dict(locked or {})
         self.root_joint = root_joint
         self.parser_output = parser_output
         tip_frame = model.frames[tip_id]
-        self.mimic = self._check_chain(model, tip, tip_frame)
+        self.mimic = chain_mimics(model, tip, tip_frame)
         self._chain_model = pin.Model(model)
         model = pin.Model(model)  # our control-point frames go into a copy, not the caller's
         self.model = model
         self.tip_frame_id = tip_id
         self.points = check_points(points, model, tip_frame)
         self.frame_ids = add_point_frames(model, self.points, tip_id, tip_frame)
-        self.point_joint = tip_frame.parentJoint
-        self.point_placements = [model.frames[f].placement for f in self.frame_ids]
-        self.points_joint = np.array([p.translation for p in self.point_placements])
+        self.tip_joint = tip_frame.parentJoint
+        self.point_frame_placements = [model.frames[f].placement for f in self.frame_ids]
+        self.points_in_joint = np.array([p.translation for p in self.point_frame_placements])
         self.nq, self.nv = model.nq, model.nv
         self._bookkeeping(model)
         self.data = model.createData()
         self._task_rank: int | None = None
 
-    @staticmethod
-    def _check_tip(model: pin.Model, tip: str) -> int:
-        """Frame id of ``tip`` in ``model``, or an error for a bad model or tip."""
-        if not isinstance(model, pin.Model):
-            raise ModelTypeError(f"model must be a pinocchio.Model, got {type(model).__name__}")
-        check_name(tip, "tip", FrameTypeError, _link_names(model))
-        tip_id = _find_frame(model, tip)
-        if tip_id is None:
-            raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
-        return tip_id
-
-    @staticmethod
-    def _check_chain(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
-        """The mimic joints of a model that is one chain to ``tip``, or a :class:`ModelError`."""
-        chain = set(model.supports[tip_frame.parentJoint])
-        mimic = {}
-        for j in range(1, model.njoints):
-            if _joint_kind(model.joints[j]) == "mimic":
-                master = _mimic_master(model, j)
-                mimic[model.names[j]] = master
-        if any(j not in chain for j in range(1, model.njoints)):
-            raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
-        if model.nv == 0:
-            raise ModelError(f"no movable joint between the base and {tip!r}", tip)
-        if any(f.name.startswith("speedratio_point") for f in model.frames):
-            raise ModelError(
-                "model already has speedratio_point frames (a Robot's model); use "
-                "robot.with_points(...) for other control points"
-            )
-        return mimic
-
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
-        layout = joint_layout(model)
+        layout = self._layout = joint_layout(model)
         self.joint_names, self.velocity_names = layout.joint_names, layout.velocity_names
         self._blocks = layout.blocks  # (kind, q slice, v slice) per joint with coordinates
         self._unit_pairs, self._quaternions = layout.unit_pairs, layout.quaternions
@@ -222,6 +181,14 @@ class Robot:
                 "planar" (a mobile base in the world's xy plane: velocity coordinates
                 ``base_x``, ``base_y``, ``base_theta``) or "freeflyer" (``base_x`` ...
                 ``base_wz``).
+
+        Raises:
+            ModelTypeError: ``path`` is not a string or a Path, or ``locked`` not a mapping.
+            ModelError: no such file, a URDF Pinocchio cannot parse, an unknown ``root_joint``, a
+                default tip that is ambiguous (the candidates are listed), or a locked value outside
+                its joint's range.
+            UnknownFrameError: an unknown ``tip`` or locked joint (the valid ones are listed).
+            ControlPointError, ControlPointTypeError: bad ``points``.
         """
         chain = load_chain(path, tip, locked, root_joint)
         return cls(
@@ -236,10 +203,19 @@ class Robot:
 
     @classmethod
     def from_example(cls, name: str, tip: str | None = None, points=None, **kwargs) -> Robot:
-        """A named robot: ``sixr``, ``spatial3r`` (ours) or an example-robot-data arm."""
-        path = example_robot_path(name)
-        tip = EXAMPLE_ROBOTS[name][1] if tip is None else tip
-        return cls.from_urdf(path, tip, points, **kwargs)
+        """A named robot (:mod:`.named_robots`): ``sixr``, ``spatial3r``, an example-robot-data arm.
+
+        Args:
+            name: a name of :func:`.named_robots.names`.
+            tip: as for :meth:`from_urdf`; default the named robot's own tip.
+            points: as for :meth:`from_urdf`.
+            **kwargs: ``locked`` and ``root_joint`` of :meth:`from_urdf`.
+
+        Raises:
+            ModelError: an unknown name (listing the known ones), or as :meth:`from_urdf`.
+        """
+        robot = named_robots.get(name)
+        return cls.from_urdf(robot.urdf_path(), robot.tip if tip is None else tip, points, **kwargs)
 
     @property
     def task_rank(self) -> int:
@@ -257,13 +233,17 @@ class Robot:
             for _ in range(4):
                 jac = self.state(self.configuration(rng.uniform(low, high))).jacobians
                 values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
-                rank = max(rank, int(np.sum(values > 1e-9 * max(values[0], 1e-300))))
+                rank = max(rank, int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY))))
             self._task_rank = rank
         return self._task_rank
 
     @property
     def speed_scale(self) -> np.ndarray:
-        """(nv,) speed scales s_j of the redundancy metric Σ (θ'_j / s_j)² [rad/s or m/s]."""
+        """(nv,) speed scales s_j of the redundancy metric Σ (θ'_j / s_j)² [rad/s or m/s].
+
+        Raises:
+            StateTypeError, StateError: (setter) not nv positive finite numbers.
+        """
         return self._speed_scale
 
     @speed_scale.setter
@@ -283,6 +263,11 @@ class Robot:
 
         The (cos, sin) pair of a continuous or planar joint and the quaternion of a free-flyer
         must have unit norm (within :data:`NORM_TOLERANCE`).
+
+        Raises:
+            StateTypeError: ``q`` is not numbers.
+            StateError: not nq finite numbers, or a (cos, sin) pair or a quaternion that is not
+                of unit norm.
         """
         hint = ""
         if self.nq != self.nv:
@@ -290,84 +275,61 @@ class Robot:
                 f" (continuous and planar joints take (cos, sin) in q; "
                 f"robot.configuration(angles) converts {self.nv} angles)"
             )
-        arr = _check_vector(q, self.nq, "q", hint)
-        for i in self._unit_pairs:
-            if abs(arr[i] * arr[i] + arr[i + 1] * arr[i + 1] - 1.0) > NORM_TOLERANCE:
-                raise StateError(
-                    f"q[{i}:{i + 2}] = {arr[i : i + 2].tolist()} must be (cos, sin) of an angle"
-                    f"{hint}",
-                    arr,
-                )
-        for i in self._quaternions:
-            if abs(arr[i : i + 4] @ arr[i : i + 4] - 1.0) > NORM_TOLERANCE:
-                raise StateError(f"q[{i}:{i + 4}] must be a unit quaternion (x, y, z, w)", arr)
+        arr = _state_vector(q, self.nq, "q", hint)
+        if self._unit_pairs or self._quaternions:
+            self._layout.check_unit_norms(arr, hint)
         return arr
 
     def check_velocity(self, v, name: str = "dq") -> np.ndarray:
-        """A tangent vector as a float array of size nv, or a :class:`StateError`."""
-        return _check_vector(v, self.nv, name)
+        """A tangent vector as a float array of size nv, or a :class:`StateError`.
+
+        Raises:
+            StateTypeError: ``v`` is not numbers.
+            StateError: not nv finite numbers.
+        """
+        return _state_vector(v, self.nv, name)
 
     def configuration(self, angles) -> np.ndarray:
         """Configuration q from one angle [rad] or position [m] per velocity coordinate.
 
         Continuous joints get (cos θ, sin θ), a planar joint (x, y, cos θ, sin θ), a free-flyer
         (position, quaternion of the rotation vector). Inverse of :meth:`angles`.
+
+        Raises:
+            StateTypeError, StateError: ``angles`` is not nv finite numbers.
         """
-        values = _check_vector(angles, self.nv, "angles")
-        q = np.array(pin.neutral(self.model), dtype=float)
-        for kind, q_slice, v_slice in self._blocks:
-            q[q_slice] = _joint_of_angles(kind, values[v_slice])
-        return q
+        values = _state_vector(angles, self.nv, "angles")
+        return self._layout.configuration(values, np.array(pin.neutral(self.model), dtype=float))
 
     def angles(self, q) -> np.ndarray:
         """(nv,) one angle [rad] or position [m] per velocity coordinate at ``q``.
 
         Continuous joints give atan2(sin, cos) in (-π, π]; see :meth:`configuration`.
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
         """
-        q = self.check_configuration(q)
-        out = np.empty(self.nv)
-        for kind, q_slice, v_slice in self._blocks:
-            out[v_slice] = _angles_of_joint(kind, q[q_slice])
-        return out
+        return self._layout.angles(self.check_configuration(q))
 
     def velocity_index(self, joint: str | int) -> int:
         """Index of a velocity coordinate given by name or index.
 
         Names are :attr:`velocity_names`: a 1-DOF joint's name, or ``base_x`` ... for the
         coordinates of a multi-DOF joint. An :class:`UnknownFrameError` names the valid ones.
+
+        Raises:
+            FrameTypeError: ``joint`` is neither a name nor an index.
+            UnknownFrameError: an unknown name, a multi-DOF, mimic or locked joint, or an index
+                out of range (``choices`` lists the valid ones).
         """
-        choices = self.velocity_names
-        if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool):
-            if 0 <= joint < self.nv:
-                return int(joint)
-            raise UnknownFrameError(
-                f"velocity coordinate index {joint!r} out of range", joint, list(range(self.nv))
-            )
-        check_name(joint, "joint", FrameTypeError, choices)
-        if joint in choices:
-            return choices.index(joint)
-        if joint in self.joint_names:
-            coordinates = [
-                n for n, k in zip(choices, self.velocity_joint) if self.joint_names[k] == joint
-            ]
-            raise UnknownFrameError(
-                f"joint {joint!r} has {len(coordinates)} velocity coordinates; name one",
-                joint,
-                coordinates,
-            )
-        if joint in self.mimic:
-            master = self.mimic[joint][0]
-            raise UnknownFrameError(
-                f"joint {joint!r} mimics {master!r} and has no coordinate of its own",
-                joint,
-                [master],
-            )
-        if joint in self.locked:
-            raise UnknownFrameError(f"joint {joint!r} is locked", joint, choices)
-        raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
+        return self._layout.coordinate_index(joint, self.mimic, self.locked)
 
     def state(self, q) -> KinematicState:
-        """Kinematics at configuration ``q`` (computed once, then cached)."""
+        """Kinematics at configuration ``q`` (computed once, then cached).
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         return KinematicState(self, self.check_configuration(q))
 
     def integrate(self, q, v) -> np.ndarray:
@@ -375,7 +337,11 @@ class Robot:
         return pin.integrate(self.model, q, v)
 
     def with_points(self, points) -> Robot:
-        """The same arm with other control points (tip frame) [m] and the same speed scales."""
+        """The same arm with other control points (tip frame) [m] and the same speed scales.
+
+        Raises:
+            ControlPointError, ControlPointTypeError: bad ``points``.
+        """
         robot = Robot(
             self._chain_model,
             self.tip,
@@ -389,16 +355,24 @@ class Robot:
         return robot
 
     def tip_pose(self, q) -> pin.SE3:
-        """World pose of the tip frame at ``q``."""
+        """World pose of the tip frame at ``q``.
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         data = self.model.createData()
         pin.framesForwardKinematics(self.model, data, self.check_configuration(q))
         return pin.SE3(data.oMf[self.tip_frame_id])
 
     def positions(self, q) -> np.ndarray:
-        """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only)."""
+        """World positions (K, 3) [m] of the control points at ``q`` (forward kinematics only).
+
+        Raises:
+            StateTypeError, StateError: as :meth:`check_configuration`.
+        """
         pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
-        joint = self.data.oMi[self.point_joint]
-        return self.points_joint @ joint.rotation.T + joint.translation
+        joint = self.data.oMi[self.tip_joint]
+        return self.points_in_joint @ joint.rotation.T + joint.translation
 
     def __repr__(self) -> str:
         return f"Robot({self.urdf_path and self.urdf_path.name!r}, tip={self.tip!r}, nv={self.nv})"

@@ -1,6 +1,6 @@
 """Truncated Taylor-series arithmetic and Faà di Bruno's formula (paper App. A, App. B).
 
-``mul``, ``derivative``, ``sqrt`` and ``reciprocal`` work on series stored as *normalized*
+``derivative``, ``sqrt`` and ``reciprocal`` work on series stored as *normalized*
 coefficients c_k = f^(k)(0) / k! along axis 0 (products are then Cauchy products);
 ``bell``, ``chain_matrix`` and ``compose`` take plain derivatives f^(k)(0). Vector-valued
 arrays carry the vector on the trailing axis.
@@ -12,7 +12,7 @@ from math import comb
 
 import numpy as np
 
-__all__ = ["bell", "chain_matrix", "compose", "mul", "derivative", "sqrt", "reciprocal"]
+__all__ = ["bell", "chain_matrix", "compose", "derivative", "sqrt", "reciprocal"]
 
 
 def bell(x: np.ndarray, p: int) -> np.ndarray:
@@ -35,15 +35,20 @@ def chain_matrix(inner) -> np.ndarray:
     """Faà di Bruno's formula as a matrix: F[n, k] = B_{n,k}(g', g'', ...), F[0, 0] = 1.
 
     With f^(k) the derivatives of the outer function at g(0), d^n f(g)/dt^n = Σ_k F[n, k]
-    f^(k) (App. B, Eq. B1). ``inner`` holds g', ..., g^(m); the result is (m+1, m+1), lower
-    triangular. Closed forms for m <= 3 (the hot path), Bell polynomials above.
+    f^(k) (App. B, Eq. B1). ``inner`` holds g', ..., g^(m) along axis 0 (trailing axes: several
+    inner functions at once); the result is (m+1, m+1, ...), lower triangular.
+
+    This is the package's one hand-written copy of the low orders: closed forms for m <= 3
+    (every step's hot path: the task's time derivatives, the arc-length terms of the
+    coordination equation, the lead rates and the joint command), the Bell polynomials of
+    :func:`bell` above.
     """
     m = len(inner)
     if m > 3:
         chain = bell(np.asarray(inner, dtype=float), m)
         chain[0, 0] = 1.0
         return chain
-    chain = np.zeros((m + 1, m + 1))
+    chain = np.zeros((m + 1, m + 1) + (inner.shape[1:] if isinstance(inner, np.ndarray) else ()))
     chain[0, 0] = 1.0
     if m >= 1:
         g1 = inner[0]
@@ -66,12 +71,6 @@ def compose(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
         (p, ...) array whose row n-1 is d^n f(g)/dt^n.
     """
     return np.tensordot(chain_matrix(inner)[1:, 1:], outer, axes=(1, 0))
-
-
-def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cauchy product of two scalar series, truncated to the shorter length."""
-    n = min(len(a), len(b))
-    return np.array([sum(a[j] * b[k - j] for j in range(k + 1)) for k in range(n)])
 
 
 def derivative(a: np.ndarray) -> np.ndarray:

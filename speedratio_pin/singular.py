@@ -19,6 +19,14 @@ from .coordination import Coordination, resolve_lead
 from .exceptions import LeadJointError, SingularityError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
+from .tolerances import (
+    C1_RESIDUAL,
+    RANK_TOLERANCE,
+    REAL_ROOT,
+    REST_FRACTION,
+    TANGENT_IN_RANGE,
+    TINY,
+)
 
 __all__ = [
     "Singularity",
@@ -28,10 +36,6 @@ __all__ = [
     "near_singular",
 ]
 
-RANK_TOLERANCE = 1e-8
-#: "At rest" along the path: a speed below this fraction of the speed the desired
-#: acceleration reaches in one period.
-REST_FRACTION = 0.05
 
 
 class Singularity(str, enum.Enum):
@@ -44,7 +48,7 @@ class Singularity(str, enum.Enum):
 
 def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     _, values, right_t = np.linalg.svd(matrix)
-    rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], 1e-300)))
+    rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY)))
     return rank, values, right_t
 
 
@@ -92,6 +96,9 @@ def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) ->
     At a non-ordinary singularity (App. C) the desired tangents lie in the column space of the
     rank-deficient Jacobian, and the speed ratios are not unique; App. C is implemented for one
     point on a 3-DOF arm only (:func:`coordinate_nonordinary`).
+
+    Raises:
+        SingularityError: a three-point start at a non-ordinary singularity.
     """
     if robot.num_points == 1 or robot.nv > robot.task_rank:
         return
@@ -107,7 +114,11 @@ def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) ->
 
 
 def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:
-    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C)."""
+    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C).
+
+    Raises:
+        StateError: ``q`` of the wrong size or not finite (when ``q`` is not a KinematicState).
+    """
     state = q if isinstance(q, KinematicState) else robot.state(q)
     k_points = robot.num_points
     jac = state.jacobians.reshape(3 * k_points, robot.nv)
@@ -122,7 +133,8 @@ def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity
     rank_a, _, right_t = _rank(augmented)
     null = right_t[rank_a:]  # rows span the null space of [J' | -T]
     scale = np.linalg.norm(jac, axis=0).max()
-    produces_tangent = np.abs(null[:, robot.nv :]).max(initial=0.0) > 1e-6 * max(1.0, scale)
+    speed_part = np.abs(null[:, robot.nv :]).max(initial=0.0)
+    produces_tangent = speed_part > TANGENT_IN_RANGE * max(1.0, scale)
     return Singularity.NON_ORDINARY if produces_tangent else Singularity.ORDINARY
 
 
@@ -149,7 +161,7 @@ def _c1_line(
     particular = np.zeros(3)
     particular[lead] = 1.0
     particular[others] = np.linalg.lstsq(a_part, -cross[:, lead], rcond=None)[0]
-    if np.linalg.norm(cross @ particular) > 1e-9 * max(1.0, np.abs(jac).max()):
+    if np.linalg.norm(cross @ particular) > C1_RESIDUAL * max(1.0, np.abs(jac).max()):
         raise LeadJointError(
             f"joint {robot.velocity_names[lead]!r} dwells at this non-ordinary singularity "
             "(Eq. C1 has no solution with it leading); use another leading joint",
@@ -191,7 +203,7 @@ def _c3_first_order(
         column_normal @ a1 - 2 * c * u_p * u_d,
         column_normal @ a0 - c * u_p**2,
     ]
-    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < 1e-9 * (1 + abs(r))]
+    roots = [r.real for r in np.roots(coefficients) if abs(r.imag) < REAL_ROOT * (1 + abs(r))]
     candidates = [r for r in roots if u_p + r * u_d > 0]
     if not candidates:
         raise SingularityError(
@@ -252,6 +264,11 @@ def coordinate_nonordinary(
     (App. C: the end effector progresses along the path) and, among them, the smallest joint
     rates. The second-order ratios keep one free parameter (App. C): the minimum-norm one is
     returned. ``singular`` is False in the result, since u_1 ≠ 0.
+
+    Raises:
+        SingularityError: not one point on a 3-DOF arm, or no real first-order solution with
+            u_1 > 0.
+        LeadJointError: the lead dwells at this singularity (Eq. C1 has no solution with it).
     """
     if robot.num_points != 1 or robot.nv != 3:
         raise SingularityError(

@@ -8,8 +8,7 @@ their desired paths P_i(σ) = p(σ) + R(σ) b_i are consistent with a rigid body
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -17,44 +16,11 @@ import pinocchio as pin
 from . import series
 from .checks import real_array
 from .exceptions import TaskError, TaskTypeError, TimeDomainError
-from .geometry import Line, PathGeometry
-from .poses import ScrewMotion, WaypointPath
+from .geometry import PathGeometry
+from .paths import ConstantOrientation, Curve, Line, Orientation, ScrewMotion, WaypointPath
+from .tolerances import TIME_SLACK
 
-__all__ = ["Curve", "Orientation", "ConstantOrientation", "PolynomialTiming", "Task"]
-
-
-class Curve(Protocol):
-    """A position curve with analytic derivatives (see :mod:`speedratio_pin.geometry`)."""
-
-    def derivatives(self, q: float, m: int) -> np.ndarray:
-        """(m+1, 3) rows d^kR/dq^k at q."""
-
-
-class Orientation(Protocol):
-    """An orientation curve R(σ) with analytic derivatives."""
-
-    def derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(m+1, 3, 3) rows d^kR/dσ^k at σ."""
-
-
-class ConstantOrientation:
-    """A fixed orientation R (default identity): the body translates only (the lamina)."""
-
-    def __init__(self, rotation=None):
-        if rotation is None:
-            rotation = np.eye(3)
-        rotation = real_array(rotation, "rotation", TaskError, TaskTypeError, shape=(3, 3))
-        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(
-            rotation
-        ) <= 0:
-            raise TaskError(f"rotation must be a rotation matrix, got {rotation.tolist()}")
-        self.rotation = rotation
-
-    def derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(m+1, 3, 3): R, then zeros."""
-        out = np.zeros((m + 1, 3, 3))
-        out[0] = self.rotation
-        return out
+__all__ = ["PolynomialTiming", "Task"]
 
 
 @dataclass(frozen=True)
@@ -64,11 +30,19 @@ class PolynomialTiming:
     Attributes:
         coefficients: c_0, c_1, ... in increasing powers of t.
         t_start, t_end: time domain [s].
+
+    Raises:
+        TaskTypeError: a time or coefficient that is not a number.
+        TaskError: an empty domain, or no coefficients.
     """
 
     coefficients: tuple[float, ...]
     t_start: float
     t_end: float
+    #: Horner tables of σ, σ̇, σ̈, ... (highest power first), made once.
+    _derivative_coefficients: tuple[tuple[float, ...], ...] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self):
         ends = real_array([self.t_start, self.t_end], "timing domain", TaskError, TaskTypeError)
@@ -96,12 +70,16 @@ class PolynomialTiming:
         acceleration at both ends. ``degree=3``: start + Δ(3τ² - 2τ³), zero velocity but a
         non-zero acceleration at the ends, like the paper's cubic; a motion that starts at a
         singularity needs it, since Eq. 32 takes the lead's velocity from that acceleration.
+
+        Raises:
+            TaskError: a duration that is not positive and finite, or a degree other than 3 or 5.
         """
         if not (np.isfinite(duration) and duration > 0):
             raise TaskError(f"duration must be positive and finite, got {duration!r}", duration)
         if degree not in (3, 5):
             raise TaskError(f"degree must be 3 or 5, got {degree!r}", degree, [3, 5])
         d, T = end - start, float(duration)
+        coefficients: tuple[float, ...]
         if degree == 3:
             coefficients = (start, 0.0, 3 * d / T**2, -2 * d / T**3)
         else:
@@ -114,8 +92,13 @@ class PolynomialTiming:
         return self.t_end - self.t_start
 
     def derivatives(self, t: float, m: int) -> np.ndarray:
-        """(m+1,) σ, σ̇, σ̈, ... at time t; a :class:`TimeDomainError` outside the domain."""
-        slack = 1e-9 * max(1.0, abs(self.t_end))
+        """(m+1,) σ, σ̇, σ̈, ... at time t; a :class:`TimeDomainError` outside the domain.
+
+        Raises:
+            TimeDomainError: ``t`` outside [t_start, t_end] (beyond the rounding of
+                :data:`~.tolerances.TIME_SLACK`), or not finite.
+        """
+        slack = TIME_SLACK * max(1.0, abs(self.t_end))
         if not np.isfinite(t) or t < self.t_start - slack or t > self.t_end + slack:
             raise TimeDomainError(
                 f"time t = {t!r} is outside the timing domain [{self.t_start}, {self.t_end}] s", t
@@ -138,22 +121,33 @@ class PolynomialTiming:
 class Task:
     """Control points riding on a rigid-body path, with a timing law.
 
+    Any :class:`~.paths.Curve` and :class:`~.paths.Orientation` will do (:mod:`.paths`): the
+    task asks them for their σ-derivatives and nothing else.
+
     Args:
         curve: position p(σ) of the body origin [m].
         timing: σ(t); must move σ monotonically.
         offsets: (K, 3) control points in the body frame [m]; K = 1 for a point task.
         orientation: R(σ) of the body; default constant identity.
+
+    Raises:
+        TaskTypeError: ``offsets`` is not an array of numbers.
+        TaskError: ``offsets`` is not (K, 3) and finite.
     """
 
-    def __init__(self, curve: Curve, timing: PolynomialTiming, offsets, orientation=None):
+    def __init__(
+        self,
+        curve: Curve,
+        timing: PolynomialTiming,
+        offsets,
+        orientation: Orientation | None = None,
+    ):
         self.curve = curve
         self.timing = timing
         self.offsets = np.atleast_2d(real_array(offsets, "offsets", TaskError, TaskTypeError))
-        if self.offsets.shape[1] != 3:
+        if self.offsets.ndim != 2 or self.offsets.shape[1] != 3:
             raise TaskError(f"offsets must have shape (K, 3), got {self.offsets.shape}")
-        self.orientation = orientation or ConstantOrientation()
-        if isinstance(self.orientation, ConstantOrientation):
-            self._world_offsets = self.offsets @ self.orientation.rotation.T
+        self.orientation = ConstantOrientation() if orientation is None else orientation
 
     @classmethod
     def point(cls, curve: Curve, timing: PolynomialTiming) -> Task:
@@ -168,6 +162,9 @@ class Task:
             poses: ``pin.SE3`` body poses, the first being the start pose.
             duration: motion time [s] (quintic rest-to-rest timing).
             offsets: (K, 3) control points in the body frame [m].
+
+        Raises:
+            TaskTypeError, TaskError: as :class:`~.paths.WaypointPath` and :class:`Task`.
         """
         path = WaypointPath(poses)
         timing = PolynomialTiming.rest_to_rest(duration, 0.0, path.sigma_end)
@@ -184,6 +181,10 @@ class Task:
             offsets: (K, 3) control points in the body frame [m], e.g. ``robot.points``.
             degree: 5 (quintic, at rest with zero acceleration at both ends) or 3 (the cubic
                 a start at a singularity needs, see :meth:`PolynomialTiming.rest_to_rest`).
+
+        Raises:
+            TaskError: a start that is not a pose, a zero or non-finite displacement, a bad
+                duration or degree, or bad offsets.
         """
         pose = _pose(start)
         displacement = _vector3(displacement, "displacement")
@@ -213,6 +214,10 @@ class Task:
             offsets: (K, 3) control points in the body frame [m].
             normal: (3,) axis direction, world axes.
             degree: timing degree, 5 or 3 (as for :meth:`line`).
+
+        Raises:
+            TaskError: a start that is not a pose, a zero normal, a zero or non-finite angle, a bad
+                duration or degree, or bad offsets.
         """
         pose = _pose(start)
         normal = _vector3(normal, "normal")
@@ -235,6 +240,10 @@ class Task:
             duration: motion time [s].
             offsets: (K, 3) control points in the body frame [m].
             degree: timing degree, 5 or 3 (as for :meth:`line`).
+
+        Raises:
+            TaskError: a start that is not a pose, a twist that is not 6 finite numbers (not all
+                zero), a bad duration or degree, or bad offsets.
         """
         pose = _pose(start)
         twist = np.asarray(twist, dtype=float)
@@ -263,33 +272,38 @@ class Task:
         return self.timing.t_end
 
     def path_derivatives(self, sigma: float, m: int) -> np.ndarray:
-        """(K, m+1, 3) σ-derivatives d^kP_i/dσ^k of each point path [m]."""
-        position = self.curve.derivatives(sigma, m)
-        if isinstance(self.orientation, ConstantOrientation):
-            out = np.repeat(position[None], self.num_points, axis=0)
-            out[:, 0] += self.offsets @ self.orientation.rotation.T
-            return out
-        rotation = self.orientation.derivatives(sigma, m)
-        return position[None] + np.einsum("kab,ib->ika", rotation, self.offsets)
+        """(K, m+1, 3) σ-derivatives d^kP_i/dσ^k of each point path [m]: p^(k) + R^(k) b_i."""
+        position = self.curve.derivatives(sigma, m)  # (m+1, 3)
+        rotation = self.orientation.derivatives(sigma, m)  # (m+1, 3, 3)
+        return position + (rotation @ self.offsets.T).transpose(2, 0, 1)
 
     def time_derivatives(self, t: float, m: int) -> np.ndarray:
-        """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t))."""
+        """(K, m+1, 3): P_i, Ṗ_i, P̈_i, ... at time t (chain rule through σ(t)).
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+        """
         sigma = self.timing.derivatives(t, m)
         chain = series.chain_matrix(sigma[1:])  # Faà di Bruno through σ(t)
-        if isinstance(self.orientation, ConstantOrientation):  # one curve, shifted per point
-            out = np.empty((self.num_points, m + 1, 3))
-            out[:] = chain @ self.curve.derivatives(sigma[0], m)
-            out[:, 0] += self._world_offsets
-            return out
         return chain @ self.path_derivatives(sigma[0], m)
 
     def positions(self, t: float) -> np.ndarray:
-        """(K, 3) desired control-point positions at time t [m]."""
+        """(K, 3) desired control-point positions at time t [m].
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+        """
         sigma = self.timing.derivatives(t, 0)[0]
         return self.path_derivatives(sigma, 0)[:, 0]
 
     def path_geometries(self, t: float, m: int = 3) -> list[PathGeometry]:
-        """Geometry of each point path at the desired point at time t, in the motion's direction."""
+        """Geometry of each point path at the desired point at time t, in the motion's direction.
+
+        Raises:
+            TimeDomainError: ``t`` outside the timing's domain.
+            GeometryError: a point path whose tangent vanishes at ``t`` in a way no rigid motion
+                explains (a stationary point is given T = 0).
+        """
         sigma = self.timing.derivatives(t, 0)[0]
         derivs = self.path_derivatives(sigma, m)
         return PathGeometry.batch(derivs, self.timing.direction, allow_stationary=True)

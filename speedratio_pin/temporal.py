@@ -14,13 +14,13 @@ import numpy as np
 
 from . import series
 from .exceptions import SingularityError
+from .tolerances import SINGULAR_ACCELERATION, TINY
 
 __all__ = [
     "lead_rates",
     "singular_lead_rates",
     "joint_derivatives",
     "checked_joint_derivatives",
-    "lead_ratios_for",
 ]
 
 
@@ -40,20 +40,11 @@ def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
     order = len(desired)
     r1 = curve[0]
     norm_sq = float(r1 @ r1)
-    rate1 = float(desired[0] @ r1) / norm_sq  # Eq. 20
-    if order == 1:
-        return np.array([rate1])
-    rate2 = float((desired[1] - rate1**2 * curve[1]) @ r1) / norm_sq  # Eq. 21
-    if order == 2:
-        return np.array([rate1, rate2])
-    if order == 3:  # Eq. 22
-        known = 3 * rate1 * rate2 * curve[1] + rate1**3 * curve[2]
-        return np.array([rate1, rate2, float((desired[2] - known) @ r1) / norm_sq])
     rates = np.zeros(order)
-    for p in range(1, order + 1):
-        b = series.bell(rates, p)
-        known = b[p, 2 : p + 1] @ curve[1:p] if p > 1 else np.zeros(3)
-        rates[p - 1] = (desired[p - 1] - known) @ r1 / norm_sq
+    rates[0] = float(desired[0] @ r1) / norm_sq  # Eq. 20
+    for p in range(2, order + 1):  # Eqs. 21, 22, ...: B_{p,j}, j >= 2, needs λ̇ .. λ^(p-1) only
+        known = series.chain_matrix(rates[:p])[p, 2:] @ curve[1:p]
+        rates[p - 1] = float((desired[p - 1] - known) @ r1) / norm_sq
     return rates
 
 
@@ -68,18 +59,22 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
         curve: (3, 3) r_λ (≈ 0), r_λλ, r_λλλ of the point, from third-order coordination.
         desired: (3, 3) Ṙ, R̈, R⃛ of the point.
         branch: sign of λ̇.
+
+    Raises:
+        SingularityError: r_λλ vanishes (the singularity is not ordinary), or the desired
+            acceleration points to the side of the singularity the arm cannot reach.
     """
     r2, r3 = curve[1], curve[2]
     norm_sq = r2 @ r2
-    if norm_sq <= 1e-300:
+    if norm_sq <= TINY:
         raise SingularityError(
             "r_λλ vanishes at the singular configuration: the singularity is not ordinary "
             "(App. C); choose another leading joint",
             norm_sq,
         )
     along = desired[1] @ r2 / norm_sq
-    scale = max(np.linalg.norm(desired[1]), 1e-300) / np.sqrt(norm_sq)
-    if along < -1e-12 * scale:
+    scale = max(np.linalg.norm(desired[1]), TINY) / np.sqrt(norm_sq)
+    if along < -SINGULAR_ACCELERATION * scale:
         raise SingularityError(
             f"at the singular configuration the desired acceleration points against r_λλ "
             f"(R̈·r_λλ / |r_λλ|² = {along:.3g}): the path leaves the reachable side of the "
@@ -87,7 +82,7 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
             along,
         )
     rates = np.zeros(3)
-    if along <= 0.0 or np.sqrt(along) <= 1e-12 * scale:
+    if along <= 0.0 or np.sqrt(along) <= SINGULAR_ACCELERATION * scale:
         return rates  # at rest with zero acceleration: hold still
     rates[0] = branch * np.sqrt(along)
     rates[1] = (desired[2] - rates[0] ** 3 * r3) @ r2 / (3.0 * rates[0] * norm_sq)
@@ -132,20 +127,3 @@ def checked_joint_derivatives(
         )
     return joint
 
-
-def lead_ratios_for(n: np.ndarray, new_lead: int) -> np.ndarray:
-    """Speed ratios with respect to another leading joint, orders 1..P (Sec. 2.6).
-
-    Inverts the series λ ↦ θ_new(λ) and composes: d/dθ_new = (dλ/dθ_new) d/dλ. For order 2
-    this gives 1/n, k/n, -n^(2)/n³ and (n k^(2) - k n^(2))/n³, the paper's formulas.
-    """
-    order = len(n)
-    g = n[:, new_lead]  # derivatives of θ_new w.r.t. λ
-    if abs(g[0]) <= 1e-300:
-        raise SingularityError(f"joint {new_lead} dwells (dθ/dλ = 0) and cannot lead", new_lead)
-    inverse = np.zeros(order)  # derivatives of λ w.r.t. θ_new, by series reversion
-    inverse[0] = 1.0 / g[0]
-    for p in range(2, order + 1):
-        b = series.bell(g, p)
-        inverse[p - 1] = -sum(inverse[j - 1] * b[p, j] for j in range(1, p)) / g[0] ** p
-    return series.compose(n, inverse)

@@ -78,7 +78,8 @@ class _Window(ViewerWindow):
 
 def _stop(proc: subprocess.Popen) -> None:
     with contextlib.suppress(OSError):
-        proc.stdin.close()
+        if proc.stdin is not None:
+            proc.stdin.close()
     if proc.poll() is None:
         proc.kill()
     with contextlib.suppress(subprocess.TimeoutExpired):
@@ -93,6 +94,24 @@ def _pump(stream, lines: queue.Queue) -> None:
     lines.put(None)
 
 
+def _server_urls(lines: queue.Queue, errors, timeout: float) -> dict[str, str]:
+    """The server's zmq_url and web_url, read from its output lines within ``timeout``."""
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + timeout
+    while len(urls) < 2:
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
+        except queue.Empty:
+            raise ViewerError(f"the meshcat server did not start in {timeout} s") from None
+        if line is None:
+            errors.seek(0)
+            detail = errors.read().decode(errors="replace")[-2000:]
+            raise ViewerError(f"the meshcat server exited: {detail}")
+        if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
+            urls[match[1]] = match[2]
+    return urls
+
+
 @contextlib.contextmanager
 def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
     """Start a meshcat server subprocess on 127.0.0.1 and connect a visualizer to it.
@@ -105,6 +124,9 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
 
     Yields:
         The ``meshcat.Visualizer``; ``vis.window.server_proc`` is the server process.
+
+    Raises:
+        ViewerError: the meshcat server did not start within ``timeout`` seconds, or exited.
     """
     errors = tempfile.TemporaryFile()
     proc = subprocess.Popen(
@@ -119,19 +141,7 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
     cleanup, window = partial(_stop, proc), None
     atexit.register(cleanup)
     try:
-        urls, deadline = {}, time.monotonic() + timeout
-        while len(urls) < 2:
-            try:
-                line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
-            except queue.Empty:
-                raise ViewerError(f"the meshcat server did not start in {timeout} s") from None
-            if line is None:
-                errors.seek(0)
-                detail = errors.read().decode(errors="replace")[-2000:]
-                raise ViewerError(f"the meshcat server exited: {detail}")
-            if match := re.fullmatch(r"(zmq_url|web_url)=(\S+)", line):
-                urls[match[1]] = match[2]
-        window = _Window(proc, urls, timeout)
+        window = _Window(proc, _server_urls(lines, errors, timeout), timeout)
         yield meshcat.Visualizer(window=window)
     finally:
         if window is not None:
@@ -139,7 +149,8 @@ def meshcat_server(timeout: float = 30.0) -> Iterator[meshcat.Visualizer]:
         cleanup()
         atexit.unregister(cleanup)
         pump.join(timeout=5)
-        proc.stdout.close()
+        if proc.stdout is not None:
+            proc.stdout.close()
         errors.close()
 
 
@@ -224,7 +235,7 @@ def _decorate(html: str, run: Run, robot: str | None, task: str | None) -> str:
 
     robot, task = run_names(run, robot, task)
     title = escape(f"{robot}, {task}: speedratio-pin replay")
-    count = int(run.meta.get("num_points", np.asarray(run.positions).shape[1]))
+    count = int(run.meta.get("num_points") or np.asarray(run.positions).shape[1])
     points = "control points and their triangle" if count == 3 else "control point"
     legend = f"""<div id="speedratio-legend">
   <div class="title">{escape(f"{robot}, {task}")}</div>

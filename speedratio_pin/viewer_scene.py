@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -27,6 +28,7 @@ with warnings.catch_warnings():  # meshcat 0.3.2 imports the deprecated zmq.even
 from .exceptions import ModelError
 from .meshes import resolve_mesh
 from .simulate import Run
+from .tolerances import DUPLICATE_POINT, TIME_SLACK, ZERO_LENGTH
 
 __all__ = ["draw_run"]
 
@@ -46,7 +48,8 @@ def _material(rgba=None, color: int = DEFAULT_COLOR, opacity: float = 1.0):
 
 def _mesh_parts(filename: str, urdf_path: Path, folders=()) -> list:
     """(geometry, rgba or None, transform) per part of a mesh file; [] + a warning if unusable."""
-    path, scene = resolve_mesh(filename, urdf_path, folders), None
+    path = resolve_mesh(filename, urdf_path, folders)
+    scene: Any = None  # a trimesh.Scene (trimesh's annotations say Geometry)
     problem = "not found under the URDF's package roots (skipped)"
     if path is not None:
         try:
@@ -58,11 +61,12 @@ def _mesh_parts(filename: str, urdf_path: Path, folders=()) -> list:
         transform, name = scene.graph[node]
         mesh = scene.geometry[name]
         if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
-            kind, rgba = mesh.visual.kind, None
-            if kind == "texture" and hasattr(mesh.visual.material, "main_color"):
-                rgba = mesh.visual.material.main_color / 255.0
+            visual: Any = mesh.visual  # ColorVisuals or TextureVisuals, by its kind
+            kind, rgba = visual.kind, None
+            if kind == "texture" and hasattr(visual.material, "main_color"):
+                rgba = visual.material.main_color / 255.0
             elif kind in ("face", "vertex"):
-                rgba = mesh.visual.main_color / 255.0
+                rgba = visual.main_color / 255.0
             shaded = mesh.smooth_shaded  # vertices split at sharp edges, for browser normals
             geometry = mg.TriangularMeshGeometry(shaded.vertices, shaded.faces)
             parts.append((geometry, rgba, transform))
@@ -126,11 +130,11 @@ def _tube(points: np.ndarray, radius: float, sides: int = 10, closed: bool = Fal
     """A tube mesh around a polyline (parallel-transported rings); None if it has no length."""
     points = np.vstack([points, points[:1]]) if closed else np.asarray(points, dtype=float)
     length = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    if length[-1] < 1e-9:
+    if length[-1] < ZERO_LENGTH:
         return None
     keep = np.unique(np.r_[np.searchsorted(length, np.linspace(0, length[-1], 600)[:-1]), -1])
     points = points[np.unique(keep % len(points))]
-    points = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]]
+    points = points[np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > DUPLICATE_POINT]]
     tangents = np.gradient(points, axis=0)
     tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
     normal = np.cross(tangents[0], np.eye(3)[np.argmin(np.abs(tangents[0]))])
@@ -181,11 +185,11 @@ def _part_points(shape) -> np.ndarray:
 
 def _swept_corners(frames: list[dict], link: str, parts: list) -> np.ndarray:
     """World points on a link's visuals (and its origin) over the animation frames."""
-    local = [np.zeros((1, 3))]
+    pieces = [np.zeros((1, 3))]
     for shape, _, transform in parts:
         corners = _part_points(shape)
-        local.append(corners @ np.asarray(transform)[:3, :3].T + np.asarray(transform)[:3, 3])
-    local = np.concatenate(local)
+        pieces.append(corners @ np.asarray(transform)[:3, :3].T + np.asarray(transform)[:3, 3])
+    local = np.concatenate(pieces)
     poses = np.array([frame[link] for frame in frames])  # (F, 4, 4)
     return (np.einsum("fij,pj->fpi", poses[:, :3, :3], local) + poses[:, None, :3, 3]).reshape(
         -1, 3
@@ -262,8 +266,8 @@ def _pose_function(run: Run, urdf: yourdfpy.URDF):
 def _frame_times(run: Run, fps: float) -> np.ndarray:
     """Animation frame times: every 1/``fps`` from the first sample, and the last sample."""
     t0, t1 = float(run.sample_times[0]), float(run.sample_times[-1])
-    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + 1e-9)) + 1) / fps
-    return times if times[-1] >= t1 - 1e-9 else np.r_[times, t1]
+    times = t0 + np.arange(int(np.floor((t1 - t0) * fps + TIME_SLACK)) + 1) / fps
+    return times if times[-1] >= t1 - TIME_SLACK else np.r_[times, t1]
 
 
 def _link_parts(urdf: yourdfpy.URDF, urdf_path: Path, folders=()) -> dict[str, list]:

@@ -8,8 +8,7 @@ import pinocchio as pin
 import pytest
 
 from speedratio_pin import Robot, SpeedRatioError
-from speedratio_pin.geometry import Circle, Helix, Line
-from speedratio_pin.poses import AxisRotation, ScrewMotion, WaypointPath
+from speedratio_pin.paths import AxisRotation, Circle, Helix, Line, ScrewMotion, WaypointPath
 from speedratio_pin.taskfile import load_task_file
 
 
@@ -23,7 +22,7 @@ def toy_continuous():
     import tempfile
     from pathlib import Path
 
-    from _helpers5 import toy_urdf_text
+    from helpers import toy_urdf_text
 
     folder = Path(tempfile.mkdtemp())
     (folder / "toy.urdf").write_text(toy_urdf_text())

@@ -6,17 +6,18 @@ agree to order p, so their gap is O(λ^(p+1)) and halves by 2^(p+1) when λ halv
 
 import numpy as np
 import pytest
-from conftest import (
+from helpers import (
     THETA0,
-    contact_ratios,
     fk_points,
     fk_tip,
+    halving_ratios,
     joint_curve,
     random_configuration,
     random_unit,
     rotation,
     skew,
     taylor,
+    well_conditioned,
 )
 
 from speedratio_pin import Circle, Helix, Line, PathGeometry, Robot, coordinate
@@ -25,15 +26,10 @@ ORDERS = (1, 2, 3)
 RATIO_TOLERANCE = 0.1  # relative, on the last halving (h = 0.01 -> 0.005)
 
 
-def _well_conditioned(robot, rng, tolerance=0.05):
-    """A random configuration whose stacked point Jacobian is far from singular."""
-    while True:
-        q = random_configuration(robot, rng)
-        jac = robot.state(q).jacobians.reshape(-1, robot.nv)
-        values = np.linalg.svd(jac, compute_uv=False)
-        rank = min(robot.nv, 6 if robot.num_points == 3 else 3)  # rigid motions of the points
-        if values[rank - 1] > tolerance * values[0]:
-            return q, jac
+def _well_conditioned(robot, rng):
+    """A random configuration whose stacked point Jacobian is far from singular, and it."""
+    q = well_conditioned(robot, rng, lambda r: random_configuration(robot, r))
+    return q, robot.state(q).jacobians.reshape(-1, robot.nv)
 
 
 def _screw_task(points, rng):
@@ -91,7 +87,7 @@ def test_contact_order_of_rigid_screw_motions(name, seed, p):
         coordination = coordinate(robot, q, geometries, lead, p)
         assert not coordination.singular
         np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-        _assert_contact_order(contact_ratios(_gap(robot, q, coordination, desired)), p)
+        _assert_contact_order(halving_ratios(_gap(robot, q, coordination, desired)), p)
 
 
 @pytest.mark.parametrize(("name", "seed"), [("spatial3r", 50), ("panda", 51)])
@@ -115,7 +111,7 @@ def test_contact_order_of_helices_through_one_point(name, seed, p):
         coordination = coordinate(robot, q, [geometry], _lead(jac, geometry.T), p)
         assert not coordination.singular
         np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-        _assert_contact_order(contact_ratios(_gap(robot, q, coordination, desired)), p)
+        _assert_contact_order(halving_ratios(_gap(robot, q, coordination, desired)), p)
 
 
 def _lamina(theta):
@@ -155,7 +151,7 @@ def test_singular_start_of_the_paper():
             cross = np.linalg.norm(np.cross(derivative, geometry.T))
             assert cross < 1e-12 * np.linalg.norm(derivative)
     # geometric contact of order 3 still holds: R(s(λ)) with s_λ = 0 (Eqs. 29-30)
-    _assert_contact_order(contact_ratios(_gap(robot, THETA0, coordination, desired)), 3)
+    _assert_contact_order(halving_ratios(_gap(robot, THETA0, coordination, desired)), 3)
 
 
 def test_the_same_task_off_the_singularity_is_not_singular():
@@ -165,7 +161,7 @@ def test_the_same_task_off_the_singularity_is_not_singular():
     assert not coordination.singular
     assert np.min(np.abs(coordination.u[0])) > 1e-3
     np.testing.assert_allclose(coordination.residual, 0.0, atol=1e-10)
-    _assert_contact_order(contact_ratios(_gap(robot, theta, coordination, desired)), 3)
+    _assert_contact_order(halving_ratios(_gap(robot, theta, coordination, desired)), 3)
 
 
 def test_residual_flags_a_task_no_rigid_body_can_follow():
@@ -189,7 +185,6 @@ def test_solution_structure_and_consistency():
     assert full.n.shape == (3, robot.nv)
     assert full.u.shape == full.s.shape == (3, robot.num_points)
     assert full.curve.shape == (3, robot.num_points, 3)
-    assert full.singular_values.shape == (robot.nv - 1 + robot.num_points,)
     np.testing.assert_array_equal(full.n[:, lead], [1.0, 0.0, 0.0])
     for p in (1, 2):  # lower orders do not depend on the requested order
         lower = coordinate(robot, q, geometries, lead, p)

@@ -5,7 +5,14 @@ from math import factorial
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import contact_ratios, fk_points, joint_curve, random_configuration, random_unit
+from helpers import (
+    curve_derivatives,
+    fk_points,
+    halving_ratios,
+    joint_curve,
+    random_configuration,
+    random_unit,
+)
 
 from speedratio_pin import MAX_ORDER, PathGeometry, Robot, coordinate
 from speedratio_pin.jets import point_jets
@@ -20,8 +27,8 @@ def test_jets_agree_with_pinocchio_up_to_order_3(name, points):
     for _ in range(3):
         q = random_configuration(robot, rng)
         jet = rng.normal(size=(3, robot.nv))
-        expected = robot.state(q).curve_derivatives(list(jet))  # Pinocchio, orders 1-3
-        got = point_jets(robot.model, robot.model.createData(), q, robot.points_joint, jet)
+        expected = curve_derivatives(robot.state(q), jet)  # Pinocchio, orders 1-3
+        got = point_jets(robot.model, robot.model.createData(), q, robot.points_in_joint, jet)
         np.testing.assert_allclose(got, expected, atol=1e-10)
 
 
@@ -32,14 +39,14 @@ def test_jets_are_the_taylor_coefficients_of_the_forward_kinematics(name, points
     rng = np.random.default_rng(42)
     q = random_configuration(robot, rng)
     jet = 0.5 * rng.normal(size=(5, robot.nv))
-    derivs = robot.state(q).curve_derivatives(list(jet))  # orders 4 and 5 from the jets
+    derivs = curve_derivatives(robot.state(q), jet)  # orders 4 and 5 from the jets
     start = fk_points(robot, q)
 
     def error(h):
         predicted = start + sum(derivs[k] * h ** (k + 1) / factorial(k + 1) for k in range(5))
         return np.abs(fk_points(robot, joint_curve(q, jet, h)) - predicted).max()
 
-    ratios = contact_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
+    ratios = halving_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
     assert ratios[-1] == pytest.approx(2**6, rel=0.15), ratios
 
 
@@ -82,5 +89,5 @@ def test_coordination_has_contact_of_order_p_plus_one_above_order_3(p):
         ]
         return max(np.linalg.norm(generated[i] - paths[i](s[i])) for i in range(3))
 
-    ratios = contact_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
+    ratios = halving_ratios(error, steps=(0.16, 0.08, 0.04, 0.02))
     assert ratios[-1] == pytest.approx(2 ** (p + 1), rel=0.2), ratios

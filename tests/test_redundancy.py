@@ -10,19 +10,25 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from _helpers5 import central_derivatives
-from conftest import contact_ratios, random_configuration, random_unit, skew, taylor
+from helpers import (
+    central_derivatives,
+    halving_ratios,
+    random_configuration,
+    random_unit,
+    skew,
+    taylor,
+)
 
 from speedratio_pin import Robot
 from speedratio_pin.coordination import coordinate
 from speedratio_pin.exceptions import StateError, StateTypeError
 from speedratio_pin.geometry import PathGeometry
 from speedratio_pin.lead import initial_lead
+from speedratio_pin.named_robots import example_robot_data_dir
 from speedratio_pin.redundancy import SelfMotion
-from speedratio_pin.robot import _example_robot_data_dir
 
 DATA = Path(__file__).resolve().parent / "data"
-ERD = _example_robot_data_dir()
+ERD = example_robot_data_dir()
 CHAINS = {  # redundant chains: (URDF, tip, points)
     "pr2": (ERD / "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame", None),
     "talos": (ERD / "talos_data/robots/talos_reduced.urdf", "arm_right_7_link", None),
@@ -229,7 +235,7 @@ def test_redundant_ratios_have_contact_of_order_p(name, seed, p):
             desired = [g.position for g in geometries(sigma)]
             return float(np.max(np.linalg.norm(generated - desired, axis=1)))
 
-        ratios = contact_ratios(gap)
+        ratios = halving_ratios(gap)
         assert ratios[-1] == pytest.approx(2.0 ** (p + 1), rel=0.1), ratios
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import fk_points
+from helpers import fk_points
 
 from speedratio_pin import (
     ModelError,
@@ -18,13 +18,12 @@ from speedratio_pin import (
     simulate,
 )
 from speedratio_pin.exceptions import FrameTypeError, ModelTypeError, StateError
-from speedratio_pin.geometry import Line
 from speedratio_pin.lead import resolve_lead
-from speedratio_pin.robot import _example_robot_data_dir
-from speedratio_pin.task import ConstantOrientation
+from speedratio_pin.named_robots import example_robot_data_dir
+from speedratio_pin.paths import ConstantOrientation, Line
 
 DATA = Path(__file__).resolve().parent / "data"
-ERD = _example_robot_data_dir()
+ERD = example_robot_data_dir()
 
 
 def _line_task(robot, q0, direction, length=0.15, duration=2.0):

@@ -26,12 +26,14 @@ import time
 import traceback
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import GainsError, SpeedRatioError, TaskError
 from ..feedback import Feedback
 from ..simulate import simulate
+from ..tolerances import TRACKING_TOLERANCE
 from ..tracker import Tracker
 from .specs import spec_key
 
@@ -56,19 +58,25 @@ class SweepTracker(Tracker):
     def __init__(self, *args, noise: float = 0.0, seed: int = 0, gain_check: bool = True,
                  **kwargs):  # fmt: skip
         self.noise, self.seed, self.gain_check = float(noise), int(seed), bool(gain_check)
-        self._rng = None
+        self._rng: np.random.Generator | None = None
         super().__init__(*args, **kwargs)
 
     def set_period(self, value: float | None, hold: int | None = None) -> None:
-        """The tracker's :meth:`~Tracker.set_period`, past its GainsError without the check."""
+        """The tracker's :meth:`~Tracker.set_period`, past its GainsError without the check.
+
+        Raises:
+            GainsError: with the gain check on, gains that make the loop unstable at this period.
+            LimitsError: a period that is not a positive number.
+        """
         try:
             super().set_period(value, hold)
         except GainsError:
-            if self.gain_check:
+            if self.gain_check or value is None:  # (a None period has no gain check)
                 raise
             # as Tracker.set_period ends when the loop is stable (the gains are kept)
-            self.stability = self.feedback.stability(value, self._hold)
-            self._period = self.scaler.period = float(value)
+            period = float(value)
+            self.stability = self.feedback.stability(period, self._hold)
+            self._period = self.scaler.period = period
 
     def reset(self) -> None:
         """Forget the run, and restart the noise."""
@@ -90,21 +98,16 @@ def _cached(task_json: str):
 
 
 def scenario(task: dict):
-    """The :class:`~speedratio_pin.example.Scenario` of a task spec, built once per process."""
+    """The :class:`~speedratio_pin.scenarios.Scenario` of a task spec, built once per process."""
     return _cached(json.dumps(task, sort_keys=True))
 
 
 def _build(task: dict):
     kind = task.get("kind")
-    if kind == "lamina":
-        from ..example import paper_example
+    if kind in ("lamina", "scenario"):  # {"kind": "lamina"}: the spec of older sweeps
+        from .. import scenarios
 
-        return paper_example()
-    if kind == "scenario":
-        from ..scenarios import singular_end, singular_start
-
-        robot, _, which = task["name"].partition("-singular-")
-        return (singular_start if which == "start" else singular_end)(robot)
+        return scenarios.get(task.get("name", "lamina"))
     if kind == "file":
         from ..taskfile import load_task_file
 
@@ -236,7 +239,8 @@ def _outcome(run) -> dict:
 
 
 def _error_record(exc: BaseException, typed: bool) -> dict:
-    record = {"status": "typed-error" if typed else "untyped-error", "reason": type(exc).__name__,
+    record: dict[str, Any] = {
+              "status": "typed-error" if typed else "untyped-error", "reason": type(exc).__name__,
               "error_type": type(exc).__name__, "message": str(exc)[:300]}  # fmt: skip
     if not typed:
         frames = traceback.extract_tb(exc.__traceback__)[-4:]
@@ -263,7 +267,7 @@ def run_one(spec: dict) -> dict:
                 case.duration,
                 rate=settings.get("rate", case.rate),
                 hold=settings.get("hold", getattr(case, "hold", 2)),
-                tolerance=settings.get("tolerance", 1e-3),
+                tolerance=settings.get("tolerance", TRACKING_TOLERANCE),
             )
             record.update(_outcome(run))
         except SpeedRatioError as exc:
