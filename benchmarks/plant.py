@@ -159,16 +159,8 @@ def run(method, scene: Scene, servo: Servo = ACCELERATION, substeps: int = 10) -
         samples += [(t + s, *state) for s, state in zip(taus, motion)]
         q, dq = samples[-1][1], samples[-1][2]
     result = _result(method, scene, samples, jumps, failure)
-    result.effort_fraction = _effort_fraction(plant)
+    result.effort_fraction = plant.meta().get("effort_fraction")
     return result
-
-
-def _effort_fraction(plant) -> float | None:
-    """The dynamic plant's largest |τ| over its limit (before clipping), else None."""
-    if plant.name != "dynamic":
-        return None
-    finite = np.isfinite(plant.effort)
-    return float(np.max(plant.peak_effort[finite] / plant.effort[finite]))
 
 
 def _result(method, scene: Scene, samples, jumps, failure) -> Result:

@@ -66,7 +66,7 @@ def _ratio(a, b):
 def headline(acc: dict, tim: dict) -> dict:
     """The flat figures asked for first: step cost (lamina, Panda), accuracy per scene."""
     out: dict = {}
-    for prefix, name in (("", "lamina"), ("panda_", "panda_line")):
+    for prefix, name in (("", "lamina"), ("panda_", "panda-line")):
         if name not in tim:
             continue
         entry = tim[name]
@@ -86,7 +86,8 @@ def headline(acc: dict, tim: dict) -> dict:
         }
     for name, by_servo in acc.items():
         for servo, evaluation in by_servo.items():
-            prefix = name if servo == "acceleration" else f"{servo}_{name}"
+            key = name.replace("-", "_")  # JSON keys: the scene's name with underscores
+            prefix = key if servo == "acceleration" else f"{servo}_{key}"
             out |= accuracy_keys(prefix, evaluation["best"])
     if out.get("step_us_order2"):
         factor = timing.PAPER_STEP_S / (out["step_us_order2"] * 1e-6)

@@ -1,12 +1,13 @@
-"""Registry of benchmark scenes: a :class:`speedratio_pin.example.Scenario` plus report fields.
+"""Registry of benchmark scenes: a :class:`speedratio_pin.scenarios.Scenario` plus report fields.
 
 Every method in :mod:`methods` runs on the same :class:`Scene` with the same plant
-(:mod:`plant`), rate and limits, so their numbers compare. The accuracy scenes are the package's
-own tasks: the paper's lamina (``paper_example()``) and the UR5 and Panda singular start and end
-tasks (``speedratio_pin.scenarios``). Add a scene by decorating a builder::
+(:mod:`plant`), rate and limits, so their numbers compare. The accuracy scenes are first the
+package's own registry (``speedratio_pin.scenarios.names()``: the paper's lamina and the UR5 and
+Panda singular start and end tasks), under the same names, then the benchmark's own. Add a
+scene by decorating a builder::
 
-    @scene("ur5_singular_start", accuracy=True)
-    def ur5_singular_start() -> Scene:
+    @scene("ur5-singular-start-ramped", accuracy=True)
+    def ur5_singular_start_ramped() -> Scene:
         return Scene.from_scenario(scenarios.singular_start("ur5"), description="...")
 """
 
@@ -28,8 +29,8 @@ from speedratio_pin import (
     paper_example,
     scenarios,
 )
-from speedratio_pin.example import Scenario
 from speedratio_pin.feedback import default_gains
+from speedratio_pin.scenarios import Scenario
 
 __all__ = ["Scene", "SCENES", "scene", "build", "names"]
 
@@ -86,59 +87,41 @@ def build(name: str) -> Scene:
     return SCENES[name].builder()
 
 
-@scene("lamina", accuracy=True, timing=True)
-def lamina() -> Scene:
-    """The paper's Sec. 4 run: sixr, singular start, circle with a lamina, 90 Hz."""
-    description = "sixr lamina on a circle, singular start (paper Sec. 4)"
-    return Scene.from_scenario(paper_example(), description=description)
+def _register_package(name: str) -> None:
+    """The package's scenario ``name`` as an accuracy scene (the lamina also times)."""
+    entry = scenarios.entry(name)
+
+    def build_scene() -> Scene:
+        return Scene.from_scenario(entry.build(), name=name, description=entry.summary)
+
+    build_scene.__doc__ = f"{entry.summary} (speedratio_pin.scenarios)"
+    scene(name, accuracy=True, timing=name == "lamina")(build_scene)
 
 
-@scene("lamina_ramped", accuracy=True)
+for _name in scenarios.names():
+    _register_package(_name)
+
+
+@scene("lamina-ramped", accuracy=True)
 def lamina_ramped() -> Scene:
     """The lamina with Δq̇/h counted against 15 rad/s²: the singular start ramps up."""
     example = paper_example()
     description = "sixr lamina, Δq̇/h counted: the start ramps along the path (time scaling)"
     limits = replace(example.limits, count_jumps=True)
     return Scene.from_scenario(
-        example, name="lamina_ramped", description=description, limits=limits
+        example, name="lamina-ramped", description=description, limits=limits
     )
 
 
-@scene("ur5_singular_start_ramped", accuracy=True)
+@scene("ur5-singular-start-ramped", accuracy=True)
 def ur5_singular_start_ramped() -> Scene:
     """The UR5 singular start with Δq̇/h counted against 15 rad/s²."""
     scenario = scenarios.singular_start("ur5")
-    description = f"{SINGULAR_POSES['ur5']}: {MOTIONS[False]}, Δq̇/h counted"
+    description = scenarios.entry("ur5-singular-start").summary + ", Δq̇/h counted"
     limits = replace(scenario.limits, count_jumps=True)
     return Scene.from_scenario(
-        scenario, name="ur5_singular_start_ramped", description=description, limits=limits
+        scenario, name="ur5-singular-start-ramped", description=description, limits=limits
     )
-
-
-#: Robots of ``speedratio_pin.scenarios`` and how the tables name their singular pose.
-SINGULAR_POSES = {"ur5": "UR5 elbow straight", "panda": "Panda joint 3 locked (6 DOF)"}
-MOTIONS = {
-    False: "from rest at the singular pose, along the screw lost there",
-    True: "that screw backwards, to rest at the singular pose",
-}
-
-
-def _register_singular(robot: str, end: bool) -> None:
-    """Register ``scenarios.singular_end(robot)`` (``end``) or ``singular_start(robot)``."""
-    make = scenarios.singular_end if end else scenarios.singular_start
-    name = f"{robot}_{make.__name__}"  # e.g. ur5_singular_start
-    description = f"{SINGULAR_POSES[robot]}: {MOTIONS[end]}"
-
-    def build_scene() -> Scene:
-        return Scene.from_scenario(make(robot), name=name, description=description)
-
-    build_scene.__doc__ = f"{description} (scenarios.{make.__name__})"
-    scene(name, accuracy=True)(build_scene)
-
-
-for _robot in SINGULAR_POSES:
-    for _end in (False, True):
-        _register_singular(_robot, _end)
 
 
 #: Settings of the timing-only line scenes: the paper's gains, rate and limits.
@@ -166,13 +149,13 @@ def _line(name: str, description: str, robot: Robot, q0, direction, lead: str) -
     )  # fmt: skip
 
 
-@scene("panda_line", timing=True)
+@scene("panda-line", timing=True)
 def panda_line() -> Scene:
     """Panda (7 joints) from its ready pose, default 3 points on a 0.2 m line in 2 s."""
     q0 = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)  # "ready", nonsingular
     description = "Panda ready pose, straight line, quintic (timing only)"
     robot = Robot.from_example("panda")
-    return _line("panda_line", description, robot, q0, (0.3, 0.5, -0.4), "panda_joint1")
+    return _line("panda-line", description, robot, q0, (0.3, 0.5, -0.4), "panda_joint1")
 
 
 #: The regular scenes' poses (nonsingular) and motions: 15 cm lines and screws in 2 s, quintic.
@@ -194,7 +177,7 @@ def _regular(robot_name: str, kind: str) -> Scene:
     """A nonsingular line or screw at 100 Hz, URDF velocity limits, jumps counted."""
     robot = Robot.from_example(robot_name)
     q0, line, twist = REGULAR[robot_name]
-    name = f"{robot_name}_{kind}" if robot_name == "ur5" else f"{robot_name}_ready_{kind}"
+    name = f"{robot_name}-{kind}" if robot_name == "ur5" else f"{robot_name}-ready-{kind}"
     start = robot.tip_pose(np.asarray(q0, float))
     if kind == "line":
         task = Task.line(start, line, 2.0, robot.points)
@@ -216,7 +199,7 @@ def _register_regular(robot: str, kind: str) -> None:
         return _regular(robot, kind)
 
     build_scene.__doc__ = f"{robot} from a regular pose, {kind}, 100 Hz (regular task)"
-    name = f"{robot}_{kind}" if robot == "ur5" else f"{robot}_ready_{kind}"
+    name = f"{robot}-{kind}" if robot == "ur5" else f"{robot}-ready-{kind}"
     scene(name, accuracy=True)(build_scene)
 
 
@@ -225,10 +208,10 @@ for _robot in REGULAR:
         _register_regular(_robot, _kind)
 
 
-@scene("spatial3r_line", timing=True)
+@scene("spatial3r-line", timing=True)
 def spatial3r_line() -> Scene:
     """Spatial 3R with one point (3 joints) on a short line, for the growth table."""
     q0 = np.deg2rad([10.0, 30.0, -60.0])
     description = "spatial 3R, one point, straight line (growth only)"
     robot = Robot.from_example("spatial3r", points=[[0.0, 0.0, 0.0]])
-    return _line("spatial3r_line", description, robot, q0, (0.2, 0.4, -0.3), "theta1")
+    return _line("spatial3r-line", description, robot, q0, (0.2, 0.4, -0.3), "theta1")

@@ -81,7 +81,8 @@ def _numbers(name: str, value) -> np.ndarray:
     return out
 
 
-def _per_joint(value: np.ndarray, nv: int, name: str) -> np.ndarray:
+def _per_joint(value: np.ndarray | float, nv: int, name: str) -> np.ndarray:
+    value = np.asarray(value, dtype=float)
     if value.ndim == 1 and value.shape != (nv,):
         raise LimitsError(
             f"{name} limits have {value.shape[0]} values for {nv} joints", value.shape, [1, nv]

@@ -71,6 +71,10 @@ class Plant:
         """The joint velocity the servo is asked for at the start of the interval."""
         return command.dq
 
+    def meta(self) -> dict:
+        """The plant's settings and figures for a run's meta (plain values)."""
+        return {}
+
 
 class AccelerationHold(Plant):
     """The ideal servo: the joints follow the command's polynomial (hold 2 or 3)."""
@@ -132,6 +136,9 @@ class PositionLag(Plant):
 
     def start_velocity(self, command) -> np.ndarray:  # noqa: D102
         return command.dq_hold
+
+    def meta(self) -> dict:  # noqa: D102
+        return {"time_constant": self.time_constant}
 
 
 def lag_setpoint(robot, q, q_target, period: float, time_constant: float) -> np.ndarray:
@@ -213,6 +220,12 @@ class RigidBody(Plant):
         )
         return out
 
+    def meta(self) -> dict:
+        """The largest |τ| over its limit (before clipping) and the clipped loop updates."""
+        finite = np.isfinite(self.effort)
+        fraction = np.max(self.peak_effort[finite] / self.effort[finite]) if finite.any() else 0
+        return {"effort_fraction": float(fraction), "clipped_updates": int(self.clipped)}
+
     def _rk4(self, q, v, tau, dt):
         model, data, integrate = self.robot.model, self.data, self.robot.integrate
 
@@ -230,7 +243,7 @@ class RigidBody(Plant):
         return integrate(q, step), v + (a1 + 2 * a2 + 2 * a3 + a4) * dt / 6
 
 
-def make_plant(kind, robot, period: float, hold: int = 2, time_constant=None):
+def make_plant(kind, robot, period: float, hold: int = 2, time_constant=None) -> Plant:
     """The plant named ``kind`` (one of :data:`PLANTS`), or ``kind`` itself if a Plant.
 
     Raises:

@@ -59,6 +59,9 @@ class Run(RunFile):
     path_errors: np.ndarray | None = None
     task_time: np.ndarray | None = None
     delay: np.ndarray | None = None
+    #: the typed error that ended the run, None if none (not saved to run files)
+    error: Exception | None = field(default=None, repr=False, compare=False,
+                                    metadata={"saved": False})  # fmt: skip
 
     def __post_init__(self):
         if self.path_errors is None:  # a run logged without them: no better figure known
@@ -81,12 +84,14 @@ class Run(RunFile):
     @property
     def max_path_error(self) -> float:
         """Max distance of a control point from its desired curve [m]."""
-        return float(self.path_errors.max()) if self.path_errors.size else float("nan")
+        errors = self.path_errors
+        return float(errors.max()) if errors is not None and errors.size else float("nan")
 
     @property
     def max_delay(self) -> float:
         """Largest lag t - τ behind the task's timing [s] (time scaling by the limits)."""
-        return float(self.delay.max()) if self.delay.size else 0.0
+        delay = self.delay
+        return float(delay.max()) if delay is not None and delay.size else 0.0
 
     @property
     def failure(self) -> str:

@@ -47,7 +47,7 @@ class RunFile:
         arrays = {
             f.name: getattr(self, f.name)
             for f in fields(self)  # type: ignore[arg-type]
-            if f.name not in ("joint_names", "meta")
+            if f.name not in ("joint_names", "meta") and f.metadata.get("saved", True)
         }
         meta = json.dumps(plain_json(self.meta))  # type: ignore[attr-defined]
         try:

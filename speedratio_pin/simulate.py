@@ -86,26 +86,20 @@ def simulate(
     dq = np.zeros(robot.nv) if dq0 is None else robot.check_velocity(dq0, "dq0")
     servo = tracker.servo
     lag = servo.time_constant if time_constant is None else time_constant
-    plant = make_plant(servo.kind if plant is None else plant, robot, h, hold, lag)
-    if servo.kind == "position" and servo.time_constant is None and plant.name == "position":
-        servo.time_constant = plant.time_constant
+    model = make_plant(servo.kind if plant is None else plant, robot, h, hold, lag)
+    if servo.kind == "position" and servo.time_constant is None and model.name == "position":
+        servo.time_constant = model.meta()["time_constant"]
     sensor = Sensor(robot, noise, seed, delay, quantization)
     if tracker.measurement_delay is None:  # as the period: the tracker is told its sensor's
         tracker.measurement_delay = sensor.delay
-    tracker.set_period(h, hold if plant.name in ("acceleration", "dynamic") else tracker.order)
+    tracker.set_period(h, hold if model.name in ("acceleration", "dynamic") else tracker.order)
     tracker.reset()
     log = _Log(robot.nv, q, dq)
-    failure, error = _closed_loop(tracker, plant, sensor, log, steps, h, substeps)
-    run = _finish(tracker, plant, log, rate, hold, substeps, tolerance, failure)
-    run.meta.update(plant=plant.name, delay_samples=sensor.delay, noise=sensor.noise,
-                    quantization=sensor.quantization)  # fmt: skip
-    if plant.name == "position":
-        run.meta["time_constant"] = plant.time_constant
-    if plant.name == "dynamic":
-        effort = np.where(np.isfinite(plant.effort), plant.effort, np.nan)
-        run.meta["effort_fraction"] = float(np.nanmax(plant.peak_effort / effort))
-        run.meta["clipped_updates"] = int(plant.clipped)
-    run.error = error  # the typed error that ended the run (not saved to run files)
+    failure, error = _closed_loop(tracker, model, sensor, log, steps, h, substeps)
+    run = _finish(tracker, model, log, rate, hold, substeps, tolerance, failure)
+    run.meta.update(plant=model.name, delay_samples=sensor.delay, noise=sensor.noise,
+                    quantization=sensor.quantization, **model.meta())  # fmt: skip
+    run.error = error
     return run
 
 
@@ -171,8 +165,10 @@ class _Log:
     """What the closed loop records, step by step."""
 
     def __init__(self, nv: int, q, dq):
-        self.q, self.dq, self.times = [q], [dq], []
-        self.commands, self.info, self.step_time = [], [], []
+        self.q, self.dq, self.times = [q], [dq], []  # type: list, list, list[float]
+        self.commands: list = []
+        self.info: list = []
+        self.step_time: list[float] = []
         self.delay: list[float] = []
         self.starts: list[np.ndarray] = []  # the velocity each servo command starts from
         self.samples = [(0.0, q, dq, np.zeros(nv))]

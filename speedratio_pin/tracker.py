@@ -279,9 +279,9 @@ class Tracker:
 
     def _remember(self, joint, dq_hold) -> None:
         """Keep this command's step and end velocity for the delayed measurements to come."""
-        if not self.measurement_delay or dq_hold is None:
-            return
         h = self._period
+        if not self.measurement_delay or dq_hold is None or h is None:
+            return
         if self.servo.holds_velocity:
             end = dq_hold
         else:
@@ -374,7 +374,7 @@ class Tracker:
                 singularity = Singularity.ORDINARY  # u_1 ≈ 0 (Sec. 2.5): r_λ vanishes anyway
         if singularity is Singularity.ORDINARY and coordination.order < 3:
             coordination = solve(state, arcs, self.lead, 3)  # Eq. 33 needs u_3
-        elif singularity is Singularity.NON_ORDINARY:
+        elif singularity is Singularity.NON_ORDINARY and geometries:  # classified from them
             coordination = coordinate_nonordinary(self.robot, state, geometries[0], self.lead)
         return coordination, singularity
 
@@ -385,7 +385,7 @@ class Tracker:
     def _temporal_point(self, coordination: Coordination) -> int:
         """The point that times the lead: the given one, or the fastest (first within 1%)."""
         if self.temporal_point != "auto":
-            return self.temporal_point
+            return int(self.temporal_point)
         if coordination.singular:
             speed = np.linalg.norm(coordination.curve[1], axis=1)  # |r_λλ|
         else:
