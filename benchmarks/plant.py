@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scenes import Scene
 
+from speedratio_pin.exceptions import SpeedRatioError
 from speedratio_pin.metrics import path_errors
 from speedratio_pin.plants import Sensor, make_plant
 
@@ -47,6 +48,15 @@ class Servo:
     def lag(self, rate: float) -> float | None:
         """The position servo's time constant [s], None for the other plants."""
         return self.lag_periods / rate if self.plant == "position" else None
+
+
+def unavailable(servo: Servo, scene: Scene) -> str | None:
+    """Why ``servo``'s plant cannot run ``scene`` (a robot without inertias), or None."""
+    try:
+        make_plant(servo.plant, scene.robot, 1.0 / scene.rate, 2, servo.lag(scene.rate))
+    except SpeedRatioError as exc:
+        return f"{servo.name} servo skipped on {scene.name}: {exc}"
+    return None
 
 
 ACCELERATION = Servo("acceleration", "acceleration", "acceleration")

@@ -116,6 +116,8 @@ def markdown(report: dict) -> str:
         for name, by_servo in report["accuracy"].items():
             if servo in by_servo:
                 parts += _accuracy_part(name, by_servo[servo])
+    if report.get("skipped"):
+        parts.append("\n".join(f"- {reason}" for reason in report["skipped"]))
     for name, entry in report["timing"].items():
         parts.append(
             f"### Step cost: {name} ({entry['nv']} joints, {entry['states']} states × "

@@ -155,10 +155,15 @@ def main(argv: list[str] | None = None) -> int:
     total += cfg["repeats"] * len(timing_names)
     bar = Progress(total, "bench", enabled=not args.no_progress)
     acc, tim, plots = {}, {}, {}
+    skipped: list[str] = []
     for name in accuracy_names:
         acc[name] = {}
         for servo in servos:
             bar.set(f"accuracy {name} ({servo.name} servo)")
+            reason = plant.unavailable(servo, built[name])
+            if reason:
+                skipped.append(reason)
+                continue
             acc[name][servo.name] = accuracy.evaluate(built[name], args.quick, bar.tick, servo)
         path = accuracy.plot(built[name], acc[name], out_dir).resolve()
         plots[name] = str(path.relative_to(HERE) if path.is_relative_to(HERE) else path)
@@ -174,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         "accuracy": acc,
         "timing": tim,
         "plots": plots,
+        "skipped": skipped,
         "settings": {"quick": args.quick, **cfg, "sweeps": _grids(args.quick)},
         "machine": {
             "python": platform.python_version(),

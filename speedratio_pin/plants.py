@@ -24,7 +24,7 @@ from collections import deque
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import TaskError
+from .exceptions import ModelError, TaskError
 from .settings import positive
 
 __all__ = [
@@ -185,6 +185,15 @@ class RigidBody(Plant):
 
     def __init__(self, robot, kp: float = 1e4, kd: float = 200.0, hold: int = 2, effort=None):
         super().__init__(robot)
+        mass = pin.crba(robot.model, robot.model.createData(), pin.neutral(robot.model))
+        if not np.all(np.isfinite(mass)) or np.linalg.eigvalsh((mass + mass.T) / 2).min() <= 0:
+            raise ModelError(
+                "the rigid-body plant needs the URDF's inertias: this model's mass matrix is "
+                "singular (links without <inertial>?); use plant='acceleration', 'velocity' or "
+                "'position'",
+                robot.urdf_path and robot.urdf_path.name,
+                ["acceleration", "velocity", "position"],
+            )
         self.kp = positive("kp", kp, TaskError, zero=True)
         self.kd = positive("kd", kd, TaskError, zero=True)
         self.hold = AccelerationHold(robot, hold).hold
@@ -248,6 +257,7 @@ def make_plant(kind, robot, period: float, hold: int = 2, time_constant=None) ->
 
     Raises:
         TaskError: an unknown name, or a bad hold or time constant.
+        ModelError: "dynamic" for a model without inertias.
     """
     if isinstance(kind, Plant):
         return kind

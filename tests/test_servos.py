@@ -243,3 +243,13 @@ def test_the_task_clock_never_runs_ahead_of_time():
     curve = np.array([[10.0, 0.0, 0.0]])  # a step that covers far more than the task's
     clock.commit_progress(0.0, state, np.array([1.0]), curve, base, 0.01)
     assert clock.at(0.01).time <= 0.01
+
+
+def test_the_dynamic_plant_refuses_a_model_without_inertias():
+    """The paper's 6R has no <inertial>: its mass matrix is singular, a typed error says so."""
+    sixr = srp.Robot.from_example("sixr")
+    with pytest.raises(srp.exceptions.ModelError, match="needs the URDF's inertias"):
+        RigidBody(sixr)
+    example = srp.paper_example()
+    with pytest.raises(srp.exceptions.ModelError):
+        srp.simulate(example.tracker(), example.q0, rate=example.rate, plant="dynamic")
