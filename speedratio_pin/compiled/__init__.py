@@ -1,0 +1,9 @@
+"""A compiled (numba) hot path for :meth:`Tracker.step` (issue 14): :mod:`.kernels`, :mod:`.fast`.
+
+``CompiledTracker`` is a drop-in :class:`~speedratio_pin.Tracker` whose common steps run in one
+compiled kernel around a single Pinocchio call; ``FastStep`` is the hook for ``Tracker.step``.
+"""
+
+from .fast import CompiledTracker, FastStep, make_command, unsupported
+
+__all__ = ["CompiledTracker", "FastStep", "make_command", "unsupported"]

@@ -1,0 +1,325 @@
+"""The compiled hot path as a hook: :class:`FastStep` and :class:`CompiledTracker` (issue 14).
+
+``FastStep(tracker).step(t, q, dq)`` returns the same :class:`~speedratio_pin.commands.Command`
+as ``tracker.step`` on the common path, with the same side effects (the task clock's commit,
+``_last_rate``, ``_point``), or None when the step needs the general path: the first step (start
+check), a singular or near-singular configuration, a lead switch, a dwell, a limit within a
+factor 2 of binding, the final hold, an ill-conditioned 𝕁, a value near any threshold the
+general path decides by, or input the general path would refuse (it then raises its typed
+error). One Pinocchio call, ``computeJointJacobians`` on a private ``Data``, feeds the kernel
+of :mod:`.kernels`; the task is evaluated in the kernel for a helix, circle or line at a fixed
+orientation with polynomial timing, and by ``Task.time_derivatives`` otherwise.
+
+The hook in :meth:`Tracker.step` is three lines::
+
+    fast = self._fast.step(t, q, dq)
+    if fast is not None:
+        return fast
+
+:class:`CompiledTracker` is a :class:`Tracker` whose ``step`` does exactly that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..commands import Command, StepInfo
+from ..coordination import Coordination
+from ..geometry import Circle, Helix, Line
+from ..task import ConstantOrientation, PolynomialTiming
+from ..tracker import Tracker
+from . import kernels
+from .kernels import IP, SC, ST, STATUS
+
+__all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
+
+_ONE_DOF = {
+    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+    "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
+}  # fmt: skip
+_NONSINGULAR = "nonsingular"
+
+
+def make_command(tracker: Tracker, joint: np.ndarray, info: StepInfo) -> Command:
+    """The :class:`Command` of a step from its (order, nv) joint derivatives (one place)."""
+    return Command(joint[0], joint[1], joint[2] if tracker.order == 3 else None, info)
+
+
+def unsupported(tracker: Tracker) -> str | None:
+    """Why ``tracker`` never takes the compiled path (None: it can)."""
+    robot = tracker.robot
+    model = robot.model
+    if robot._multi_dof or robot._has_mimic:
+        return "multi-DOF or mimic joints"
+    if robot.nq != robot.nv:
+        return "continuous joints (nq != nv)"
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.shortname() not in _ONE_DOF or joint.idx_q != joint.idx_v:
+            return f"joint kind {joint.shortname()}"
+    if list(model.supports[robot.point_joint])[1:] != list(range(1, model.njoints)):
+        return "the points' joint is not the end of one chain"
+    if tracker.order not in (2, 3):
+        return f"order {tracker.order}"
+    return None
+
+
+class FastStep:
+    """The compiled common-path step of one :class:`Tracker` (see the module docstring).
+
+    Attributes:
+        reason: why this tracker never takes the compiled path, or None.
+        counts: (len(STATUS),) how many steps ended with each status (0: compiled).
+    """
+
+    def __init__(self, tracker: Tracker):
+        self.tracker = tracker
+        self.reason = unsupported(tracker)
+        self.counts = np.zeros(len(STATUS), dtype=np.int64)
+        if self.reason is not None:
+            return
+        robot, task = tracker.robot, tracker.task
+        self._model, self._data = robot.model, robot.model.createData()
+        self._point_joint = robot.point_joint
+        self._nq, self._nv, self._k = robot.nq, robot.nv, robot.num_points
+        self._names = list(tracker.joints.names)
+        self._compute = pin.computeJointJacobians
+        self._task = task
+        self._build_parameters()
+        self._st = np.zeros(ST["n_st"])
+        self._last_obj: object = object()
+        self._rate_obj: object = object()
+        self._base = np.zeros((self._k, 4, 3))
+        self._layout()
+
+    # -- parameters -------------------------------------------------------------------------
+    def _build_parameters(self) -> None:
+        tracker, task = self.tracker, self.task_of()
+        robot, scaler, clock = tracker.robot, tracker.scaler, tracker.clock
+        nv, k = self._nv, self._k
+        blocks: list[np.ndarray] = []
+        offsets: dict[str, int] = {}
+        size = 0
+
+        def add(name: str, values) -> None:
+            nonlocal size
+            flat = np.ascontiguousarray(values, dtype=float).ravel()
+            offsets[name] = size
+            blocks.append(flat)
+            size += flat.size
+
+        sc = np.zeros(SC["n_sc"])
+        self._sc_offset = 0
+        add("o_sc", sc)
+        add("o_w", 1.0 / robot.speed_scale**2)
+        add("o_vel", scaler.velocity)
+        add("o_acc", scaler.acceleration)
+        add("o_lower", np.where(scaler._ranged, scaler.lower, 0.0))
+        add("o_upper", np.where(scaler._ranged, scaler.upper, 0.0))
+        add("o_ranged", scaler._ranged.astype(float))
+        add("o_points", robot.points_joint)
+        mode, rows, cols, pitch = self._task_mode(task)
+        self.task_mode = mode
+        offsets_world = np.zeros((k, 3))
+        cos_rows = sin_rows = np.zeros((4, 3))
+        center = axis = line_point = line_dir = np.zeros(3)
+        table = np.zeros((1, 1))
+        if mode:
+            offsets_world = task._world_offsets
+            table = np.zeros((rows, cols))
+            for r, row in enumerate(task.timing._derivative_coefficients):
+                table[r, cols - len(row) :] = row
+            curve = task.curve
+            if mode == 1:
+                cos_rows, sin_rows = curve._cos_rows, curve._sin_rows
+                center, axis = curve.center, curve.w
+            else:
+                line_point, line_dir = curve.point, curve.direction
+        add("o_offsets", offsets_world)
+        add("o_cos", cos_rows)
+        add("o_sin", sin_rows)
+        add("o_center", center)
+        add("o_axis", axis)
+        add("o_line_point", line_point)
+        add("o_line_dir", line_dir)
+        add("o_timing", table)
+        add("o_speed_finite", np.isfinite(scaler.velocity).astype(float))
+        self._fp = np.concatenate(blocks)
+        ip = np.zeros(IP["n_ip"], dtype=np.int64)
+        for name, offset in offsets.items():
+            ip[IP[name]] = offset
+        point = tracker.temporal_point
+        ip[IP["nv"]], ip[IP["K"]], ip[IP["order"]] = nv, k, tracker.order
+        ip[IP["temporal_point"]] = -1 if point == "auto" else int(point)
+        ip[IP["auto_lead"]] = int(tracker.auto_lead)
+        ip[IP["count_jumps"]] = int(scaler.count_jumps)
+        ip[IP["redundant"]] = int(nv > robot.task_rank)
+        ip[IP["task_rank"]] = robot.task_rank
+        ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols
+        ip[IP["has_pitch"]] = int(bool(pitch))
+        ip[IP["has_period"]] = 1
+        self._ip = ip
+        sc = self._fp[: SC["n_sc"]]
+        sc[SC["switch_ratio"]] = tracker.selector.switch_ratio
+        sc[SC["singular_tolerance"]] = tracker.singular_tolerance
+        sc[SC["max_joint_rate"]] = tracker.max_joint_rate
+        sc[SC["t_start"]], sc[SC["t_end"]] = clock.t_start, clock.t_end
+        sc[SC["catch_up"]], sc[SC["max_rate"]] = clock.catch_up, clock.max_rate
+        if mode:
+            timing = task.timing
+            sc[SC["timing_slack"]] = 1e-9 * max(1.0, abs(timing.t_end))
+            sc[SC["t_start"]] = clock.t_start
+            self._timing_domain = (timing.t_start, timing.t_end)
+        sc[SC["pitch"]] = pitch
+        self._sc = sc
+        self._feedback_key = None
+        self._order = tracker.order
+
+    def task_of(self):
+        """The tracker's task."""
+        return self.tracker.task
+
+    @staticmethod
+    def _task_mode(task) -> tuple[int, int, int, float]:
+        """(mode, timing rows, timing columns, pitch): 1 helix, 2 line, 0 Python."""
+        timing, curve = task.timing, task.curve
+        if type(timing) is not PolynomialTiming or type(task.orientation) is not (
+            ConstantOrientation
+        ):
+            return 0, 1, 1, 0.0
+        table = timing._derivative_coefficients
+        rows, cols = len(table), max(len(r) for r in table)
+        if type(curve) in (Helix, Circle):
+            return 1, rows, cols, float(curve.pitch)
+        if type(curve) is Line:
+            return 2, rows, cols, 0.0
+        return 0, 1, 1, 0.0
+
+    def _layout(self) -> None:
+        """Slices of the per-step output array: joint, errors, ..., 𝕁, lead rates."""
+        order, nv, k = self._order, self._nv, self._k
+        cols = nv - 1 + k
+        shapes = [
+            ("joint", (order, nv)), ("errors", (k, 3)), ("error_rates", (k, 3)),
+            ("n", (order, nv)), ("u", (order, k)), ("s", (order, k)),
+            ("curve", (order, k, 3)), ("residual", (order,)), ("stacked", (3 * k, cols)),
+            ("rates", (order,)),
+        ]  # fmt: skip
+        views, start = [], 0
+        for _, shape in shapes:
+            size = int(np.prod(shape))
+            views.append((start, start + size, shape))
+            start += size
+        self._views, self._out_size = views, start
+
+    def _sync_feedback(self, tracker: Tracker) -> None:
+        feedback = tracker.feedback
+        key = (feedback, feedback.law, feedback.kp, feedback.kv, feedback.decay_rate,
+               tracker._period)  # fmt: skip
+        if key != self._feedback_key:
+            sc = self._sc
+            self._ip[IP["law"]] = 0 if feedback.law == "reference" else 1
+            sc[SC["kp"]], sc[SC["kv"]] = feedback.kp, feedback.kv
+            sc[SC["decay"]], sc[SC["h"]] = feedback.decay_rate, tracker._period
+            self._feedback_key = key
+
+    # -- the step ---------------------------------------------------------------------------
+    def step(self, t, q, dq) -> Command | None:
+        """The step's :class:`Command` on the common path, else None (nothing changed)."""
+        tracker = self.tracker
+        if (
+            self.reason is not None
+            or not tracker._started
+            or tracker.lead is None
+            or tracker._period is None
+            or type(q) is not np.ndarray
+            or type(dq) is not np.ndarray
+            or q.dtype != np.float64
+            or dq.dtype != np.float64
+            or q.shape != (self._nq,)
+            or dq.shape != (self._nv,)
+        ):
+            return None
+        if type(t) is not float:
+            if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer, np.floating)):
+                return None
+            t = float(t)
+        feedback = tracker.feedback
+        if (
+            self._feedback_key is None
+            or feedback is not self._feedback_key[0]
+            or feedback.decay_rate != self._feedback_key[4]
+            or tracker._period != self._feedback_key[5]
+        ):
+            self._sync_feedback(tracker)
+        st = self._st
+        clock = tracker.clock
+        last = clock._last
+        if last is not self._last_obj:
+            if last is None:
+                st[0] = 0.0
+            else:
+                st[0], st[1], st[2], st[3], st[4] = 1.0, last[0], last[1], last[2], last[3]
+            self._last_obj = last
+        rate = tracker._last_rate
+        if rate is not self._rate_obj:
+            st[5], st[6] = (0.0, 0.0) if rate is None else (1.0, rate)
+            self._rate_obj = rate
+        lead = tracker.lead
+        st[7] = lead
+        data = self._data
+        jacobian = self._compute(self._model, data, q)
+        pose = data.oMi[self._point_joint].homogeneous
+        base = self._base
+        if not self.task_mode:
+            status = kernels.clock_at(self._fp, self._ip, st, t)
+            if status:
+                self.counts[status] += 1
+                return None
+            base = self._task.time_derivatives(float(st[8]), 3)
+        out = np.empty(self._out_size)
+        status = kernels.step_kernel(self._ip, self._fp, st, jacobian, pose, q, dq, t, base, out)
+        if status:
+            self.counts[status] += 1
+            return None
+        self.counts[0] += 1
+        tau, delay, nu = float(st[8]), float(st[11]), float(st[9])
+        committed = (t, tau, float(st[3]), float(st[4]))
+        clock._last = self._last_obj = committed
+        rate0 = float(st[6])
+        tracker._last_rate = self._rate_obj = rate0
+        point = int(st[12])
+        tracker._point = point
+        (j0, j1, js), (e0, e1, es), (r0, r1, rs), (n0, n1, ns), (u0, u1, us), (s0, s1, ss), (
+            c0, c1, cs), (d0, d1, _), (m0, m1, ms), (l0, l1, _) = self._views  # fmt: skip
+        coordination = Coordination(
+            out[n0:n1].reshape(ns), out[u0:u1].reshape(us), out[s0:s1].reshape(ss),
+            out[c0:c1].reshape(cs), False, out[d0:d1], lead, out[m0:m1].reshape(ms), False,
+        )  # fmt: skip
+        info = StepInfo(
+            lead, self._names[lead], _NONSINGULAR, False, out[e0:e1].reshape(es),
+            out[r0:r1].reshape(rs), coordination, out[l0:l1], False, point, False, tau, delay,
+            nu, "",
+        )  # fmt: skip
+        return make_command(tracker, out[j0:j1].reshape(js), info)
+
+    @property
+    def summary(self) -> dict:
+        """Steps per status name (how often the compiled path answered, and why not)."""
+        return {STATUS[i]: int(c) for i, c in enumerate(self.counts) if c}
+
+
+class CompiledTracker(Tracker):
+    """A :class:`Tracker` whose steps take the compiled path first (:class:`FastStep`)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._fast = FastStep(self)
+
+    def step(self, t: float, q, dq) -> Command:
+        """:meth:`Tracker.step`, by the compiled kernel on its common path."""
+        fast = self._fast.step(t, q, dq)
+        if fast is not None:
+            return fast
+        return super().step(t, q, dq)

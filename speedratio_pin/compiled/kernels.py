@@ -1,0 +1,862 @@
+"""Compiled (numba) kernels of the tracker's common step (issue 14, docs/design.md §2).
+
+One call of :func:`step_kernel` does what :meth:`Tracker.step` does on its common path, from the
+Jacobian Pinocchio's ``computeJointJacobians`` leaves in ``data.J`` and the pose of the control
+points' joint: the task clock, the desired motion (for the compiled path and timing types), the
+errors, the feedback law, the Frenet terms of every point, 𝕁 of Eq. 39 factored once, the known
+terms and the curve derivatives Φ_1, Φ_2 for orders 1-3, the self-motion rule of a redundant arm,
+the temporal rates (Eqs. 20-22), the limiter's fast exit and the joint command (Eqs. 23-25).
+
+The derivative terms come from Lie brackets of the Jacobian's columns (the world twists S_j of
+the joints): along a joint curve θ(λ), dS_j/dλ = ad(V_{<j}) S_j with V_{<j} = Σ_{i<j} S_i θ'_i,
+so the twist V = Σ S_j θ'_j of the tip body and its λ-derivatives follow in one pass over the
+chain, and r' = v + ω × r, r'' = v' + ω' × r + ω × r', r''' = v'' + ω'' × r + 2ω' × r' + ω × r''.
+They are checked against Pinocchio (``getFrameClassicalAcceleration``,
+``getPointClassicAccelerationDerivatives``, ``getFrameJacobianTimeVariation``) and finite
+differences in tests/test_compiled.py.
+
+Every decision the general path takes by a threshold is taken here with a margin: when a value
+is near a threshold (or the step needs anything but the common path), the kernel returns a
+non-zero status and the caller runs the general path instead, so that both paths decide alike.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["step_kernel", "curve_terms", "jacobian_terms", "IP", "SC", "ST", "STATUS"]
+
+#: Relative margin kept from every threshold of the general path.
+MARGIN = 1e-6
+
+# integer parameters: slots of ``ip``
+IP = {
+    name: i
+    for i, name in enumerate(
+        (
+            "nv", "K", "order", "law", "temporal_point", "auto_lead", "count_jumps",
+            "redundant", "task_mode", "task_rank", "timing_rows", "timing_cols", "has_pitch",
+            "has_period", "o_sc", "o_w", "o_vel", "o_acc", "o_lower", "o_upper", "o_ranged",
+            "o_points", "o_offsets", "o_cos", "o_sin", "o_center", "o_axis", "o_line_point",
+            "o_line_dir", "o_timing", "o_speed_finite", "n_ip",
+        )
+    )
+}  # fmt: skip
+_P_O_ACC = IP["o_acc"]
+_P_O_AXIS = IP["o_axis"]
+_P_O_CENTER = IP["o_center"]
+_P_O_COS = IP["o_cos"]
+_P_O_LINE_DIR = IP["o_line_dir"]
+_P_O_LINE_POINT = IP["o_line_point"]
+_P_O_LOWER = IP["o_lower"]
+_P_O_OFFSETS = IP["o_offsets"]
+_P_O_POINTS = IP["o_points"]
+_P_O_RANGED = IP["o_ranged"]
+_P_O_SC = IP["o_sc"]
+_P_O_SIN = IP["o_sin"]
+_P_O_TIMING = IP["o_timing"]
+_P_O_UPPER = IP["o_upper"]
+_P_O_VEL = IP["o_vel"]
+_P_O_W = IP["o_w"]
+
+# float scalars: slots of the "sc" block of ``fp``
+SC = {
+    name: i
+    for i, name in enumerate(
+        (
+            "kp", "kv", "decay", "h", "switch_ratio", "singular_tolerance", "max_joint_rate",
+            "t_start", "t_end", "catch_up", "max_rate", "timing_slack", "pitch", "n_sc",
+        )
+    )
+}  # fmt: skip
+# persistent and per-step scalars: slots of ``st``
+ST = {
+    name: i
+    for i, name in enumerate(
+        (
+            "has_last", "t_last", "tau_last", "nu_last", "alpha_last", "has_last_rate",
+            "last_rate", "lead", "tau", "nu", "alpha", "delay", "point", "n_st",
+        )
+    )
+}  # fmt: skip
+#: Why the kernel left a step to the general path (status codes > 0).
+STATUS = (
+    "ok", "non-finite state", "time", "task time", "at rest or final hold", "tangent",
+    "ill-conditioned or singular 𝕁", "singular (u_1 ≈ 0)", "near singular", "lead switch",
+    "temporal point tie", "dwell", "limits near", "joint rate", "redundancy rule",
+    "task type",
+)  # fmt: skip
+
+_I_NV, _I_K, _I_ORDER, _I_LAW, _I_TP, _I_AUTO, _I_JUMPS, _I_RED, _I_TASK, _I_RANK = range(10)
+_I_TROWS, _I_TCOLS, _I_PITCH, _I_PERIOD = 10, 11, 12, 13
+_S_KP, _S_KV, _S_DECAY, _S_H, _S_SWITCH, _S_SING, _S_MAXRATE = range(7)
+_S_T0, _S_T1, _S_CATCH, _S_MAXCLOCK, _S_SLACK, _S_PITCH = 7, 8, 9, 10, 11, 12
+_T_HAS, _T_T, _T_TAU, _T_NU, _T_ALPHA, _T_HASRATE, _T_RATE, _T_LEAD = range(8)
+_T_OTAU, _T_ONU, _T_OALPHA, _T_ODELAY, _T_OPOINT = 8, 9, 10, 11, 12
+
+_jit = numba.njit(cache=True, fastmath=False, boundscheck=False, nogil=True)
+
+
+@_jit
+def _ad(a, b, out):
+    """Set out = ad(a) b for spatial twists (v, ω): (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
+    out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
+    out[1] = a[5] * b[0] - a[3] * b[2] + a[2] * b[3] - a[0] * b[5]
+    out[2] = a[3] * b[1] - a[4] * b[0] + a[0] * b[4] - a[1] * b[3]
+    out[3] = a[4] * b[5] - a[5] * b[4]
+    out[4] = a[5] * b[3] - a[3] * b[5]
+    out[5] = a[3] * b[4] - a[4] * b[3]
+
+
+@_jit
+def _cross_add(w, r, out, scale):
+    """Add scale · (w × r) to out."""
+    out[0] += scale * (w[1] * r[2] - w[2] * r[1])
+    out[1] += scale * (w[2] * r[0] - w[0] * r[2])
+    out[2] += scale * (w[0] * r[1] - w[1] * r[0])
+
+
+@_jit
+def curve_terms(S, r, t1, t2, t3, order, out):
+    """d^k r_i/dλ^k, k = 1..order (<= 3), along θ' = t1, θ'' = t2, θ''' = t3: out (order, K, 3).
+
+    ``S``: (6, nv) world twists of the joints (Pinocchio's ``data.J``); ``r``: (K, 3) points on
+    the last body. With the top derivative zero this is Φ_{order-1} of Eq. 9.
+    """
+    nv = S.shape[1]
+    k_points = r.shape[0]
+    V = np.zeros(6)
+    Vd = np.zeros(6)
+    Vdd = np.zeros(6)
+    Sd = np.empty(6)
+    Sdd = np.empty(6)
+    tmp = np.empty(6)
+    for j in range(nv):
+        Sj = S[:, j]
+        a1, a2, a3 = t1[j], t2[j], t3[j]
+        if order >= 2:
+            _ad(V, Sj, Sd)  # S_j' = ad(V_{<j}) S_j
+        if order >= 3:
+            _ad(Vd, Sj, Sdd)
+            _ad(V, Sd, tmp)
+            for c in range(6):
+                Sdd[c] += tmp[c]  # S_j'' = ad(V'_{<j}) S_j + ad(V_{<j}) S_j'
+        for c in range(6):
+            if order >= 3:
+                Vdd[c] += Sdd[c] * a1 + 2.0 * Sd[c] * a2 + Sj[c] * a3
+            if order >= 2:
+                Vd[c] += Sd[c] * a1 + Sj[c] * a2
+            V[c] += Sj[c] * a1
+    for i in range(k_points):
+        ri = r[i]
+        d1 = out[0, i]
+        for c in range(3):
+            d1[c] = V[c]
+        _cross_add(V[3:], ri, d1, 1.0)
+        if order >= 2:
+            d2 = out[1, i]
+            for c in range(3):
+                d2[c] = Vd[c]
+            _cross_add(Vd[3:], ri, d2, 1.0)
+            _cross_add(V[3:], d1, d2, 1.0)
+        if order >= 3:
+            d3 = out[2, i]
+            for c in range(3):
+                d3[c] = Vdd[c]
+            _cross_add(Vdd[3:], ri, d3, 1.0)
+            _cross_add(Vd[3:], d1, d3, 2.0)
+            _cross_add(V[3:], d2, d3, 1.0)
+
+
+@_jit
+def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out):
+    """λ-derivatives of the point Jacobians along θ' = t1 (, θ'' = t2): out (order, 3K, nv).
+
+    out[0] = dJ'/dλ (J'^(1)), out[1] = d²J'/dλ² (J'^(2), with ``order`` 2); J' stacks the K
+    point Jacobians. ``curve1``, ``curve2``: (K, 3) r' and r'' of the points along the curve.
+    """
+    nv = S.shape[1]
+    k_points = r.shape[0]
+    V = np.zeros(6)
+    Vd = np.zeros(6)
+    Sd = np.empty(6)
+    Sdd = np.empty(6)
+    tmp = np.empty(6)
+    col = np.empty(3)
+    for j in range(nv):
+        Sj = S[:, j]
+        _ad(V, Sj, Sd)
+        if order >= 2:
+            _ad(Vd, Sj, Sdd)
+            _ad(V, Sd, tmp)
+            for c in range(6):
+                Sdd[c] += tmp[c]
+        for i in range(k_points):
+            for c in range(3):
+                col[c] = Sd[c]
+            _cross_add(Sd[3:], r[i], col, 1.0)
+            _cross_add(Sj[3:], curve1[i], col, 1.0)
+            for c in range(3):
+                out[0, 3 * i + c, j] = col[c]
+            if order >= 2:
+                for c in range(3):
+                    col[c] = Sdd[c]
+                _cross_add(Sdd[3:], r[i], col, 1.0)
+                _cross_add(Sd[3:], curve1[i], col, 2.0)
+                _cross_add(Sj[3:], curve2[i], col, 1.0)
+                for c in range(3):
+                    out[1, 3 * i + c, j] = col[c]
+        for c in range(6):
+            Vd[c] += Sd[c] * t1[j] + Sj[c] * t2[j]
+            V[c] += Sj[c] * t1[j]
+
+
+@_jit
+def _lu_inverse(a, inv):
+    """Set inv = a⁻¹ by LU with partial pivoting (a is overwritten); False when singular."""
+    n = a.shape[0]
+    piv = np.empty(n, np.int64)
+    for i in range(n):
+        piv[i] = i
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if big == 0.0:
+            return False
+        if p != k:
+            for c in range(n):
+                a[k, c], a[p, c] = a[p, c], a[k, c]
+            piv[k], piv[p] = piv[p], piv[k]
+        pivot = a[k, k]
+        for i in range(k + 1, n):
+            f = a[i, k] / pivot
+            a[i, k] = f
+            for c in range(k + 1, n):
+                a[i, c] -= f * a[k, c]
+    for col in range(n):  # solve L U x = P e_col
+        x = inv[:, col]
+        for i in range(n):
+            x[i] = 1.0 if piv[i] == col else 0.0
+        for i in range(n):
+            acc = x[i]
+            for c in range(i):
+                acc -= a[i, c] * x[c]
+            x[i] = acc
+        for i in range(n - 1, -1, -1):
+            acc = x[i]
+            for c in range(i + 1, n):
+                acc -= a[i, c] * x[c]
+            x[i] = acc / a[i, i]
+    return True
+
+
+@_jit
+def _near(value, threshold):
+    """True when ``value`` is within the margin of ``threshold``, or is not finite."""
+    if not math.isfinite(value):
+        return True
+    if not math.isfinite(threshold):
+        return False
+    return abs(value - threshold) <= MARGIN * (abs(value) + abs(threshold)) + 1e-300
+
+
+@_jit
+def _sq3(a):
+    return a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+
+
+@_jit
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_jit
+def _timing(fp, ip, tau, sigma):
+    """σ, σ̇, σ̈, σ⃛ at τ by Horner on the coefficient table (highest power first)."""
+    rows, cols = ip[_I_TROWS], ip[_I_TCOLS]
+    o = ip[_P_O_TIMING]
+    for k in range(4):
+        row = min(k, rows - 1)
+        value = 0.0
+        for c in range(cols):
+            value = value * tau + fp[o + row * cols + c]
+        sigma[k] = value
+
+
+@_jit
+def _task(fp, ip, tau, base):
+    """(K, 4, 3) P_i and its τ-derivatives for a compiled task (helix or line, fixed R)."""
+    sc = fp[ip[_P_O_SC] :]
+    sigma = np.empty(4)
+    _timing(fp, ip, tau, sigma)
+    g1, g2, g3 = sigma[1], sigma[2], sigma[3]
+    derivs = np.zeros((4, 3))
+    s0 = sigma[0]
+    if ip[_I_TASK] == 1:
+        oc, os_ = ip[_P_O_COS], ip[_P_O_SIN]
+        cq, sq = math.cos(s0), math.sin(s0)
+        for k in range(4):
+            for c in range(3):
+                derivs[k, c] = cq * fp[oc + 3 * k + c] + sq * fp[os_ + 3 * k + c]
+        ocen = ip[_P_O_CENTER]
+        for c in range(3):
+            derivs[0, c] += fp[ocen + c]
+        if ip[_I_PITCH]:
+            pitch = sc[_S_PITCH]
+            ow = ip[_P_O_AXIS]
+            for c in range(3):
+                derivs[0, c] += pitch * s0 * fp[ow + c]
+                derivs[1, c] += pitch * fp[ow + c]
+    else:
+        op, od = ip[_P_O_LINE_POINT], ip[_P_O_LINE_DIR]
+        for c in range(3):
+            derivs[0, c] = fp[op + c] + s0 * fp[od + c]
+            derivs[1, c] = fp[od + c]
+    # Faà di Bruno through σ(τ): rows 1..3 of chain_matrix(σ̇, σ̈, σ⃛)
+    c11, c21, c22 = g1, g2, g1 * g1
+    c31, c32, c33 = g3, 3 * g1 * g2, g1**3
+    oo = ip[_P_O_OFFSETS]
+    for i in range(base.shape[0]):
+        for c in range(3):
+            base[i, 0, c] = derivs[0, c] + fp[oo + 3 * i + c]
+            base[i, 1, c] = c11 * derivs[1, c]
+            base[i, 2, c] = c21 * derivs[1, c] + c22 * derivs[2, c]
+            base[i, 3, c] = c31 * derivs[1, c] + c32 * derivs[2, c] + c33 * derivs[3, c]
+
+
+@_jit
+def clock_at(fp, ip, st, t):
+    """The task clock at t into st (τ, ν, α, delay): 0, or a status for the general path."""
+    sc = fp[ip[_P_O_SC] :]
+    if not math.isfinite(t) or t < sc[_S_T0] - 1e-12:
+        return 2
+    if st[_T_HAS] == 0.0:
+        tau = t
+    else:
+        dt = t - st[_T_T]
+        nu, alpha = st[_T_NU], st[_T_ALPHA]
+        if dt < -1e-12:
+            return 2
+        if dt > 0:
+            alpha = min(max(alpha, -nu / dt), (sc[_S_MAXCLOCK] - nu) / dt)
+        tau = st[_T_TAU] + nu * dt + 0.5 * alpha * dt * dt
+    if tau >= sc[_S_T1] or _near(tau, sc[_S_T1]):
+        return 4  # the final hold: the path's own tangent (general path)
+    delay = max(t - tau, 0.0)
+    rate = min(1.0 + sc[_S_CATCH] * delay, sc[_S_MAXCLOCK])
+    accel = sc[_S_CATCH] * (1.0 - rate) if rate < sc[_S_MAXCLOCK] else 0.0
+    st[_T_OTAU], st[_T_ONU], st[_T_OALPHA], st[_T_ODELAY] = tau, rate, accel, delay
+    return 0
+
+
+@_jit
+def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
+    """One common-path tracker step; 0 with ``out`` filled, else a status (general path).
+
+    Args:
+        ip: integer parameters and offsets into ``fp`` (slots :data:`IP`).
+        fp: float parameters (scalars :data:`SC`, then per-joint and task arrays).
+        st: clock, last lead rate and lead in; τ, ν, α, delay and the temporal point out.
+        S: (6, nv) ``data.J`` after ``computeJointJacobians``.
+        H: (4, 4) pose of the points' joint.
+        q: measured configuration.
+        dq: measured velocity.
+        t: time [s].
+        base: (K, 4, 3) the task's P and τ-derivatives at τ when ``task_mode`` is 0 (filled
+            here otherwise).
+        out: joint command, errors, error rates, n, u, s, curve, residual, 𝕁, lead rates.
+    """
+    nv, k_points, order = ip[_I_NV], ip[_I_K], ip[_I_ORDER]
+    sc = fp[ip[_P_O_SC] :]
+    for j in range(q.shape[0]):
+        if not math.isfinite(q[j]):
+            return 1
+    for j in range(nv):
+        if not math.isfinite(dq[j]):
+            return 1
+    status = clock_at(fp, ip, st, t)
+    if status:
+        return status
+    tau, nu, alpha = st[_T_OTAU], st[_T_ONU], st[_T_OALPHA]
+    if ip[_I_TASK] != 0:
+        slack = sc[_S_SLACK]
+        if tau < sc[_S_T0] - slack or tau > sc[_S_T1] + slack:
+            return 3
+        _task(fp, ip, tau, base)
+    lead = int(st[_T_LEAD])
+    rows3 = 3 * k_points
+    cols = nv - 1 + k_points
+    split = nv - 1
+    # output views
+    pos = 0
+    joint = out[pos : pos + order * nv].reshape((order, nv))
+    pos += order * nv
+    errors = out[pos : pos + rows3].reshape((k_points, 3))
+    pos += rows3
+    error_rates = out[pos : pos + rows3].reshape((k_points, 3))
+    pos += rows3
+    n = out[pos : pos + order * nv].reshape((order, nv))
+    pos += order * nv
+    u = out[pos : pos + order * k_points].reshape((order, k_points))
+    pos += order * k_points
+    s = out[pos : pos + order * k_points].reshape((order, k_points))
+    pos += order * k_points
+    curve = out[pos : pos + order * rows3].reshape((order, k_points, 3))
+    pos += order * rows3
+    residual = out[pos : pos + order]
+    pos += order
+    matrix = out[pos : pos + rows3 * cols].reshape((rows3, cols))
+    pos += rows3 * cols
+    rates = out[pos : pos + order]
+    # desired motion timed by the clock: chain_matrix(ν, α, 0) @ base
+    desired = np.empty((k_points, 4, 3))
+    n2 = nu * nu
+    n3 = nu**3
+    a3 = 3 * nu * alpha
+    for i in range(k_points):
+        for c in range(3):
+            b1, b2, b3 = base[i, 1, c], base[i, 2, c], base[i, 3, c]
+            desired[i, 0, c] = base[i, 0, c]
+            desired[i, 1, c] = nu * b1
+            desired[i, 2, c] = alpha * b1 + n2 * b2
+            desired[i, 3, c] = 0.0 * b1 + a3 * b2 + n3 * b3
+    # kinematics: points and their Jacobians J_i[:, j] = v_j + ω_j × r_i
+    pts = np.empty((k_points, 3))
+    op = ip[_P_O_POINTS]
+    for i in range(k_points):
+        for a in range(3):
+            pts[i, a] = (
+                fp[op + 3 * i] * H[a, 0] + fp[op + 3 * i + 1] * H[a, 1]
+                + fp[op + 3 * i + 2] * H[a, 2] + H[a, 3]
+            )  # fmt: skip
+    jac = np.empty((k_points, 3, nv))
+    for i in range(k_points):
+        r = pts[i]
+        for j in range(nv):
+            jac[i, 0, j] = S[0, j] + (S[4, j] * r[2] - S[5, j] * r[1])
+            jac[i, 1, j] = S[1, j] + (S[5, j] * r[0] - S[3, j] * r[2])
+            jac[i, 2, j] = S[2, j] + (S[3, j] * r[1] - S[4, j] * r[0])
+    # errors, feedback
+    corrected = np.empty((k_points, 4, 3))
+    law = ip[_I_LAW]
+    k_e = sc[_S_DECAY]
+    kp, kv = sc[_S_KP], sc[_S_KV]
+    velocity = np.empty((k_points, 3))
+    for i in range(k_points):
+        for a in range(3):
+            acc = 0.0
+            for j in range(nv):
+                acc += jac[i, a, j] * dq[j]
+            velocity[i, a] = acc
+            errors[i, a] = pts[i, a] - desired[i, 0, a]
+            error_rates[i, a] = acc - desired[i, 1, a]
+            e = errors[i, a]
+            corrected[i, 0, a] = desired[i, 0, a]
+            if law == 0:
+                corrected[i, 1, a] = desired[i, 1, a] - k_e * e
+                corrected[i, 2, a] = desired[i, 2, a] + k_e * k_e * e
+                corrected[i, 3, a] = desired[i, 3, a] - k_e**3 * e
+            else:
+                corrected[i, 1, a] = desired[i, 1, a]
+                corrected[i, 2, a] = desired[i, 2, a] - (kv * error_rates[i, a] + kp * e)
+                corrected[i, 3, a] = desired[i, 3, a]
+    # arc-length derivatives (regular_arc_derivatives); every point must be moving
+    arcs = np.empty((k_points, 3, 3))
+    for i in range(k_points):
+        speed_sq = _sq3(desired[i, 1])
+        bound = 1e-18 * (1.0 + _sq3(desired[i, 2]))
+        if not speed_sq > bound or _near(speed_sq, bound):
+            return 4
+        csq = _sq3(corrected[i, 1])
+        if not csq > 1e-3 * speed_sq or _near(csq, 1e-3 * speed_sq):
+            return 4
+        av, bv, cv = corrected[i, 1], corrected[i, 2], corrected[i, 3]
+        aa = _sq3(av)
+        speed = math.sqrt(aa)
+        d1 = _dot3(av, bv) / speed
+        d2 = ((_sq3(bv) + _dot3(av, cv)) - d1 * d1) / speed
+        for c in range(3):
+            arcs[i, 0, c] = av[c] / speed
+            arcs[i, 1, c] = (bv[c] - av[c] * (d1 / speed)) / aa
+            arcs[i, 2, c] = (
+                cv[c] - (3 * bv[c] * d1 + av[c] * d2 - 3 * av[c] * (d1 * d1 / speed)) / speed
+            ) / (aa * speed)
+    # 𝕁 = [J_i* | -T_i] (Eq. 39)
+    for row in range(rows3):
+        for c in range(cols):
+            matrix[row, c] = 0.0
+    for i in range(k_points):
+        for a in range(3):
+            c = 0
+            for j in range(nv):
+                if j != lead:
+                    matrix[3 * i + a, c] = jac[i, a, j]
+                    c += 1
+            matrix[3 * i + a, split + i] = -arcs[i, 0, a]
+    redundant = ip[_I_RED] != 0
+    pinv = np.empty((cols, rows3))
+    null = np.empty((0, cols))
+    if not redundant:
+        if rows3 < cols:
+            return 6
+        normal = np.empty((cols, cols))
+        for a in range(cols):
+            for b in range(cols):
+                acc = 0.0
+                for row in range(rows3):
+                    acc += matrix[row, a] * matrix[row, b]
+                normal[a, b] = acc
+        trace = 0.0
+        for a in range(cols):
+            trace += normal[a, a]
+        work = normal.copy()
+        inverse = np.empty((cols, cols))
+        if not _lu_inverse(work, inverse):
+            return 6
+        trace_inv = 0.0
+        for a in range(cols):
+            trace_inv += inverse[a, a]
+        product = trace * trace_inv
+        if not product < 1e8 * (1.0 - 1e-3):
+            return 6
+        for a in range(cols):
+            for row in range(rows3):
+                acc = 0.0
+                for b in range(cols):
+                    acc += inverse[a, b] * matrix[row, b]
+                pinv[a, row] = acc
+    else:
+        rank_task = ip[_I_RANK]
+        expected = cols - max(0, nv - rank_task)
+        left, values, right_t = np.linalg.svd(matrix, full_matrices=cols > rows3)
+        cutoff = 1e-10 * values[0]
+        count = 0
+        for v in values:
+            if _near(v, cutoff):
+                return 6
+            if v > cutoff:
+                count += 1
+        rank = min(count, expected)
+        if rank < expected:
+            return 6  # deficient: classify (general path)
+        for a in range(cols):
+            for row in range(rows3):
+                acc = 0.0
+                for b in range(rank):
+                    acc += right_t[b, a] / values[b] * left[row, b]
+                pinv[a, row] = acc
+        null = right_t[rank:].copy()
+    # self-motion rule of a redundant arm (redundancy.SelfMotion)
+    rank_task = ip[_I_RANK]
+    rule = redundant
+    d_self = max(nv - rank_task, 0)
+    pinv_j = np.empty((nv, rows3))
+    ow = ip[_P_O_W]
+    weight = fp[ow : ow + nv]
+    basis0 = np.zeros((nv, d_self))
+    solve = np.zeros((null.shape[0], d_self))
+    basis1 = np.zeros((nv, d_self))
+    basis2 = np.zeros((nv, d_self))
+    jterms = np.empty((2, rows3, nv))
+    if rule:
+        if null.shape[0] == 0 or not (0 < rank_task < nv):
+            return 14
+        flat = np.empty((rows3, nv))
+        for i in range(k_points):
+            for a in range(3):
+                for j in range(nv):
+                    flat[3 * i + a, j] = jac[i, a, j]
+        jl, jv, jrt = np.linalg.svd(flat)
+        if len(jv) < rank_task:
+            return 14
+        threshold = 1e-8 * jv[0]
+        if not jv[rank_task - 1] > threshold or _near(jv[rank_task - 1], threshold):
+            return 14
+        for a in range(nv):
+            for row in range(rows3):
+                acc = 0.0
+                for b in range(rank_task):
+                    acc += jrt[b, a] / jv[b] * jl[row, b]
+                pinv_j[a, row] = acc
+        basis0 = jrt[rank_task:].T.copy()  # (nv, d)
+        joint_null = np.zeros((null.shape[0], nv))
+        for r_ in range(null.shape[0]):
+            c = 0
+            for j in range(nv):
+                if j != lead:
+                    joint_null[r_, j] = null[r_, c]
+                    c += 1
+        conditions = np.empty((d_self, null.shape[0]))
+        for a in range(d_self):
+            for b in range(null.shape[0]):
+                acc = 0.0
+                for j in range(nv):
+                    acc += basis0[j, a] * weight[j] * joint_null[b, j]
+                conditions[a, b] = acc
+        cl, cv_, crt = np.linalg.svd(conditions, full_matrices=False)
+        ccut = 1e-10 * cv_[0]
+        for b in range(len(cv_)):
+            if _near(cv_[b], ccut):
+                return 14
+            if cv_[b] > ccut:
+                for a in range(null.shape[0]):
+                    for e in range(d_self):
+                        solve[a, e] += crt[b, a] / cv_[b] * cl[e, b]
+    # orders 1..order
+    xs = np.empty((order, cols))
+    rhs = np.empty((order, rows3))
+    phi = np.empty((order, k_points, 3))
+    zeros = np.zeros(nv)
+    terms = np.empty((3, k_points, 3))
+    for i in range(k_points):
+        for a in range(3):
+            phi[0, i, a] = jac[i, a, lead]
+            rhs[0, 3 * i + a] = -jac[i, a, lead]
+    for row in range(order):
+        for j in range(nv):
+            n[row, j] = 0.0
+    n[0, lead] = 1.0
+    known = np.empty((k_points, 3))
+    known_t = np.zeros(k_points)
+    for p in range(1, order + 1):
+        if p > 1:
+            if p == 2:
+                curve_terms(S, pts, n[0], zeros, zeros, 2, terms)
+            else:
+                curve_terms(S, pts, n[0], n[1], zeros, 3, terms)
+            for i in range(k_points):
+                s1 = s[0, i]
+                for a in range(3):
+                    phi[p - 1, i, a] = terms[p - 1, i, a]
+                    if p == 2:
+                        known[i, a] = arcs[i, 1, a] * s1**2
+                    else:
+                        known[i, a] = arcs[i, 2, a] * s1**3 + arcs[i, 1, a] * (3 * s1 * s[1, i])
+                known_t[i] = (
+                    known[i, 0] * arcs[i, 0, 0] + known[i, 1] * arcs[i, 0, 1]
+                    + known[i, 2] * arcs[i, 0, 2]
+                )  # fmt: skip
+                for a in range(3):
+                    rhs[p - 1, 3 * i + a] = (
+                        known[i, a] - known_t[i] * arcs[i, 0, a] - phi[p - 1, i, a]
+                    )
+        x = xs[p - 1]
+        for a in range(cols):
+            acc = 0.0
+            for row in range(rows3):
+                acc += pinv[a, row] * rhs[p - 1, row]
+            x[a] = acc
+        if rule:
+            # (R_p): Σ_k C(p-1, k) Z^(k)ᵀ W n_{p-k} = 0, moving x along null 𝕁
+            current = np.empty(nv)
+            c = 0
+            for j in range(nv):
+                if j == lead:
+                    current[j] = n[p - 1, j]
+                else:
+                    current[j] = x[c]
+                    c += 1
+            if p == 2:  # Z^(1) = -J'⁺ J'^(1) Z^(0)
+                jacobian_terms(S, pts, n[0], zeros, curve[0], curve[0], 1, jterms)
+                _basis_next(pinv_j, jterms[0], basis0, basis1, 1.0, None, None)
+            if p == 3:  # Z^(2) = -J'⁺ (J'^(2) Z^(0) + 2 J'^(1) Z^(1))
+                jacobian_terms(S, pts, n[0], n[1], curve[0], curve[1], 2, jterms)
+                _basis_next(pinv_j, jterms[1], basis0, basis2, 1.0, jterms[0], basis1)
+            wanted = np.zeros(d_self)
+            for a in range(d_self):
+                acc = 0.0
+                for j in range(nv):
+                    acc += basis0[j, a] * (-weight[j] * current[j])
+                wanted[a] = acc
+            for k in range(1, p):
+                coef = 1.0 if (k == p - 1 or k == 0) else float(p - 1)  # C(p-1, k), p <= 3
+                zk = basis1 if k == 1 else basis2
+                for a in range(d_self):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += zk[j, a] * (weight[j] * n[p - 1 - k, j])
+                    wanted[a] -= coef * acc
+            for b in range(null.shape[0]):
+                acc = 0.0
+                for a in range(d_self):
+                    acc += solve[b, a] * wanted[a]
+                for c in range(cols):
+                    x[c] += acc * null[b, c]
+        c = 0
+        for j in range(nv):
+            if j != lead:
+                n[p - 1, j] = x[c]
+                c += 1
+        for i in range(k_points):
+            u[p - 1, i] = x[split + i]
+            s[p - 1, i] = x[split + i] - (known_t[i] if p > 1 else 0.0)
+        # r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9)
+        for i in range(k_points):
+            for a in range(3):
+                acc = phi[p - 1, i, a]
+                for j in range(nv):
+                    if not (p == 1 and j == lead):
+                        acc += jac[i, a, j] * n[p - 1, j]
+                curve[p - 1, i, a] = acc
+    # residuals, singular test
+    for p in range(order):
+        total = 0.0
+        for row in range(rows3):
+            acc = 0.0
+            for c in range(cols):
+                acc += xs[p, c] * matrix[row, c]
+            diff = acc - rhs[p, row]
+            total += diff * diff
+        residual[p] = math.sqrt(total)
+    scale = 0.0
+    for row in range(rows3):
+        scale += rhs[0, row] * rhs[0, row]
+    scale = math.sqrt(scale / k_points)
+    top = 0.0
+    for i in range(k_points):
+        top = max(top, abs(u[0, i]))
+    limit = 1e-8 * max(scale, 1e-300)
+    if top <= limit or _near(top, limit):
+        return 7
+    # near_singular (Sec. 2.5): only u_1 ≤ tolerance |∂r/∂λ| at every point can make it true
+    tol = sc[_S_SING]
+    small = True
+    for i in range(k_points):
+        bound = tol * math.sqrt(jac[i, 0, lead] ** 2 + jac[i, 1, lead] ** 2 + jac[i, 2, lead] ** 2)
+        if abs(u[0, i]) > bound and not _near(abs(u[0, i]), bound):
+            small = False
+    if small:
+        return 8
+    # lead switch proposal (LeadSelector.propose)
+    best = 0
+    for j in range(nv):
+        if abs(n[0, j]) > abs(n[0, best]):
+            best = j
+    if ip[_I_AUTO]:
+        ratio = abs(n[0, best])
+        for j in range(nv):
+            if j != lead and _near(abs(n[0, j]), ratio) and j != best:
+                if ratio > sc[_S_SWITCH] or _near(ratio, sc[_S_SWITCH]):
+                    return 9
+        if best != lead and (ratio > sc[_S_SWITCH] or _near(ratio, sc[_S_SWITCH])):
+            return 9
+    # temporal point
+    point = ip[_I_TP]
+    if point < 0:
+        fastest = 0.0
+        for i in range(k_points):
+            fastest = max(fastest, abs(u[0, i]))
+        cut = 0.99 * fastest
+        point = -1
+        for i in range(k_points):
+            if _near(abs(u[0, i]), cut) and abs(u[0, i]) != fastest:
+                return 10
+            if point < 0 and abs(u[0, i]) >= cut:
+                point = i
+    # lead rates (Eqs. 20-22) of the temporal point's corrected motion
+    r1 = curve[0, point]
+    norm_sq = _dot3(r1, r1)
+    target = corrected[point]
+    rate1 = _dot3(target[1], r1) / norm_sq
+    rates[0] = rate1
+    if order >= 2:
+        tmp3 = np.empty(3)
+        for c in range(3):
+            tmp3[c] = target[2, c] - rate1**2 * curve[1, point, c]
+        rate2 = _dot3(tmp3, r1) / norm_sq
+        rates[1] = rate2
+    if order >= 3:
+        for c in range(3):
+            known3 = 3 * rate1 * rate2 * curve[1, point, c] + rate1**3 * curve[2, point, c]
+            tmp3[c] = target[3, c] - known3
+        rates[2] = _dot3(tmp3, r1) / norm_sq
+    # dwell of a fixed lead (lead.check_dwell): the general path warns or raises
+    if not ip[_I_AUTO]:
+        top_ratio = abs(n[0, best])
+        if top_ratio > 1e3 or _near(top_ratio, 1e3):
+            return 11
+        if st[_T_HASRATE] != 0.0:
+            typical = math.sqrt(_sq3(target[1]) / norm_sq)
+            if abs(rate1) <= 1e-9 * typical or rate1 * st[_T_RATE] < 0.0:
+                return 11
+    # limiter fast exit (TimeScaler._far_from_limits), with a margin
+    h = sc[_S_H] if ip[_I_PERIOD] else 0.0
+    ov, oa = ip[_P_O_VEL], ip[_P_O_ACC]
+    olo, oup, orng = ip[_P_O_LOWER], ip[_P_O_UPPER], ip[_P_O_RANGED]
+    keep = 1.0 - MARGIN
+    for j in range(nv):
+        speed = abs(n[0, j] * rates[0])
+        accel = abs(n[1, j] * rates[0] ** 2 + n[0, j] * rates[1]) if order > 1 else 0.0
+        reach = speed + accel * h
+        if order > 2:
+            jerk = abs(
+                n[0, j] * rates[2] + 3 * n[1, j] * rates[0] * rates[1] + n[2, j] * rates[0] ** 3
+            )
+            accel = accel + jerk * h
+            reach = reach + jerk * h * h / 2
+        vmax, amax = fp[ov + j], fp[oa + j]
+        if not reach <= 0.5 * vmax * keep or not accel <= 0.5 * amax * keep:
+            return 12
+        if ip[_I_JUMPS] and h:
+            jump = abs(n[0, j] * rates[0] - dq[j])
+            if not jump <= 0.5 * amax * h * keep:
+                return 12
+        if fp[orng + j] != 0.0:
+            room = min(fp[oup + j] - q[j], q[j] - fp[olo + j])
+            stop = 2 * (reach * h + reach * reach / (2 * amax)) + 1e-6
+            if not room * keep >= stop:
+                return 12
+    # joint command (Eqs. 23-25), finite and within max_joint_rate
+    g1 = rates[0]
+    fastest = 0.0
+    for j in range(nv):
+        joint[0, j] = g1 * n[0, j]
+        if order >= 2:
+            joint[1, j] = rates[1] * n[0, j] + (g1 * g1) * n[1, j]
+        if order >= 3:
+            joint[2, j] = rates[2] * n[0, j] + (3 * g1 * rates[1]) * n[1, j] + g1**3 * n[2, j]
+        for row in range(order):
+            if not math.isfinite(joint[row, j]):
+                return 13
+        fastest = max(fastest, abs(joint[0, j]))
+    if fastest > sc[_S_MAXRATE] or _near(fastest, sc[_S_MAXRATE]):
+        return 13
+    st[_T_OPOINT] = point
+    st[_T_HAS], st[_T_T], st[_T_TAU] = 1.0, t, tau  # the clock commits (ν, α) nominal
+    st[_T_NU], st[_T_ALPHA] = max(nu, 0.0), alpha
+    st[_T_HASRATE], st[_T_RATE] = 1.0, rates[0]
+    return 0
+
+
+@_jit
+def _basis_next(pinv_j, jd, basis0, out, scale0, jd1, basis1):
+    """Set out = -J'⁺ (jd Z^(0) + 2 jd1 Z^(1)) (the second term when jd1 is given)."""
+    nv, d = basis0.shape
+    rows = jd.shape[0]
+    total = np.zeros((rows, d))
+    for row in range(rows):
+        for a in range(d):
+            acc = 0.0
+            for j in range(nv):
+                acc += jd[row, j] * basis0[j, a]
+            total[row, a] = scale0 * acc
+    if jd1 is not None:
+        for row in range(rows):
+            for a in range(d):
+                acc = 0.0
+                for j in range(nv):
+                    acc += jd1[row, j] * basis1[j, a]
+                total[row, a] += 2.0 * acc
+    for j in range(nv):
+        for a in range(d):
+            acc = 0.0
+            for row in range(rows):
+                acc += pinv_j[j, row] * total[row, a]
+            out[j, a] = -acc
