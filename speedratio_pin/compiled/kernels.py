@@ -258,6 +258,118 @@ def _lu_inverse(a, inv):
 
 
 @_jit
+def _cholesky(a, lower):
+    """Lower-triangular L with L Lᵀ = a (a symmetric); False when a is not positive definite."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            acc = a[i, j]
+            for k in range(j):
+                acc -= lower[i, k] * lower[j, k]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                lower[i, i] = math.sqrt(acc)
+            else:
+                lower[i, j] = acc / lower[j, j]
+        for j in range(i + 1, n):
+            lower[i, j] = 0.0
+    return True
+
+
+@_jit
+def _cholesky_solve(lower, b, x):
+    """Solve L Lᵀ x = b (x may be b)."""
+    n = lower.shape[0]
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= lower[i, k] * x[k]
+        x[i] = acc / lower[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= lower[k, i] * x[k]
+        x[i] = acc / lower[i, i]
+
+
+@_jit
+def _truncated_pinv(a, pinv, null):
+    """Pseudoinverse of ``a`` (m × n, rank n - 1) truncated at rank n - 1, and its null vector.
+
+    The smallest right singular vector v of ``a`` is the smallest eigenvector of G = aᵀa, found
+    by inverse iteration on G + δI; then a⁺ = (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ, which is the truncated
+    SVD pseudoinverse (G + s vvᵀ has the eigenvalues σ_1², ..., σ_{n-1}², s + σ_n²). Returns
+    trace(M) trace(M⁻¹) of M = G + s vvᵀ (>= its condition number), or inf when a factorization
+    fails.
+    """
+    m, n = a.shape
+    gram = np.empty((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for r in range(m):
+                acc += a[r, i] * a[r, j]
+            gram[i, j] = acc
+            gram[j, i] = acc
+    trace = 0.0
+    for i in range(n):
+        trace += gram[i, i]
+    if not trace > 0.0:
+        return np.inf
+    shifted = gram.copy()
+    for i in range(n):
+        shifted[i, i] += 1e-12 * trace
+    lower = np.empty((n, n))
+    if not _cholesky(shifted, lower):
+        return np.inf
+    v = np.empty(n)
+    for i in range(n):
+        v[i] = 1.0 + 0.37 * i - 0.11 * i * i  # a fixed start, not orthogonal to v in practice
+    norm = math.sqrt(np.sum(v * v))
+    v /= norm
+    for _ in range(8):
+        previous = v.copy()
+        _cholesky_solve(lower, v, v)
+        norm = math.sqrt(np.sum(v * v))
+        v /= norm
+        change = 0.0
+        for i in range(n):
+            change = max(change, abs(v[i] - previous[i]))
+        if change < 1e-15:
+            break
+    s = trace / n
+    for i in range(n):
+        for j in range(n):
+            shifted[i, j] = gram[i, j] + s * v[i] * v[j]
+    if not _cholesky(shifted, lower):
+        return np.inf
+    inv_trace = 0.0  # trace(M⁻¹) = |L⁻¹|_F²
+    e = np.empty(n)
+    for col in range(n):
+        for i in range(n):
+            acc = 1.0 if i == col else 0.0
+            for k in range(col, i):
+                acc -= lower[i, k] * e[k]
+            e[i] = acc / lower[i, i] if i >= col else 0.0
+        for i in range(col, n):
+            inv_trace += e[i] * e[i]
+    column = np.empty(n)
+    for r in range(m):
+        for i in range(n):
+            column[i] = a[r, i]
+        _cholesky_solve(lower, column, column)
+        along = 0.0
+        for i in range(n):
+            along += v[i] * column[i]
+        for i in range(n):
+            pinv[i, r] = column[i] - along * v[i]
+    for i in range(n):
+        null[i] = v[i]
+    return (trace + s) * inv_trace
+
+
+@_jit
 def _near(value, threshold):
     """True when ``value`` is within the margin of ``threshold``, or is not finite."""
     if not math.isfinite(value):
@@ -532,6 +644,12 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                 for b in range(cols):
                     acc += inverse[a, b] * matrix[row, b]
                 pinv[a, row] = acc
+    elif nv - ip[_I_RANK] == 1 and rows3 >= cols:
+        # one self-motion: rank 𝕁 = cols - 1, solved without an SVD (_truncated_pinv)
+        null = np.empty((1, cols))
+        product = _truncated_pinv(matrix, pinv, null[0])
+        if not product < 1e8 * (1.0 - 1e-3):
+            return 6
     else:
         rank_task = ip[_I_RANK]
         expected = cols - max(0, nv - rank_task)
@@ -573,19 +691,24 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
             for a in range(3):
                 for j in range(nv):
                     flat[3 * i + a, j] = jac[i, a, j]
-        jl, jv, jrt = np.linalg.svd(flat)
-        if len(jv) < rank_task:
-            return 14
-        threshold = 1e-8 * jv[0]
-        if not jv[rank_task - 1] > threshold or _near(jv[rank_task - 1], threshold):
-            return 14
-        for a in range(nv):
-            for row in range(rows3):
-                acc = 0.0
-                for b in range(rank_task):
-                    acc += jrt[b, a] / jv[b] * jl[row, b]
-                pinv_j[a, row] = acc
-        basis0 = jrt[rank_task:].T.copy()  # (nv, d)
+        if d_self == 1 and rows3 >= nv:
+            product = _truncated_pinv(flat, pinv_j, basis0[:, 0])
+            if not product < 1e8 * (1.0 - 1e-3):
+                return 14  # J' near singular: the rule is off there (general path)
+        else:
+            jl, jv, jrt = np.linalg.svd(flat)
+            if len(jv) < rank_task:
+                return 14
+            threshold = 1e-8 * jv[0]
+            if not jv[rank_task - 1] > threshold or _near(jv[rank_task - 1], threshold):
+                return 14
+            for a in range(nv):
+                for row in range(rows3):
+                    acc = 0.0
+                    for b in range(rank_task):
+                        acc += jrt[b, a] / jv[b] * jl[row, b]
+                    pinv_j[a, row] = acc
+            basis0[:, :] = jrt[rank_task:].T
         joint_null = np.zeros((null.shape[0], nv))
         for r_ in range(null.shape[0]):
             c = 0
@@ -600,15 +723,20 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                 for j in range(nv):
                     acc += basis0[j, a] * weight[j] * joint_null[b, j]
                 conditions[a, b] = acc
-        cl, cv_, crt = np.linalg.svd(conditions, full_matrices=False)
-        ccut = 1e-10 * cv_[0]
-        for b in range(len(cv_)):
-            if _near(cv_[b], ccut):
+        if d_self == 1 and null.shape[0] == 1:
+            if conditions[0, 0] == 0.0 or not math.isfinite(conditions[0, 0]):
                 return 14
-            if cv_[b] > ccut:
-                for a in range(null.shape[0]):
-                    for e in range(d_self):
-                        solve[a, e] += crt[b, a] / cv_[b] * cl[e, b]
+            solve[0, 0] = 1.0 / conditions[0, 0]
+        else:
+            cl, cv_, crt = np.linalg.svd(conditions, full_matrices=False)
+            ccut = 1e-10 * cv_[0]
+            for b in range(len(cv_)):
+                if _near(cv_[b], ccut):
+                    return 14
+                if cv_[b] > ccut:
+                    for a in range(null.shape[0]):
+                        for e in range(d_self):
+                            solve[a, e] += crt[b, a] / cv_[b] * cl[e, b]
     # orders 1..order
     xs = np.empty((order, cols))
     rhs = np.empty((order, rows3))
