@@ -1,0 +1,356 @@
+"""The compiled hot path (issue 14): kernels against Pinocchio and finite differences, and
+CompiledTracker against Tracker step by step (commands to 1e-10 relative, or within the step's
+own rounding sensitivity where it is ill-conditioned), with every fallback case."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_configuration
+
+from speedratio_pin import (
+    ConstantOrientation,
+    Limits,
+    Line,
+    PolynomialTiming,
+    Robot,
+    Task,
+    paper_example,
+    scenarios,
+    simulate,
+)
+from speedratio_pin.compiled import CompiledTracker, FastStep, unsupported
+from speedratio_pin.compiled.kernels import curve_terms, jacobian_terms
+from speedratio_pin.exceptions import StateError, TimeDomainError
+from speedratio_pin.redundancy import SelfMotion
+from speedratio_pin.tracker import Tracker
+
+TIGHT = 1e-10  # relative agreement asked for
+SENSITIVITY_FACTOR = 10.0  # where looser: at most this many times the step's own sensitivity
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
+def _robots():
+    lamina = paper_example().robot
+    ur5 = Robot.from_example("ur5")
+    panda = Robot.from_example("panda")  # 7 joints, 3 points: one self-motion
+    spatial = Robot.from_example("spatial3r", points=[[0.0, 0.0, 0.0]])
+    return {"lamina": lamina, "ur5": ur5, "panda": panda, "spatial3r": spatial}
+
+
+ROBOTS = _robots()
+
+
+def _inputs(robot, q):
+    data = robot.model.createData()
+    S = pin.computeJointJacobians(robot.model, data, q).copy()
+    H = data.oMi[robot.point_joint].homogeneous
+    points = robot.points_joint @ H[:3, :3].T + H[:3, 3]
+    return S, points
+
+
+# -- the analytic derivative terms ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_curve_terms_match_pinocchio(name):
+    """Φ by Lie brackets = Pinocchio's classical acceleration and its derivatives (order 3)."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(14)
+    for _ in range(5):
+        q = random_configuration(robot, rng)
+        t1, t2, t3 = (rng.normal(size=robot.nv) for _ in range(3))
+        S, points = _inputs(robot, q)
+        out = np.empty((3, robot.num_points, 3))
+        curve_terms(S, points, t1, t2, t3, 3, out)
+        state = robot.state(q)
+        for k in range(1, 4):
+            expected = state.curve_derivative([t1, t2, t3][:k])
+            scale = np.abs(expected).max() + 1.0
+            assert np.abs(out[k - 1] - expected).max() <= 1e-12 * scale, k
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_curve_terms_match_finite_differences(name):
+    """r''' along θ(λ) = q + λθ' + λ²θ''/2 + λ³θ'''/6 by central differences of r'' (oracle)."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(41)
+    for _ in range(3):
+        q = random_configuration(robot, rng)
+        t1, t2, t3 = (rng.normal(size=robot.nv) for _ in range(3))
+
+        def second(lam):
+            ql = robot.integrate(q, lam * t1 + lam**2 / 2 * t2 + lam**3 / 6 * t3)
+            S, points = _inputs(robot, ql)
+            out = np.empty((2, robot.num_points, 3))
+            curve_terms(S, points, t1 + lam * t2 + lam**2 / 2 * t3, t2 + lam * t3, t3, 2, out)
+            return out[1]
+
+        h = 1e-4
+        fd = (second(h) - second(-h)) / (2 * h)
+        S, points = _inputs(robot, q)
+        out = np.empty((3, robot.num_points, 3))
+        curve_terms(S, points, t1, t2, t3, 3, out)
+        assert np.abs(out[2] - fd).max() <= 1e-6 * (np.abs(fd).max() + 1.0)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_jacobian_terms_match_pinocchio_and_differences(name):
+    """dJ'/dλ = Pinocchio's Jacobian time variation; d²J'/dλ² = central differences of J'."""
+    robot = ROBOTS[name]
+    rng = np.random.default_rng(7)
+    k3 = 3 * robot.num_points
+    for _ in range(4):
+        q = random_configuration(robot, rng)
+        t1, t2 = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+        S, points = _inputs(robot, q)
+        curves = np.empty((3, robot.num_points, 3))
+        curve_terms(S, points, t1, t2, np.zeros(robot.nv), 2, curves)
+        out = np.empty((2, k3, robot.nv))
+        jacobian_terms(S, points, t1, t2, curves[0], curves[1], 2, out)
+        state = robot.state(q)
+        rate = state.jacobian_rate(t1).reshape(k3, robot.nv)
+        assert np.abs(out[0] - rate).max() <= 1e-12 * (np.abs(rate).max() + 1.0)
+
+        def jac(lam):
+            return robot.state(robot.integrate(q, lam * t1 + lam**2 / 2 * t2)).jacobians.reshape(
+                k3, robot.nv
+            )
+
+        h = 1e-4
+        fd = (jac(h) - 2 * jac(0.0) + jac(-h)) / h**2
+        assert np.abs(out[1] - fd).max() <= 1e-5 * (np.abs(fd).max() + 1.0)
+
+
+def test_second_jacobian_term_matches_self_motion_polarization():
+    """J'^(2) w by brackets = redundancy.SelfMotion's exact polarization of Pinocchio's r'''."""
+    robot = ROBOTS["panda"]
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = random_configuration(robot, rng)
+        n = rng.normal(size=(2, robot.nv))
+        w = rng.normal(size=(robot.nv, 2))
+        state = robot.state(q)
+        motion = SelfMotion.__new__(SelfMotion)
+        motion.state, motion._rate = state, None
+        expected = motion.jacobian_derivative(2, w, n)
+        S, points = _inputs(robot, q)
+        curves = np.empty((3, robot.num_points, 3))
+        curve_terms(S, points, n[0], n[1], np.zeros(robot.nv), 2, curves)
+        out = np.empty((2, 3 * robot.num_points, robot.nv))
+        jacobian_terms(S, points, n[0], n[1], curves[0], curves[1], 2, out)
+        assert np.abs(out[1] @ w - expected).max() <= 1e-10 * (np.abs(expected).max() + 1.0)
+
+
+# -- the same commands ---------------------------------------------------------------------
+
+
+def _rel(a, b) -> float:
+    return float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
+
+
+def _parts(command, order):
+    return [command.dq, command.ddq] + ([command.dddq] if order == 3 else [])
+
+
+def _sensitivity(tracker, saved, t, q, dq, reference, order, rng) -> np.ndarray:
+    """How much the general step's command moves for 2-ulp changes of q and dq (4 draws)."""
+    after = (tracker.clock._last, tracker._last_rate, tracker.lead, tracker._point)
+    worst = np.zeros(order)
+    for _ in range(4):
+        tracker.clock._last, tracker._last_rate, tracker.lead = saved
+        qp = q + rng.choice([-2.0, 2.0], q.size) * np.spacing(q)
+        dqp = dq + rng.choice([-2.0, 2.0], dq.size) * np.spacing(dq)
+        other = Tracker.step(tracker, t, qp, dqp)
+        moved = [_rel(a, b) for a, b in zip(_parts(reference, order), _parts(other, order))]
+        worst = np.maximum(worst, moved)
+    tracker.clock._last, tracker._last_rate, tracker.lead, tracker._point = after
+    return worst
+
+
+def _lockstep(scenario, order, **overrides):
+    """Step a Tracker and a CompiledTracker on the measured states of one run; compare."""
+    settings = dict(
+        lead=scenario.lead, order=order, kp=scenario.kp, kv=scenario.kv,
+        limits=scenario.limits, period=1.0 / scenario.rate,
+    )  # fmt: skip
+    settings.update(overrides)
+    robot, task = scenario.robot, scenario.task
+    run = simulate(Tracker(robot, task, **settings), scenario.q0, rate=scenario.rate, hold=order)
+    plain, fast = Tracker(robot, task, **settings), CompiledTracker(robot, task, **settings)
+    for tracker in (plain, fast):
+        tracker.set_period(1.0 / scenario.rate, order)
+        tracker.reset()
+    rng = np.random.default_rng(0)
+    report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0}
+    for k in range(len(run.lead)):
+        t, q, dq = run.times[k], run.q[k], run.dq[k]
+        saved = (plain.clock._last, plain._last_rate, plain.lead)
+        a, b = plain.step(t, q, dq), fast.step(t, q, dq)
+        assert (a.info.lead, a.info.temporal_point, a.info.saturated, a.info.dwell) == (
+            b.info.lead, b.info.temporal_point, b.info.saturated, b.info.dwell,
+        )  # fmt: skip
+        assert (a.info.singularity, a.info.binding) == (b.info.singularity, b.info.binding)
+        assert plain.clock._last == fast.clock._last
+        assert plain._last_rate == pytest.approx(fast._last_rate, rel=1e-9, abs=1e-300)
+        assert plain.lead == fast.lead and plain._point == fast._point
+        diffs = np.array([_rel(x, y) for x, y in zip(_parts(a, order), _parts(b, order))])
+        report["steps"] += 1
+        report["worst"] = max(report["worst"], float(diffs.max()))
+        if diffs.max() <= TIGHT:
+            report["tight"] += 1
+            continue
+        sensitivity = _sensitivity(plain, saved, t, q, dq, a, order, rng)
+        loose = diffs > TIGHT
+        ratio = float((diffs[loose] / np.maximum(sensitivity[loose], 1e-300)).max())
+        report["worst_over_sensitivity"] = max(report["worst_over_sensitivity"], ratio)
+        assert ratio <= SENSITIVITY_FACTOR, (k, diffs, sensitivity)
+    report["compiled"] = int(fast._fast.counts[0])
+    return report, fast._fast
+
+
+def _panda_line():
+    robot = ROBOTS["panda"]
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    pose = robot.tip_pose(q0)
+    direction = np.array([0.3, 0.5, -0.4]) / np.linalg.norm([0.3, 0.5, -0.4])
+    task = Task(
+        Line(pose.translation, direction), PolynomialTiming.rest_to_rest(2.0, 0.0, 0.2),
+        robot.points, ConstantOrientation(pose.rotation),
+    )  # fmt: skip
+    scenario = paper_example()
+    return type(scenario)(
+        robot=robot, task=task, q0=q0, lead="panda_joint1", kp=250.0, kv=70.0, rate=90.0,
+        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name="panda_line",
+    )  # fmt: skip
+
+
+SCENARIOS = {
+    "lamina": paper_example,
+    "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
+    "panda_singular_start": lambda: scenarios.singular_start("panda"),
+    "panda_line": _panda_line,
+}
+
+
+@pytest.mark.parametrize("order", [2, 3])
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_compiled_commands_equal_general(name, order):
+    report, fast = _lockstep(SCENARIOS[name](), order)
+    assert report["compiled"] >= 0.9 * report["steps"], fast.summary
+    if order == 2:  # second order is well conditioned on these runs: all within 1e-10
+        assert report["tight"] >= 0.9 * report["steps"], report
+
+
+@pytest.mark.parametrize("name", ["lamina", "ur5_singular_start", "panda_singular_start"])
+def test_simulate_compiled_against_plain(name):
+    """simulate() with each tracker: the same run, the per-step commands agree.
+
+    In closed loop a difference of one step is carried into the next states; through the
+    lamina's θ2 dwell (an ill-conditioned step, n up to 1e3) it reaches 1e-6 of the run's
+    command scale, so there the runs are compared by their flags and errors.
+    """
+    scenario = SCENARIOS[name]()
+    settings = dict(
+        lead=scenario.lead, order=2, kp=scenario.kp, kv=scenario.kv, limits=scenario.limits,
+        period=1.0 / scenario.rate,
+    )  # fmt: skip
+    plain, fast = (
+        simulate(cls(scenario.robot, scenario.task, **settings), scenario.q0, rate=scenario.rate)
+        for cls in (Tracker, CompiledTracker)
+    )
+    assert plain.commands.shape == fast.commands.shape
+    for flags in ("lead", "dwell", "singular", "saturated"):
+        assert np.array_equal(getattr(plain, flags), getattr(fast, flags)), flags
+    assert np.allclose(plain.task_time, fast.task_time, rtol=0, atol=1e-12)
+    assert plain.max_position_error == pytest.approx(fast.max_position_error, rel=1e-6)
+    assert np.abs(plain.positions - fast.positions).max() <= 1e-8
+    if name != "lamina":
+        for part, tolerance in ((0, TIGHT), (1, 10 * TIGHT)):
+            scale = np.abs(plain.commands[:, part]).max()
+            difference = np.abs(plain.commands[:, part] - fast.commands[:, part]).max()
+            assert difference <= tolerance * scale, (part, difference / scale)
+
+
+# -- fallbacks -----------------------------------------------------------------------------
+
+
+def _fast_tracker(scenario, **overrides):
+    settings = dict(
+        lead=scenario.lead, order=2, kp=scenario.kp, kv=scenario.kv, limits=scenario.limits,
+        period=1.0 / scenario.rate,
+    )  # fmt: skip
+    settings.update(overrides)
+    return CompiledTracker(scenario.robot, scenario.task, **settings)
+
+
+def test_singular_start_falls_back():
+    """The first step (start check) and the singular rest pose take the general path."""
+    scenario = paper_example()
+    tracker = _fast_tracker(scenario)
+    zero = np.zeros(scenario.robot.nv)
+    assert tracker._fast.step(0.0, scenario.q0, zero) is None  # not started
+    first = tracker.step(0.0, scenario.q0, zero)
+    assert first.info.singular
+    tracker.clock.reset()
+    assert tracker._fast.step(0.0, scenario.q0, zero) is None  # u_1 = 0
+    assert tracker._fast.counts[[4, 7, 8]].sum() == 1  # at rest, singular or near it
+
+
+def test_binding_limits_fall_back_and_agree():
+    """Limits that bind slow the clock on the general path; the commands still agree."""
+    scenario = paper_example()
+    tight = Limits(velocity=0.6, acceleration=15.0, count_jumps=False)
+    report, fast = _lockstep(scenario, 2, limits=tight)
+    assert fast.counts[12] > 0, fast.summary  # "limits near"
+    assert report["worst"] <= 1e-6
+
+
+def test_lead_switch_falls_back():
+    scenario = scenarios.singular_end("ur5")
+    report, fast = _lockstep(scenario, 2, lead="auto", switch_ratio=1.05)
+    assert report["steps"] > 0
+
+
+def test_bad_input_raises_like_the_general_path():
+    scenario = paper_example()
+    run = simulate(scenario.tracker(), scenario.q0, rate=scenario.rate, duration=0.2)
+    tracker = _fast_tracker(scenario)
+    tracker.step(run.times[0], run.q[0], run.dq[0])
+    bad = run.q[5].copy()
+    bad[2] = np.nan
+    assert tracker._fast.step(run.times[5], bad, run.dq[5]) is None
+    with pytest.raises(StateError):
+        tracker.step(run.times[5], bad, run.dq[5])
+    assert tracker._fast.step(run.times[5], list(run.q[5]), run.dq[5]) is None  # a list
+    assert tracker.step(run.times[5], run.q[5], run.dq[5]) is not None
+    assert tracker._fast.counts[0] == 1
+    with pytest.raises(TimeDomainError):
+        tracker.step(run.times[4], run.q[4], run.dq[4])  # time went backwards
+
+
+def test_unsupported_robots_never_take_the_compiled_path():
+    scenario = scenarios.singular_start("panda")
+    tracker = Tracker(scenario.robot, scenario.task, lead="auto", period=0.01)
+    assert unsupported(tracker) is None
+    fast = FastStep(tracker)
+    fast.reason = "forced"
+    assert fast.step(0.0, scenario.q0, np.zeros(scenario.robot.nv)) is None
+
+
+def test_reset_and_period_change_resync():
+    """After reset() or a new period the compiled path follows the tracker's state."""
+    scenario = paper_example()
+    report1, _ = _lockstep(scenario, 3)
+    settings = dict(lead="auto", kp=None, kv=None)
+    report2, _ = _lockstep(scenario, 3, **settings)  # default gains, set with the period
+    assert report1["steps"] == report2["steps"]
