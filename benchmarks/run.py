@@ -5,6 +5,7 @@ Usage::
     python benchmarks/run.py            # full run, Markdown tables, PNGs in benchmarks/results/
     python benchmarks/run.py --json     # one JSON object on stdout
     python benchmarks/run.py --quick    # fewer repeats and sweep points (< 60 s on 2 cores)
+    python benchmarks/run.py --json --timing-only   # the timing figures alone
 
 Progress goes to stderr, so ``--json`` output can be piped. See benchmarks/README.md.
 """
@@ -41,12 +42,15 @@ def settings(quick: bool) -> dict:
 def time_scene(scene: scenes.Scene, cfg: dict, tick) -> dict:
     """Interleaved per-step timing of every function on one scene (start state excluded)."""
     inputs = timing.states(scene, cfg["every"])[1:]
-    functions, notes = timing.step_functions(scene)
+    functions, notes, traced = timing.step_functions(scene, inputs)
     functions.update(timing.coordinate_functions(scene, inputs))
+    same = timing.check_same(functions, inputs[:: max(1, len(inputs) // 30)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         stats = timing.interleaved(functions, inputs, cfg["repeats"], cfg["warmup"], tick)
     return {
+        "floor_calls": traced,
+        "max_relative_difference": same,
         "scene": scene.name,
         "robot": scene.robot.urdf_path.stem if scene.robot.urdf_path else "",
         "nv": scene.robot.nv,
@@ -63,26 +67,46 @@ def _ratio(a, b):
 
 
 def headline(acc: dict, tim: dict) -> dict:
-    """The flat figures asked for first: step cost (lamina, Panda), accuracy per scene."""
+    """The flat figures asked for first: step cost (lamina, Panda), accuracy per scene.
+
+    ``step_us_order{2,3}`` and the ratios are the compiled tracker's (the same commands as
+    ``Tracker.step``, tests/test_compiled.py); ``*_general`` the general path's. ``floor`` is
+    exactly the Pinocchio calls of a general step, ``floor_core`` the 3K + 3 calls of
+    orders 2-3 alone; ``ratio_order3_to_dls`` is against the efficient numpy DLS.
+    """
     out: dict = {}
     for prefix, name in (("", "lamina"), ("panda_", "panda_line")):
         if name not in tim:
             continue
         entry = tim[name]
-        o2, o3 = median(entry, "ours_order2"), median(entry, "ours_order3")
-        dls, floor = median(entry, "dls_rate"), median(entry, "floor")
+        o2, o3 = median(entry, "ours_compiled_order2"), median(entry, "ours_compiled_order3")
+        g2, g3 = median(entry, "ours_order2"), median(entry, "ours_order3")
+        dls, floor = median(entry, "dls_numpy"), median(entry, "floor")
+        floor2, core = median(entry, "floor_order2"), median(entry, "floor_core")
         out |= {
             f"{prefix}step_us_order2": o2,
             f"{prefix}step_us_order3": o3,
+            f"{prefix}step_us_order2_general": g2,
+            f"{prefix}step_us_order3_general": g3,
             f"{prefix}dls_step_us": dls,
+            f"{prefix}dls_compiled_step_us": median(entry, "dls_compiled"),
+            f"{prefix}dls_methods_step_us": median(entry, "dls_rate"),
             f"{prefix}pink_step_us": median(entry, "pink"),
             f"{prefix}floor_us": floor,
-            f"{prefix}floor_order2_us": median(entry, "floor_order2"),
+            f"{prefix}floor_order2_us": floor2,
+            f"{prefix}floor_core_us": core,
+            f"{prefix}floor_kernel_us": median(entry, "floor_kernel"),
             f"{prefix}ratio_order3_to_dls": _ratio(o3, dls),
+            f"{prefix}ratio_order3_to_dls_compiled": _ratio(o3, median(entry, "dls_compiled")),
             f"{prefix}ratio_order2_to_dls": _ratio(o2, dls),
             f"{prefix}ratio_order3_to_floor": _ratio(o3, floor),
-            f"{prefix}ratio_order2_to_floor": _ratio(o2, floor),
+            f"{prefix}ratio_order2_to_floor": _ratio(o2, floor2),
+            f"{prefix}ratio_order3_to_floor_core": _ratio(o3, core),
+            f"{prefix}ratio_order2_to_floor_core": _ratio(o2, median(entry, "floor_core_order2")),
+            f"{prefix}ratio_order3_general_to_floor": _ratio(g3, floor),
+            f"{prefix}max_relative_difference": entry.get("max_relative_difference"),
         }
+    out["growth"] = growth(tim)
     for name, evaluation in acc.items():
         out |= accuracy_keys(name, evaluation["best"])
     if out.get("step_us_order2"):
@@ -94,6 +118,22 @@ def headline(acc: dict, tim: dict) -> dict:
             "(MATLAB 2009a, different hardware)"
         )
     return out
+
+
+def growth(tim: dict) -> dict:
+    """µs and ratio to the scene's floor per joints count: steps (orders 2-3), coordinate 1-6."""
+    table = {}
+    for name, entry in tim.items():
+        floor = median(entry, "floor")
+        row = {"scene": name, "floor_us": floor, "floor_core_us": median(entry, "floor_core")}
+        names = [f"coordinate_order{p}" for p in range(1, 7)] + [
+            "ours_order2", "ours_order3", "ours_compiled_order2", "ours_compiled_order3",
+        ]  # fmt: skip
+        for function in names:
+            us = median(entry, function)
+            row[function] = {"us": us, "ratio_to_floor": _ratio(us, floor)}
+        table[f"nv{entry['nv']}"] = row
+    return table
 
 
 def accuracy_keys(name: str, best: dict) -> dict:
@@ -126,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenes", nargs="*", help="accuracy scenes (default: all registered)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--list", action="store_true", help="list registered scenes and exit")
+    parser.add_argument("--timing-only", action="store_true", help="skip the accuracy scenes")
     args = parser.parse_args(argv)
     if args.list:
         for name, entry in scenes.SCENES.items():
@@ -135,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     out_dir = args.out or HERE / "results" / ("quick" if args.quick else "")
     cfg = settings(args.quick)
-    accuracy_names = args.scenes or scenes.names("accuracy")
+    accuracy_names = [] if args.timing_only else (args.scenes or scenes.names("accuracy"))
     timing_names = scenes.names("timing")
     built = {n: scenes.build(n) for n in dict.fromkeys(accuracy_names + timing_names)}
     total = sum(accuracy.count(built[n], args.quick) for n in accuracy_names)
@@ -150,10 +191,11 @@ def main(argv: list[str] | None = None) -> int:
         bar.set(f"timing {name}")
         tim[name] = time_scene(built[name], cfg, bar.tick)
     bar.close()
+    latency = timing.first_call_latency()
     for evaluation in acc.values():
         evaluation.pop("_results")
     report = {
-        "headline": headline(acc, tim),
+        "headline": headline(acc, tim) | {"first_call_latency": latency},
         "accuracy": acc,
         "timing": tim,
         "plots": plots,

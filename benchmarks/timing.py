@@ -1,26 +1,43 @@
 """Per-step cost: interleaved timing of every method on the same replayed states.
 
 States (t, q, q̇) come from a closed-loop run of ours on the scene. Every repeat walks the states
-once and, at each state, calls every timed function once in a rotating order, each call timed
-alone with ``time.perf_counter_ns``; so slow phases of a noisy machine hit all methods alike.
-Warm-up calls come first and are not counted. Reports median and p95 per function [µs].
+once and, at each state, calls every timed function once in a random order (a new permutation
+per state, fixed seed), each call timed alone with ``time.perf_counter_ns``; so slow phases of a
+noisy machine hit all methods alike and no function always runs right after another (warm
+caches). Warm-up calls come first and are not counted. Reports median and p95 per function [µs].
+
+The floor is exactly the Pinocchio calls one general ``Tracker.step`` makes on the scene (traced
+on a replayed state, then replayed on a private Data): no ``updateFramePlacements``, which the
+tracker never calls; for a redundant arm it includes the self-motion rule's calls. Beside it:
+``floor_core`` (the 3K + 3 calls of orders 2-3 without the redundancy's) and ``floor_kernel``
+(the one call the compiled step makes, ``computeJointJacobians``, and the points' joint pose).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from time import perf_counter_ns
 
 import numpy as np
 import pinocchio as pin
+from baselines_fast import CompiledDLS, NumpyDLS
 from methods import PinkIK, ResolvedAccelerationDLS, ResolvedRateDLS, SpeedRatio, pink_available
 from plant import run
 from scenes import Scene
 
 import speedratio_pin as srp
+from speedratio_pin.compiled import CompiledTracker
 
-__all__ = ["states", "interleaved", "floor_step", "step_functions", "coordinate_functions"]
+__all__ = [
+    "states", "interleaved", "floor_step", "traced_floor", "step_functions",
+    "coordinate_functions", "first_call_latency",
+]  # fmt: skip
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: The paper's per-step time, MATLAB 2009a on 2011 hardware [s] (docs/design.md §4).
@@ -46,10 +63,11 @@ def interleaved(
         for name in names:
             functions[name](*args)
     samples = {name: [] for name in names}
-    for r in range(repeats):
-        for i, args in enumerate(inputs):
-            shift = (r + i) % len(names)
-            for name in names[shift:] + names[:shift]:
+    rng = np.random.default_rng(14)
+    for _ in range(repeats):
+        for args in inputs:
+            for index in rng.permutation(len(names)):
+                name = names[index]
                 start = perf_counter_ns()
                 functions[name](*args)
                 samples[name].append(perf_counter_ns() - start)
@@ -66,14 +84,13 @@ def interleaved(
 
 
 def floor_step(robot: srp.Robot) -> Callable:
-    """The Pinocchio calls alone that one step of ours (order 3) makes, on a private Data."""
+    """The core Pinocchio calls of one nonredundant step (order 3), on a private Data."""
     model, data = robot.model, robot.model.createData()
     frames, joint, placements = robot.frame_ids, robot.point_joint, robot.point_placements
 
     def call(t, q, dq, a=None, order: int = 3):
         a = dq if a is None else a
         pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
         for f in frames:
             pin.getFrameJacobian(model, data, f, _LWA)
         pin.forwardKinematics(model, data, q, dq, a)
@@ -83,6 +100,71 @@ def floor_step(robot: srp.Robot) -> Callable:
             pin.computeForwardKinematicsDerivatives(model, data, q, dq, a)
             for placement in placements:
                 pin.getPointClassicAccelerationDerivatives(model, data, joint, placement, _LWA)
+
+    return call
+
+
+_TRACED = (
+    "computeJointJacobians", "getFrameJacobian", "forwardKinematics",
+    "getFrameClassicalAcceleration", "computeForwardKinematicsDerivatives",
+    "getPointClassicAccelerationDerivatives", "computeJointJacobiansTimeVariation",
+    "getFrameJacobianTimeVariation", "updateFramePlacements", "framesForwardKinematics",
+)  # fmt: skip
+
+
+def traced_floor(tracker: srp.Tracker, state: tuple) -> tuple[Callable, list[str]]:
+    """Replay of exactly the Pinocchio calls ``tracker.step`` makes at ``state``.
+
+    The calls are recorded with their arguments during one general step; the replay makes the
+    same calls with the state's q in place of the recorded configuration, on a private Data.
+    """
+    robot = tracker.robot
+    calls: list[tuple[str, tuple]] = []
+    originals = {name: getattr(pin, name) for name in _TRACED}
+
+    def recorder(name, function):
+        def wrapped(*args, **kwargs):
+            calls.append((name, tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)))
+            return function(*args, **kwargs)
+
+        return wrapped
+
+    t, q, dq = state
+    saved = (tracker.clock._last, tracker._last_rate, tracker.lead)
+    tracker.clock.reset()
+    try:
+        for name, function in originals.items():
+            setattr(pin, name, recorder(name, function))
+        srp.Tracker.step(tracker, t, q, dq)  # the general path, also for a CompiledTracker
+    finally:
+        for name, function in originals.items():
+            setattr(pin, name, function)
+        tracker.clock._last, tracker._last_rate, tracker.lead = saved
+    data = robot.model.createData()
+    plan = []
+    for name, args in calls:
+        slots = [i for i, a in enumerate(args) if isinstance(a, np.ndarray) and a.shape == q.shape
+                 and np.array_equal(a, q)]  # fmt: skip
+        fixed = [data if a is robot.data else a for a in args]
+        plan.append((originals[name], fixed, slots[0] if slots else None))
+
+    def call(t, q, dq):
+        for function, args, slot in plan:
+            if slot is not None:
+                args[slot] = q
+            function(*args)
+
+    return call, [name for name, _ in calls]
+
+
+def kernel_floor(robot: srp.Robot) -> Callable:
+    """The Pinocchio work of the compiled step: ``computeJointJacobians`` and one joint pose."""
+    model, data, joint = robot.model, robot.model.createData(), robot.point_joint
+    compute = pin.computeJointJacobians
+
+    def call(t, q, dq):
+        compute(model, data, q)
+        return data.oMi[joint].homogeneous
 
     return call
 
@@ -98,30 +180,114 @@ def _replayed(ours: SpeedRatio) -> Callable:
     return step
 
 
-def step_functions(scene: Scene) -> tuple[dict[str, Callable], list[str]]:
-    """Timed per-step functions on ``scene`` and notes on what was left out."""
+def step_functions(scene: Scene, inputs: list) -> tuple[dict[str, Callable], list[str], dict]:
+    """Timed per-step functions on ``scene``, notes on what was left out, and the floors' calls.
+
+    ``ours_order{2,3}``: the general ``Tracker.step``; ``ours_compiled_order{2,3}``: the
+    :class:`~speedratio_pin.compiled.CompiledTracker` (the same commands); ``dls_rate``: the
+    methods.py DLS; ``dls_numpy``, ``dls_compiled``: the efficient ones of baselines_fast.py.
+    """
     notes = []
     ours2, ours3 = SpeedRatio(scene, 2), SpeedRatio(scene, 3)
+    compiled = {}
+    for order in (2, 3):
+        method = SpeedRatio(scene, order)
+        method.tracker = scene_tracker(scene, order)
+        compiled[order] = method
     start = (scene.task.t_start, scene.q0, np.zeros(scene.robot.nv))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for ours in (ours2, ours3):  # pass the start check once
+        for ours in (ours2, ours3, *compiled.values()):  # pass the start check once
             ours.step(*start)
-    floor = floor_step(scene.robot)
+    probe = inputs[len(inputs) // 2]
+    floor3, calls3 = traced_floor(ours3.tracker, probe)
+    floor2, calls2 = traced_floor(ours2.tracker, probe)
+    core = floor_step(scene.robot)
+    gain = 0.5 * scene.rate
     functions = {
         "ours_order2": _replayed(ours2),
         "ours_order3": _replayed(ours3),
-        "dls_rate": ResolvedRateDLS(scene, 1e-2, 0.5 * scene.rate).step,
+        "ours_compiled_order2": _replayed(compiled[2]),
+        "ours_compiled_order3": _replayed(compiled[3]),
+        "dls_rate": ResolvedRateDLS(scene, 1e-2, gain).step,
+        "dls_numpy": NumpyDLS(scene, 1e-2, gain).step,
+        "dls_compiled": CompiledDLS(scene, 1e-2, gain).step,
         "dls_accel": ResolvedAccelerationDLS(scene, 1e-2).step,
-        "floor": floor,
-        "floor_order2": lambda t, q, dq: floor(t, q, dq, order=2),
+        "floor": floor3,
+        "floor_order2": floor2,
+        "floor_core": core,
+        "floor_core_order2": lambda t, q, dq: core(t, q, dq, order=2),
+        "floor_kernel": kernel_floor(scene.robot),
     }
     missing = pink_available()
     if missing is None:
         functions["pink"] = PinkIK(scene, 1e-6).step
     else:
         notes.append(f"pink skipped: {missing}")
-    return functions, notes
+    traced = {"floor": calls3, "floor_order2": calls2}
+    return functions, notes, traced
+
+
+def scene_tracker(scene: Scene, order: int) -> srp.Tracker:
+    """The scene's tracker at ``order`` as a CompiledTracker (same settings as SpeedRatio)."""
+    settings = dict(
+        lead=scene.lead, order=order, kp=scene.kp, kv=scene.kv, limits=scene.limits,
+        period=1.0 / scene.rate,
+    )  # fmt: skip
+    return CompiledTracker(scene.robot, scene.task, **settings)
+
+
+def check_same(functions: dict[str, Callable], inputs: list) -> dict[str, float]:
+    """Largest relative command difference of each fast variant from its reference."""
+    pairs = {
+        "ours_compiled_order2": "ours_order2", "ours_compiled_order3": "ours_order3",
+        "dls_numpy": "dls_rate", "dls_compiled": "dls_rate",
+    }  # fmt: skip
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for fast, reference in pairs.items():
+            worst = 0.0
+            for args in inputs:
+                a, b = functions[reference](*args), functions[fast](*args)
+                for x, y in zip(a, b):
+                    if x is not None and y is not None:
+                        scale = max(float(np.abs(x).max()), 1e-300)
+                        worst = max(worst, float(np.abs(x - y).max()) / scale)
+            out[fast] = worst
+    return out
+
+
+def first_call_latency() -> dict:
+    """First-call (JIT) latency in fresh processes: warm cache, then an empty (cold) cache."""
+    script = (
+        "import time; t0 = time.perf_counter(); import warnings, numpy as np\n"
+        "from speedratio_pin import Tracker, paper_example, simulate\n"
+        "from speedratio_pin.compiled import CompiledTracker\n"
+        "t1 = time.perf_counter(); s = paper_example()\n"
+        "kw = dict(lead=s.lead, order=3, kp=s.kp, kv=s.kv, limits=s.limits, period=1/s.rate)\n"
+        "run = simulate(Tracker(s.robot, s.task, **kw), s.q0, rate=s.rate, hold=3, duration=0.1)\n"
+        "tr = CompiledTracker(s.robot, s.task, **kw); t2 = time.perf_counter()\n"
+        "warnings.simplefilter('ignore'); tr.step(run.times[0], run.q[0], run.dq[0])\n"
+        "t3 = time.perf_counter(); tr.step(run.times[1], run.q[1], run.dq[1])\n"
+        "t4 = time.perf_counter(); assert tr._fast.counts[0] == 1, tr._fast.summary\n"
+        "print(t1 - t0, t3 - t2, t4 - t3, t4 - t2)\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    out = {}
+    with tempfile.TemporaryDirectory() as cold:
+        for label, extra in (("warm", {}), ("cold", {"NUMBA_CACHE_DIR": cold}), ("warm", {})):
+            result = subprocess.run(
+                [sys.executable, "-c", script], capture_output=True, text=True,
+                env={**env, **extra}, cwd=root, check=True,
+            )  # fmt: skip
+            imports, first, first_compiled, both = map(float, result.stdout.split())
+            out[label] = {
+                "import_s": imports, "first_step_s": first,
+                "first_compiled_step_s": first_compiled, "first_two_steps_s": both,
+            }  # fmt: skip
+    return out
 
 
 def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
@@ -132,7 +298,7 @@ def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
     """
     robot, task = scene.robot, scene.task
     lead = srp.coordination.resolve_lead(robot, scene.lead)
-    top = min(srp.MAX_ORDER, 5)  # orders above 3 come from the Taylor-mode jets
+    top = srp.MAX_ORDER  # orders above 3 come from the Taylor-mode jets
     prepared = {t: (task.path_geometries(t, top), robot.state(q)) for t, q, _ in inputs}
 
     def order_fn(order: int):
