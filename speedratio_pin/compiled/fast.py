@@ -39,6 +39,10 @@ _ONE_DOF = {
     "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
 }  # fmt: skip
 _NONSINGULAR = "nonsingular"
+_NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+_COORDINATION, _STEP_INFO = Coordination, StepInfo
+_new = tuple.__new__  # NamedTuple construction without its Python __new__
+_empty = np.empty
 
 
 def make_command(tracker: Tracker, joint: np.ndarray, info: StepInfo) -> Command:
@@ -87,10 +91,24 @@ class FastStep:
         self._compute = pin.computeJointJacobians
         self._task = task
         self._build_parameters()
-        self._st = np.zeros(ST["n_st"])
+        # one float array: parameters | clock and lead state | task values | work space
+        n_fp, n_st, n_base = self._fp.size, ST["n_st"], 12 * self._k
+        n_wk = kernels.work_size(self._nv, self._k, self._order)
+        mem = np.zeros(n_fp + n_st + n_base + n_wk)
+        mem[:n_fp] = self._fp
+        ip = self._ip
+        ip[IP["m_st"]], ip[IP["m_base"]] = n_fp, n_fp + n_st
+        ip[IP["m_wk"]], ip[IP["m_end"]] = n_fp + n_st + n_base, mem.size
+        self._mem, self._fp = mem, mem[:n_fp]
+        self._sc = self._fp[: SC["n_sc"]]
+        self._st = mem[n_fp : n_fp + n_st]
+        self._base = mem[n_fp + n_st : n_fp + n_st + n_base].reshape(self._k, 4, 3)
+        self._wk = mem[n_fp + n_st + n_base :]
         self._last_obj: object = object()
         self._rate_obj: object = object()
-        self._base = np.zeros((self._k, 4, 3))
+        self._scalars = self._st[ST["tau"] : ST["tau"] + 7]  # τ ν α delay point ν_c λ̇
+        self._kernel = kernels.step_entry
+        self._compiled = 0
         self._layout()
 
     # -- parameters -------------------------------------------------------------------------
@@ -173,7 +191,7 @@ class FastStep:
             self._timing_domain = (timing.t_start, timing.t_end)
         sc[SC["pitch"]] = pitch
         self._sc = sc
-        self._feedback_key = None
+        self._feedback, self._decay, self._period = None, None, None
         self._order = tracker.order
 
     def task_of(self):
@@ -214,15 +232,13 @@ class FastStep:
         self._views, self._out_size = views, start
 
     def _sync_feedback(self, tracker: Tracker) -> None:
+        """Copy the feedback law, its gains and the period into the kernel's parameters."""
         feedback = tracker.feedback
-        key = (feedback, feedback.law, feedback.kp, feedback.kv, feedback.decay_rate,
-               tracker._period)  # fmt: skip
-        if key != self._feedback_key:
-            sc = self._sc
-            self._ip[IP["law"]] = 0 if feedback.law == "reference" else 1
-            sc[SC["kp"]], sc[SC["kv"]] = feedback.kp, feedback.kv
-            sc[SC["decay"]], sc[SC["h"]] = feedback.decay_rate, tracker._period
-            self._feedback_key = key
+        sc = self._sc
+        self._ip[IP["law"]] = 0 if feedback.law == "reference" else 1
+        sc[SC["kp"]], sc[SC["kv"]] = feedback.kp, feedback.kv
+        sc[SC["decay"]], sc[SC["h"]] = feedback.decay_rate, tracker._period
+        self._feedback, self._decay, self._period = feedback, feedback.decay_rate, tracker._period
 
     # -- the step ---------------------------------------------------------------------------
     def step(self, t, q, dq) -> Command | None:
@@ -233,12 +249,14 @@ class FastStep:
             or not tracker._started
             or tracker.lead is None
             or tracker._period is None
-            or type(q) is not np.ndarray
-            or type(dq) is not np.ndarray
-            or q.dtype != np.float64
-            or dq.dtype != np.float64
-            or q.shape != (self._nq,)
-            or dq.shape != (self._nv,)
+            or type(q) is not _NDARRAY
+            or type(dq) is not _NDARRAY
+            or q.dtype is not _F64
+            or dq.dtype is not _F64
+            or q.ndim != 1
+            or dq.ndim != 1
+            or q.size != self._nq
+            or dq.size != self._nv
         ):
             return None
         if type(t) is not float:
@@ -247,10 +265,9 @@ class FastStep:
             t = float(t)
         feedback = tracker.feedback
         if (
-            self._feedback_key is None
-            or feedback is not self._feedback_key[0]
-            or feedback.decay_rate != self._feedback_key[4]
-            or tracker._period != self._feedback_key[5]
+            feedback is not self._feedback
+            or feedback.decay_rate != self._decay
+            or tracker._period != self._period
         ):
             self._sync_feedback(tracker)
         st = self._st
@@ -271,38 +288,47 @@ class FastStep:
         data = self._data
         jacobian = self._compute(self._model, data, q)
         pose = data.oMi[self._point_joint].homogeneous
-        base = self._base
         if not self.task_mode:
             status = kernels.clock_at(self._fp, self._ip, st, t)
             if status:
-                self.counts[status] += 1
+                self._counts[status] += 1
                 return None
-            base = self._task.time_derivatives(float(st[8]), 3)
-        out = np.empty(self._out_size)
-        status = kernels.step_kernel(self._ip, self._fp, st, jacobian, pose, q, dq, t, base, out)
+            self._base[:] = self._task.time_derivatives(float(st[8]), 3)
+        out = _empty(self._out_size)
+        status = self._kernel(self._ip, self._mem, jacobian, pose, q, dq, t, out)
         if status:
-            self.counts[status] += 1
+            self._counts[status] += 1
             return None
-        self.counts[0] += 1
-        tau, delay, nu = float(st[8]), float(st[11]), float(st[9])
-        committed = (t, tau, float(st[3]), float(st[4]))
-        clock._last = self._last_obj = committed
-        rate0 = float(st[6])
+        self._compiled += 1
+        tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
+        point = int(point)
+        clock._last = self._last_obj = (t, tau, committed_rate, alpha)
         tracker._last_rate = self._rate_obj = rate0
-        point = int(st[12])
         tracker._point = point
         (j0, j1, js), (e0, e1, es), (r0, r1, rs), (n0, n1, ns), (u0, u1, us), (s0, s1, ss), (
             c0, c1, cs), (d0, d1, _), (m0, m1, ms), (l0, l1, _) = self._views  # fmt: skip
-        coordination = Coordination(
+        coordination = _new(_COORDINATION, (
             out[n0:n1].reshape(ns), out[u0:u1].reshape(us), out[s0:s1].reshape(ss),
             out[c0:c1].reshape(cs), False, out[d0:d1], lead, out[m0:m1].reshape(ms), False,
-        )  # fmt: skip
-        info = StepInfo(
+        ))  # fmt: skip
+        info = _new(_STEP_INFO, (
             lead, self._names[lead], _NONSINGULAR, False, out[e0:e1].reshape(es),
             out[r0:r1].reshape(rs), coordination, out[l0:l1], False, point, False, tau, delay,
             nu, "",
-        )  # fmt: skip
+        ))  # fmt: skip
         return make_command(tracker, out[j0:j1].reshape(js), info)
+
+    @property
+    def counts(self) -> np.ndarray:
+        """(len(STATUS),) steps per status: [0] answered here, [k] left to the general path."""
+        counts = self._counts.copy()
+        counts[0] = self._compiled
+        return counts
+
+    @counts.setter
+    def counts(self, value) -> None:
+        self._counts = np.asarray(value, dtype=np.int64)
+        self._compiled = int(self._counts[0])
 
     @property
     def summary(self) -> dict:

@@ -27,7 +27,17 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["step_kernel", "curve_terms", "jacobian_terms", "IP", "SC", "ST", "STATUS"]
+__all__ = [
+    "step_kernel",
+    "step_entry",
+    "work_size",
+    "curve_terms",
+    "jacobian_terms",
+    "IP",
+    "SC",
+    "ST",
+    "STATUS",
+]
 
 #: Relative margin kept from every threshold of the general path.
 MARGIN = 1e-6
@@ -41,11 +51,13 @@ IP = {
             "redundant", "task_mode", "task_rank", "timing_rows", "timing_cols", "has_pitch",
             "has_period", "o_sc", "o_w", "o_vel", "o_acc", "o_lower", "o_upper", "o_ranged",
             "o_points", "o_offsets", "o_cos", "o_sin", "o_center", "o_axis", "o_line_point",
-            "o_line_dir", "o_timing", "o_speed_finite", "n_ip",
+            "o_line_dir", "o_timing", "o_speed_finite", "m_st", "m_base", "m_wk", "m_end",
+            "n_ip",
         )
     )
 }  # fmt: skip
 _P_O_ACC = IP["o_acc"]
+_P_M_ST, _P_M_BASE, _P_M_WK, _P_M_END = IP["m_st"], IP["m_base"], IP["m_wk"], IP["m_end"]
 _P_O_AXIS = IP["o_axis"]
 _P_O_CENTER = IP["o_center"]
 _P_O_COS = IP["o_cos"]
@@ -78,7 +90,8 @@ ST = {
     for i, name in enumerate(
         (
             "has_last", "t_last", "tau_last", "nu_last", "alpha_last", "has_last_rate",
-            "last_rate", "lead", "tau", "nu", "alpha", "delay", "point", "n_st",
+            "last_rate", "lead", "tau", "nu", "alpha", "delay", "point", "nu_committed",
+            "rate0", "n_st",
         )
     )
 }  # fmt: skip
@@ -120,7 +133,7 @@ def _cross_add(w, r, out, scale):
 
 
 @_jit
-def curve_terms(S, r, t1, t2, t3, order, out):
+def curve_terms(S, r, t1, t2, t3, order, out, scratch=None):
     """d^k r_i/dλ^k, k = 1..order (<= 3), along θ' = t1, θ'' = t2, θ''' = t3: out (order, K, 3).
 
     ``S``: (6, nv) world twists of the joints (Pinocchio's ``data.J``); ``r``: (K, 3) points on
@@ -128,12 +141,13 @@ def curve_terms(S, r, t1, t2, t3, order, out):
     """
     nv = S.shape[1]
     k_points = r.shape[0]
-    V = np.zeros(6)
-    Vd = np.zeros(6)
-    Vdd = np.zeros(6)
-    Sd = np.empty(6)
-    Sdd = np.empty(6)
-    tmp = np.empty(6)
+    if scratch is None:
+        scratch = np.empty(36)
+    V, Vd, Vdd = scratch[0:6], scratch[6:12], scratch[12:18]
+    Sd, Sdd, tmp = scratch[18:24], scratch[24:30], scratch[30:36]
+    V[:] = 0.0
+    Vd[:] = 0.0
+    Vdd[:] = 0.0
     for j in range(nv):
         Sj = S[:, j]
         a1, a2, a3 = t1[j], t2[j], t3[j]
@@ -172,7 +186,7 @@ def curve_terms(S, r, t1, t2, t3, order, out):
 
 
 @_jit
-def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out):
+def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out, scratch=None):
     """λ-derivatives of the point Jacobians along θ' = t1 (, θ'' = t2): out (order, 3K, nv).
 
     out[0] = dJ'/dλ (J'^(1)), out[1] = d²J'/dλ² (J'^(2), with ``order`` 2); J' stacks the K
@@ -180,12 +194,12 @@ def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out):
     """
     nv = S.shape[1]
     k_points = r.shape[0]
-    V = np.zeros(6)
-    Vd = np.zeros(6)
-    Sd = np.empty(6)
-    Sdd = np.empty(6)
-    tmp = np.empty(6)
-    col = np.empty(3)
+    if scratch is None:
+        scratch = np.empty(36)
+    V, Vd, Sd = scratch[0:6], scratch[6:12], scratch[12:18]
+    Sdd, tmp, col = scratch[18:24], scratch[24:30], scratch[30:33]
+    V[:] = 0.0
+    Vd[:] = 0.0
     for j in range(nv):
         Sj = S[:, j]
         _ad(V, Sj, Sd)
@@ -294,7 +308,7 @@ def _cholesky_solve(lower, b, x):
 
 
 @_jit
-def _truncated_pinv(a, pinv, null):
+def _truncated_pinv(a, pinv, null, wk):
     """Pseudoinverse of ``a`` (m × n, rank n - 1) truncated at rank n - 1, and its null vector.
 
     The smallest right singular vector v of ``a`` is the smallest eigenvector of G = aᵀa, found
@@ -304,7 +318,12 @@ def _truncated_pinv(a, pinv, null):
     fails.
     """
     m, n = a.shape
-    gram = np.empty((n, n))
+    gram = wk[0 : n * n].reshape((n, n))
+    shifted = wk[n * n : 2 * n * n].reshape((n, n))
+    lower = wk[2 * n * n : 3 * n * n].reshape((n, n))
+    base = 3 * n * n
+    v, previous = wk[base : base + n], wk[base + n : base + 2 * n]
+    e, column = wk[base + 2 * n : base + 3 * n], wk[base + 3 * n : base + 4 * n]
     for i in range(n):
         for j in range(i + 1):
             acc = 0.0
@@ -317,19 +336,17 @@ def _truncated_pinv(a, pinv, null):
         trace += gram[i, i]
     if not trace > 0.0:
         return np.inf
-    shifted = gram.copy()
+    shifted[:, :] = gram
     for i in range(n):
         shifted[i, i] += 1e-12 * trace
-    lower = np.empty((n, n))
     if not _cholesky(shifted, lower):
         return np.inf
-    v = np.empty(n)
     for i in range(n):
         v[i] = 1.0 + 0.37 * i - 0.11 * i * i  # a fixed start, not orthogonal to v in practice
     norm = math.sqrt(np.sum(v * v))
     v /= norm
     for _ in range(8):
-        previous = v.copy()
+        previous[:] = v
         _cholesky_solve(lower, v, v)
         norm = math.sqrt(np.sum(v * v))
         v /= norm
@@ -345,7 +362,6 @@ def _truncated_pinv(a, pinv, null):
     if not _cholesky(shifted, lower):
         return np.inf
     inv_trace = 0.0  # trace(M⁻¹) = |L⁻¹|_F²
-    e = np.empty(n)
     for col in range(n):
         for i in range(n):
             acc = 1.0 if i == col else 0.0
@@ -354,7 +370,6 @@ def _truncated_pinv(a, pinv, null):
             e[i] = acc / lower[i, i] if i >= col else 0.0
         for i in range(col, n):
             inv_trace += e[i] * e[i]
-    column = np.empty(n)
     for r in range(m):
         for i in range(n):
             column[i] = a[r, i]
@@ -469,7 +484,7 @@ def clock_at(fp, ip, st, t):
 
 
 @_jit
-def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
+def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     """One common-path tracker step; 0 with ``out`` filled, else a status (general path).
 
     Args:
@@ -484,6 +499,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
         base: (K, 4, 3) the task's P and τ-derivatives at τ when ``task_mode`` is 0 (filled
             here otherwise).
         out: joint command, errors, error rates, n, u, s, curve, residual, 𝕁, lead rates.
+        wk: preallocated work space (:func:`work_size` floats).
     """
     nv, k_points, order = ip[_I_NV], ip[_I_K], ip[_I_ORDER]
     sc = fp[ip[_P_O_SC] :]
@@ -528,7 +544,9 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
     pos += rows3 * cols
     rates = out[pos : pos + order]
     # desired motion timed by the clock: chain_matrix(ν, α, 0) @ base
-    desired = np.empty((k_points, 4, 3))
+    w = 0  # work space, carved in order
+    desired = wk[w : w + 12 * k_points].reshape((k_points, 4, 3))
+    w += 12 * k_points
     n2 = nu * nu
     n3 = nu**3
     a3 = 3 * nu * alpha
@@ -540,7 +558,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
             desired[i, 2, c] = alpha * b1 + n2 * b2
             desired[i, 3, c] = 0.0 * b1 + a3 * b2 + n3 * b3
     # kinematics: points and their Jacobians J_i[:, j] = v_j + ω_j × r_i
-    pts = np.empty((k_points, 3))
+    pts = wk[w : w + rows3].reshape((k_points, 3))
+    w += rows3
     op = ip[_P_O_POINTS]
     for i in range(k_points):
         for a in range(3):
@@ -548,7 +567,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                 fp[op + 3 * i] * H[a, 0] + fp[op + 3 * i + 1] * H[a, 1]
                 + fp[op + 3 * i + 2] * H[a, 2] + H[a, 3]
             )  # fmt: skip
-    jac = np.empty((k_points, 3, nv))
+    jac = wk[w : w + rows3 * nv].reshape((k_points, 3, nv))
+    w += rows3 * nv
     for i in range(k_points):
         r = pts[i]
         for j in range(nv):
@@ -556,11 +576,13 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
             jac[i, 1, j] = S[1, j] + (S[5, j] * r[0] - S[3, j] * r[2])
             jac[i, 2, j] = S[2, j] + (S[3, j] * r[1] - S[4, j] * r[0])
     # errors, feedback
-    corrected = np.empty((k_points, 4, 3))
+    corrected = wk[w : w + 12 * k_points].reshape((k_points, 4, 3))
+    w += 12 * k_points
     law = ip[_I_LAW]
     k_e = sc[_S_DECAY]
     kp, kv = sc[_S_KP], sc[_S_KV]
-    velocity = np.empty((k_points, 3))
+    velocity = wk[w : w + rows3].reshape((k_points, 3))
+    w += rows3
     for i in range(k_points):
         for a in range(3):
             acc = 0.0
@@ -580,7 +602,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                 corrected[i, 2, a] = desired[i, 2, a] - (kv * error_rates[i, a] + kp * e)
                 corrected[i, 3, a] = desired[i, 3, a]
     # arc-length derivatives (regular_arc_derivatives); every point must be moving
-    arcs = np.empty((k_points, 3, 3))
+    arcs = wk[w : w + 9 * k_points].reshape((k_points, 3, 3))
+    w += 9 * k_points
     for i in range(k_points):
         speed_sq = _sq3(desired[i, 1])
         bound = 1e-18 * (1.0 + _sq3(desired[i, 2]))
@@ -613,41 +636,45 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                     c += 1
             matrix[3 * i + a, split + i] = -arcs[i, 0, a]
     redundant = ip[_I_RED] != 0
-    pinv = np.empty((cols, rows3))
+    pinv = wk[w : w + cols * rows3].reshape((cols, rows3))
+    w += cols * rows3
     null = np.empty((0, cols))
     if not redundant:
         if rows3 < cols:
             return 6
-        normal = np.empty((cols, cols))
+        normal = wk[w : w + cols * cols].reshape((cols, cols))
+        work = wk[w + cols * cols : w + 2 * cols * cols].reshape((cols, cols))
+        inverse = wk[w + 2 * cols * cols : w + 3 * cols * cols].reshape((cols, cols))
         for a in range(cols):
-            for b in range(cols):
+            for b in range(a + 1):
                 acc = 0.0
                 for row in range(rows3):
                     acc += matrix[row, a] * matrix[row, b]
                 normal[a, b] = acc
+                normal[b, a] = acc
         trace = 0.0
         for a in range(cols):
             trace += normal[a, a]
-        work = normal.copy()
-        inverse = np.empty((cols, cols))
-        if not _lu_inverse(work, inverse):
+        # Cholesky of 𝕁ᵀ𝕁 (the general path inverts it: the same solution to rounding);
+        # trace(M⁻¹) = |L⁻¹|_F², for the general path's conditioning test
+        if not _cholesky(normal, work):
             return 6
         trace_inv = 0.0
-        for a in range(cols):
-            trace_inv += inverse[a, a]
+        e = inverse[0]
+        for col in range(cols):
+            for i in range(col, cols):
+                acc = 1.0 if i == col else 0.0
+                for k in range(col, i):
+                    acc -= work[i, k] * e[k]
+                e[i] = acc / work[i, i]
+                trace_inv += e[i] * e[i]
         product = trace * trace_inv
         if not product < 1e8 * (1.0 - 1e-3):
             return 6
-        for a in range(cols):
-            for row in range(rows3):
-                acc = 0.0
-                for b in range(cols):
-                    acc += inverse[a, b] * matrix[row, b]
-                pinv[a, row] = acc
     elif nv - ip[_I_RANK] == 1 and rows3 >= cols:
         # one self-motion: rank 𝕁 = cols - 1, solved without an SVD (_truncated_pinv)
         null = np.empty((1, cols))
-        product = _truncated_pinv(matrix, pinv, null[0])
+        product = _truncated_pinv(matrix, pinv, null[0], wk[w:])
         if not product < 1e8 * (1.0 - 1e-3):
             return 6
     else:
@@ -675,24 +702,27 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
     rank_task = ip[_I_RANK]
     rule = redundant
     d_self = max(nv - rank_task, 0)
-    pinv_j = np.empty((nv, rows3))
+    w += 3 * cols * cols + 4 * cols  # what the factorizations above used
+    pinv_j = wk[w : w + nv * rows3].reshape((nv, rows3))
+    w += nv * rows3
     ow = ip[_P_O_W]
     weight = fp[ow : ow + nv]
     basis0 = np.zeros((nv, d_self))
     solve = np.zeros((null.shape[0], d_self))
     basis1 = np.zeros((nv, d_self))
     basis2 = np.zeros((nv, d_self))
-    jterms = np.empty((2, rows3, nv))
+    jterms = wk[w : w + 2 * rows3 * nv].reshape((2, rows3, nv))
+    w += 2 * rows3 * nv
     if rule:
         if null.shape[0] == 0 or not (0 < rank_task < nv):
             return 14
-        flat = np.empty((rows3, nv))
+        flat = wk[w : w + rows3 * nv].reshape((rows3, nv))
         for i in range(k_points):
             for a in range(3):
                 for j in range(nv):
                     flat[3 * i + a, j] = jac[i, a, j]
         if d_self == 1 and rows3 >= nv:
-            product = _truncated_pinv(flat, pinv_j, basis0[:, 0])
+            product = _truncated_pinv(flat, pinv_j, basis0[:, 0], wk[w + rows3 * nv :])
             if not product < 1e8 * (1.0 - 1e-3):
                 return 14  # J' near singular: the rule is off there (general path)
         else:
@@ -738,11 +768,20 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                         for e in range(d_self):
                             solve[a, e] += crt[b, a] / cv_[b] * cl[e, b]
     # orders 1..order
-    xs = np.empty((order, cols))
-    rhs = np.empty((order, rows3))
-    phi = np.empty((order, k_points, 3))
-    zeros = np.zeros(nv)
-    terms = np.empty((3, k_points, 3))
+    w += rows3 * nv + 4 * nv * nv + 4 * nv  # J' and its factorization
+    xs = wk[w : w + order * cols].reshape((order, cols))
+    w += order * cols
+    rhs = wk[w : w + order * rows3].reshape((order, rows3))
+    w += order * rows3
+    phi = wk[w : w + order * rows3].reshape((order, k_points, 3))
+    w += order * rows3
+    zeros = wk[w : w + nv]
+    zeros[:] = 0.0
+    w += nv
+    terms = wk[w : w + 3 * rows3].reshape((3, k_points, 3))
+    w += 3 * rows3
+    scratch = wk[w : w + 36]
+    w += 36
     for i in range(k_points):
         for a in range(3):
             phi[0, i, a] = jac[i, a, lead]
@@ -751,14 +790,23 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
         for j in range(nv):
             n[row, j] = 0.0
     n[0, lead] = 1.0
-    known = np.empty((k_points, 3))
-    known_t = np.zeros(k_points)
+    known = wk[w : w + rows3].reshape((k_points, 3))
+    w += rows3
+    known_t = wk[w : w + k_points]
+    known_t[:] = 0.0
+    w += k_points
+    current = wk[w : w + nv]
+    w += nv
+    wanted = wk[w : w + max(d_self, 1)]
+    w += max(d_self, 1)
+    tmp3 = wk[w : w + 3]
+    w += 3
     for p in range(1, order + 1):
         if p > 1:
             if p == 2:
-                curve_terms(S, pts, n[0], zeros, zeros, 2, terms)
+                curve_terms(S, pts, n[0], zeros, zeros, 2, terms, scratch)
             else:
-                curve_terms(S, pts, n[0], n[1], zeros, 3, terms)
+                curve_terms(S, pts, n[0], n[1], zeros, 3, terms, scratch)
             for i in range(k_points):
                 s1 = s[0, i]
                 for a in range(3):
@@ -776,14 +824,21 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                         known[i, a] - known_t[i] * arcs[i, 0, a] - phi[p - 1, i, a]
                     )
         x = xs[p - 1]
-        for a in range(cols):
-            acc = 0.0
-            for row in range(rows3):
-                acc += pinv[a, row] * rhs[p - 1, row]
-            x[a] = acc
+        if not redundant:  # x = (𝕁ᵀ𝕁)⁻¹ 𝕁ᵀ Ψ by the Cholesky factor
+            for a in range(cols):
+                acc = 0.0
+                for row in range(rows3):
+                    acc += matrix[row, a] * rhs[p - 1, row]
+                x[a] = acc
+            _cholesky_solve(work, x, x)
+        else:
+            for a in range(cols):
+                acc = 0.0
+                for row in range(rows3):
+                    acc += pinv[a, row] * rhs[p - 1, row]
+                x[a] = acc
         if rule:
             # (R_p): Σ_k C(p-1, k) Z^(k)ᵀ W n_{p-k} = 0, moving x along null 𝕁
-            current = np.empty(nv)
             c = 0
             for j in range(nv):
                 if j == lead:
@@ -792,12 +847,11 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
                     current[j] = x[c]
                     c += 1
             if p == 2:  # Z^(1) = -J'⁺ J'^(1) Z^(0)
-                jacobian_terms(S, pts, n[0], zeros, curve[0], curve[0], 1, jterms)
+                jacobian_terms(S, pts, n[0], zeros, curve[0], curve[0], 1, jterms, scratch)
                 _basis_next(pinv_j, jterms[0], basis0, basis1, 1.0, None, None)
             if p == 3:  # Z^(2) = -J'⁺ (J'^(2) Z^(0) + 2 J'^(1) Z^(1))
-                jacobian_terms(S, pts, n[0], n[1], curve[0], curve[1], 2, jterms)
+                jacobian_terms(S, pts, n[0], n[1], curve[0], curve[1], 2, jterms, scratch)
                 _basis_next(pinv_j, jterms[1], basis0, basis2, 1.0, jterms[0], basis1)
-            wanted = np.zeros(d_self)
             for a in range(d_self):
                 acc = 0.0
                 for j in range(nv):
@@ -895,7 +949,6 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
     rate1 = _dot3(target[1], r1) / norm_sq
     rates[0] = rate1
     if order >= 2:
-        tmp3 = np.empty(3)
         for c in range(3):
             tmp3[c] = target[2, c] - rate1**2 * curve[1, point, c]
         rate2 = _dot3(tmp3, r1) / norm_sq
@@ -960,6 +1013,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out):
     st[_T_HAS], st[_T_T], st[_T_TAU] = 1.0, t, tau  # the clock commits (ν, α) nominal
     st[_T_NU], st[_T_ALPHA] = max(nu, 0.0), alpha
     st[_T_HASRATE], st[_T_RATE] = 1.0, rates[0]
+    st[_T_OPOINT + 1], st[_T_OPOINT + 2] = st[_T_NU], rates[0]
     return 0
 
 
@@ -988,3 +1042,24 @@ def _basis_next(pinv_j, jd, basis0, out, scale0, jd1, basis1):
             for row in range(rows):
                 acc += pinv_j[j, row] * total[row, a]
             out[j, a] = -acc
+
+
+@_jit
+def step_entry(ip, mem, S, H, q, dq, t, out):
+    """:func:`step_kernel` with fp, st, base and the work space in one array (fewer args)."""
+    k_points = ip[_I_K]
+    fp = mem[: ip[_P_M_ST]]
+    st = mem[ip[_P_M_ST] : ip[_P_M_BASE]]
+    base = mem[ip[_P_M_BASE] : ip[_P_M_WK]].reshape((k_points, 4, 3))
+    wk = mem[ip[_P_M_WK] : ip[_P_M_END]]
+    return step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk)
+
+
+def work_size(nv: int, k_points: int, order: int) -> int:
+    """Floats of work space :func:`step_kernel` needs (with room to spare)."""
+    rows3, cols = 3 * k_points, nv - 1 + k_points
+    size = 24 * k_points + 2 * rows3 + rows3 * nv + 9 * k_points + cols * rows3
+    size += 3 * cols * cols + 4 * cols + nv * rows3 + 2 * rows3 * nv
+    size += rows3 * nv + 4 * nv * nv + 4 * nv
+    size += order * (cols + 2 * rows3) + nv + 3 * rows3 + 36 + rows3 + k_points + 2 * nv + 3
+    return 2 * size + 64
