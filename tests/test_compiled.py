@@ -354,3 +354,33 @@ def test_reset_and_period_change_resync():
     settings = dict(lead="auto", kp=None, kv=None)
     report2, _ = _lockstep(scenario, 3, **settings)  # default gains, set with the period
     assert report1["steps"] == report2["steps"]
+
+
+def test_lazy_info_behaves_like_the_plain_named_tuples():
+    """A compiled step's info is a StepInfo (lazy arrays); lazy_info=False gives plain ones."""
+    import pickle
+
+    from speedratio_pin import Coordination, StepInfo
+
+    scenario = paper_example()
+    run = simulate(scenario.tracker(order=3), scenario.q0, rate=scenario.rate, hold=3, duration=0.2)
+    infos = []
+    for lazy in (True, False):
+        tracker = _fast_tracker(scenario, order=3)
+        tracker._fast.lazy = lazy
+        tracker.step(run.times[0], run.q[0], run.dq[0])
+        infos.append(tracker.step(run.times[1], run.q[1], run.dq[1]).info)
+    lazy, plain = infos
+    assert type(plain) is StepInfo and type(plain.coordination) is Coordination
+    assert isinstance(lazy, StepInfo) and isinstance(lazy.coordination, Coordination)
+    assert lazy.lead == plain.lead and lazy.task_time == plain.task_time
+    assert np.array_equal(lazy.errors, plain.errors)
+    assert np.array_equal(lazy.coordination.n, plain.coordination.n)
+    assert lazy.coordination.order == 3 and len(lazy) == len(plain)
+    lead, name, *_ = lazy
+    assert (lead, name) == (plain.lead, plain.lead_name)
+    again = pickle.loads(pickle.dumps(lazy))
+    assert type(again) is StepInfo and np.array_equal(
+        again.coordination.stacked, plain.coordination.stacked
+    )
+    assert lazy._replace(dwell=True).dwell and lazy._asdict()["lead"] == plain.lead

@@ -25,12 +25,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..commands import Command, StepInfo
-from ..coordination import Coordination
 from ..geometry import Circle, Helix, Line
 from ..task import ConstantOrientation, PolynomialTiming
 from ..tracker import Tracker
 from . import kernels
 from .kernels import IP, SC, ST, STATUS
+from .lazy import LazyStepInfo
 
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
@@ -40,14 +40,17 @@ _ONE_DOF = {
 }  # fmt: skip
 _NONSINGULAR = "nonsingular"
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
-_COORDINATION, _STEP_INFO = Coordination, StepInfo
-_new = tuple.__new__  # NamedTuple construction without its Python __new__
+_new = tuple.__new__  # a named tuple without its Python-level __new__
 _empty = np.empty
 
 
-def make_command(tracker: Tracker, joint: np.ndarray, info: StepInfo) -> Command:
-    """The :class:`Command` of a step from its (order, nv) joint derivatives (one place)."""
-    return Command(joint[0], joint[1], joint[2] if tracker.order == 3 else None, info)
+def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -> Command:
+    """The :class:`Command` of a step from its joint derivatives q̇, q̈ (, q⃛) (one place).
+
+    ``joint`` holds them one after the other from index 0 (order × nv values).
+    """
+    third = joint[2 * nv : 3 * nv] if tracker.order == 3 else None
+    return _new(Command, (joint[:nv], joint[nv : 2 * nv], third, info))
 
 
 def unsupported(tracker: Tracker) -> str | None:
@@ -77,8 +80,9 @@ class FastStep:
         counts: (len(STATUS),) how many steps ended with each status (0: compiled).
     """
 
-    def __init__(self, tracker: Tracker):
+    def __init__(self, tracker: Tracker, lazy: bool = True):
         self.tracker = tracker
+        self.lazy = bool(lazy)
         self.reason = unsupported(tracker)
         self.counts = np.zeros(len(STATUS), dtype=np.int64)
         if self.reason is not None:
@@ -87,8 +91,11 @@ class FastStep:
         self._model, self._data = robot.model, robot.model.createData()
         self._point_joint = robot.point_joint
         self._nq, self._nv, self._k = robot.nq, robot.nv, robot.num_points
+        self._q_shape, self._v_shape = (robot.nq,), (robot.nv,)
         self._names = list(tracker.joints.names)
         self._compute = pin.computeJointJacobians
+        self._jacobian = self._data.J  # a view: computeJointJacobians fills it in place
+        self._pose = self._data.oMi[robot.point_joint]  # likewise a reference
         self._task = task
         self._build_parameters()
         # one float array: parameters | clock and lead state | task values | work space
@@ -230,6 +237,8 @@ class FastStep:
             views.append((start, start + size, shape))
             start += size
         self._views, self._out_size = views, start
+        self._info_layout = (views[1], views[2], views[9])
+        self._coordination_layout = tuple(views[3:9])
 
     def _sync_feedback(self, tracker: Tracker) -> None:
         """Copy the feedback law, its gains and the period into the kernel's parameters."""
@@ -247,16 +256,13 @@ class FastStep:
         if (
             self.reason is not None
             or not tracker._started
-            or tracker.lead is None
             or tracker._period is None
             or type(q) is not _NDARRAY
             or type(dq) is not _NDARRAY
             or q.dtype is not _F64
             or dq.dtype is not _F64
-            or q.ndim != 1
-            or dq.ndim != 1
-            or q.size != self._nq
-            or dq.size != self._nv
+            or q.shape != self._q_shape
+            or dq.shape != self._v_shape
         ):
             return None
         if type(t) is not float:
@@ -284,10 +290,11 @@ class FastStep:
             st[5], st[6] = (0.0, 0.0) if rate is None else (1.0, rate)
             self._rate_obj = rate
         lead = tracker.lead
+        if lead is None:
+            return None
         st[7] = lead
-        data = self._data
-        jacobian = self._compute(self._model, data, q)
-        pose = data.oMi[self._point_joint].homogeneous
+        self._compute(self._model, self._data, q)
+        pose = self._pose.homogeneous
         if not self.task_mode:
             status = kernels.clock_at(self._fp, self._ip, st, t)
             if status:
@@ -295,7 +302,7 @@ class FastStep:
                 return None
             self._base[:] = self._task.time_derivatives(float(st[8]), 3)
         out = _empty(self._out_size)
-        status = self._kernel(self._ip, self._mem, jacobian, pose, q, dq, t, out)
+        status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
         if status:
             self._counts[status] += 1
             return None
@@ -305,18 +312,13 @@ class FastStep:
         clock._last = self._last_obj = (t, tau, committed_rate, alpha)
         tracker._last_rate = self._rate_obj = rate0
         tracker._point = point
-        (j0, j1, js), (e0, e1, es), (r0, r1, rs), (n0, n1, ns), (u0, u1, us), (s0, s1, ss), (
-            c0, c1, cs), (d0, d1, _), (m0, m1, ms), (l0, l1, _) = self._views  # fmt: skip
-        coordination = _new(_COORDINATION, (
-            out[n0:n1].reshape(ns), out[u0:u1].reshape(us), out[s0:s1].reshape(ss),
-            out[c0:c1].reshape(cs), False, out[d0:d1], lead, out[m0:m1].reshape(ms), False,
-        ))  # fmt: skip
-        info = _new(_STEP_INFO, (
-            lead, self._names[lead], _NONSINGULAR, False, out[e0:e1].reshape(es),
-            out[r0:r1].reshape(rs), coordination, out[l0:l1], False, point, False, tau, delay,
-            nu, "",
-        ))  # fmt: skip
-        return make_command(tracker, out[j0:j1].reshape(js), info)
+        info = LazyStepInfo(
+            (lead, self._names[lead], point, tau, delay, nu), out, self._info_layout,
+            self._coordination_layout,
+        )  # fmt: skip
+        if not self.lazy:
+            info = info.materialize()._replace(coordination=info.coordination.materialize())
+        return make_command(tracker, out, self._nv, info)
 
     @property
     def counts(self) -> np.ndarray:
@@ -337,11 +339,17 @@ class FastStep:
 
 
 class CompiledTracker(Tracker):
-    """A :class:`Tracker` whose steps take the compiled path first (:class:`FastStep`)."""
+    """A :class:`Tracker` whose steps take the compiled path first (:class:`FastStep`).
 
-    def __init__(self, *args, **kwargs):
+    Args:
+        lazy_info: a compiled step's ``info`` and ``info.coordination`` make their arrays on
+            first access (:mod:`.lazy`); False builds plain named tuples at every step.
+        *args, **kwargs: those of :class:`Tracker`.
+    """
+
+    def __init__(self, *args, lazy_info: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
-        self._fast = FastStep(self)
+        self._fast = FastStep(self, lazy=lazy_info)
 
     def step(self, t: float, q, dq) -> Command:
         """:meth:`Tracker.step`, by the compiled kernel on its common path."""
