@@ -308,7 +308,7 @@ def _cholesky_solve(lower, b, x):
 
 
 @_jit
-def _truncated_pinv(a, pinv, null, wk):
+def _truncated_pinv(a, pinv, null, wk, explicit=True):
     """Pseudoinverse of ``a`` (m × n, rank n - 1) truncated at rank n - 1, and its null vector.
 
     The smallest right singular vector v of ``a`` is the smallest eigenvector of G = aᵀa, found
@@ -370,18 +370,36 @@ def _truncated_pinv(a, pinv, null, wk):
             e[i] = acc / lower[i, i] if i >= col else 0.0
         for i in range(col, n):
             inv_trace += e[i] * e[i]
-    for r in range(m):
-        for i in range(n):
-            column[i] = a[r, i]
-        _cholesky_solve(lower, column, column)
-        along = 0.0
-        for i in range(n):
-            along += v[i] * column[i]
-        for i in range(n):
-            pinv[i, r] = column[i] - along * v[i]
+    if explicit:
+        for r in range(m):
+            for i in range(n):
+                column[i] = a[r, i]
+            _cholesky_solve(lower, column, column)
+            along = 0.0
+            for i in range(n):
+                along += v[i] * column[i]
+            for i in range(n):
+                pinv[i, r] = column[i] - along * v[i]
     for i in range(n):
         null[i] = v[i]
     return (trace + s) * inv_trace
+
+
+@_jit
+def _pinv_apply(a, lower, v, y, x):
+    """Set x = a⁺ y with the factor of :func:`_truncated_pinv`: (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ y."""
+    m, n = a.shape
+    for i in range(n):
+        acc = 0.0
+        for r in range(m):
+            acc += a[r, i] * y[r]
+        x[i] = acc
+    _cholesky_solve(lower, x, x)
+    along = 0.0
+    for i in range(n):
+        along += v[i] * x[i]
+    for i in range(n):
+        x[i] -= along * v[i]
 
 
 @_jit
@@ -639,6 +657,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     pinv = wk[w : w + cols * rows3].reshape((cols, rows3))
     w += cols * rows3
     null = np.empty((0, cols))
+    structured = False  # 𝕁⁺ by _truncated_pinv's factor, held here:
+    lower_m = wk[w + 2 * cols * cols : w + 3 * cols * cols].reshape((cols, cols))
     if not redundant:
         if rows3 < cols:
             return 6
@@ -674,7 +694,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     elif nv - ip[_I_RANK] == 1 and rows3 >= cols:
         # one self-motion: rank 𝕁 = cols - 1, solved without an SVD (_truncated_pinv)
         null = np.empty((1, cols))
-        product = _truncated_pinv(matrix, pinv, null[0], wk[w:])
+        product = _truncated_pinv(matrix, pinv, null[0], wk[w:], False)
+        structured = True
         if not product < 1e8 * (1.0 - 1e-3):
             return 6
     else:
@@ -713,16 +734,22 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     basis2 = np.zeros((nv, d_self))
     jterms = wk[w : w + 2 * rows3 * nv].reshape((2, rows3, nv))
     w += 2 * rows3 * nv
+    structured_j = False
+    flat = wk[w : w + rows3 * nv].reshape((rows3, nv))
+    lower_j = wk[w : w + nv * nv].reshape((nv, nv))
     if rule:
         if null.shape[0] == 0 or not (0 < rank_task < nv):
             return 14
         flat = wk[w : w + rows3 * nv].reshape((rows3, nv))
+        base_j = w + rows3 * nv
+        lower_j = wk[base_j + 2 * nv * nv : base_j + 3 * nv * nv].reshape((nv, nv))
         for i in range(k_points):
             for a in range(3):
                 for j in range(nv):
                     flat[3 * i + a, j] = jac[i, a, j]
         if d_self == 1 and rows3 >= nv:
-            product = _truncated_pinv(flat, pinv_j, basis0[:, 0], wk[w + rows3 * nv :])
+            product = _truncated_pinv(flat, pinv_j, basis0[:, 0], wk[w + rows3 * nv :], False)
+            structured_j = True
             if not product < 1e8 * (1.0 - 1e-3):
                 return 14  # J' near singular: the rule is off there (general path)
         else:
@@ -831,6 +858,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
                     acc += matrix[row, a] * rhs[p - 1, row]
                 x[a] = acc
             _cholesky_solve(work, x, x)
+        elif structured:
+            _pinv_apply(matrix, lower_m, null[0], rhs[p - 1], x)
         else:
             for a in range(cols):
                 acc = 0.0
@@ -848,10 +877,16 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
                     c += 1
             if p == 2:  # Z^(1) = -J'⁺ J'^(1) Z^(0)
                 jacobian_terms(S, pts, n[0], zeros, curve[0], curve[0], 1, jterms, scratch)
-                _basis_next(pinv_j, jterms[0], basis0, basis1, 1.0, None, None)
+                _basis_next(
+                    pinv_j, jterms[0], basis0, basis1, 1.0, jterms[0], basis1, False,
+                    structured_j, flat, lower_j,
+                )  # fmt: skip
             if p == 3:  # Z^(2) = -J'⁺ (J'^(2) Z^(0) + 2 J'^(1) Z^(1))
                 jacobian_terms(S, pts, n[0], n[1], curve[0], curve[1], 2, jterms, scratch)
-                _basis_next(pinv_j, jterms[1], basis0, basis2, 1.0, jterms[0], basis1)
+                _basis_next(
+                    pinv_j, jterms[1], basis0, basis2, 1.0, jterms[0], basis1, True,
+                    structured_j, flat, lower_j,
+                )  # fmt: skip
             for a in range(d_self):
                 acc = 0.0
                 for j in range(nv):
@@ -1018,8 +1053,12 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
 
 
 @_jit
-def _basis_next(pinv_j, jd, basis0, out, scale0, jd1, basis1):
-    """Set out = -J'⁺ (jd Z^(0) + 2 jd1 Z^(1)) (the second term when jd1 is given)."""
+def _basis_next(pinv_j, jd, basis0, out, scale0, jd1, basis1, second, factored, flat, lower):
+    """Set out = -J'⁺ (jd Z^(0) + 2 jd1 Z^(1)) (the second term with ``second``).
+
+    J'⁺ is ``pinv_j``, or with ``factored`` the factor ``lower`` of :func:`_truncated_pinv`
+    of ``flat`` (J'), deflated along Z^(0) (``basis0``, one column).
+    """
     nv, d = basis0.shape
     rows = jd.shape[0]
     total = np.zeros((rows, d))
@@ -1029,13 +1068,24 @@ def _basis_next(pinv_j, jd, basis0, out, scale0, jd1, basis1):
             for j in range(nv):
                 acc += jd[row, j] * basis0[j, a]
             total[row, a] = scale0 * acc
-    if jd1 is not None:
+    if second:
         for row in range(rows):
             for a in range(d):
                 acc = 0.0
                 for j in range(nv):
                     acc += jd1[row, j] * basis1[j, a]
                 total[row, a] += 2.0 * acc
+    if factored:  # J'⁺ by its factor, one column at a time
+        z = basis0[:, 0]
+        column = np.empty(rows)
+        x = np.empty(nv)
+        for a in range(d):
+            for row in range(rows):
+                column[row] = total[row, a]
+            _pinv_apply(flat, lower, z, column, x)
+            for j in range(nv):
+                out[j, a] = -x[j]
+        return
     for j in range(nv):
         for a in range(d):
             acc = 0.0
