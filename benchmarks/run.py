@@ -45,10 +45,18 @@ def time_scene(scene: scenes.Scene, cfg: dict, tick) -> dict:
     functions, notes, traced = timing.step_functions(scene, inputs)
     functions.update(timing.coordinate_functions(scene, inputs))
     same = timing.check_same(functions, inputs[:: max(1, len(inputs) // 30)])
+    passes = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        stats = timing.interleaved(functions, inputs, cfg["repeats"], cfg["warmup"], tick)
+        for name, members in timing.passes(functions).items():
+            chosen = {k: functions[k] for k in members}
+            passes[name] = timing.interleaved(chosen, inputs, cfg["repeats"], cfg["warmup"])
+        tick()
+    growth = {k: v for k, v in passes["growth"].items() if k not in passes["steps"]}
+    stats = passes["steps"] | growth
     return {
+        "stats_hot": passes["hot"],
+        "stats_growth": passes["growth"],
         "floor_calls": traced,
         "max_relative_difference": same,
         "scene": scene.name,
@@ -78,9 +86,11 @@ def headline(acc: dict, tim: dict) -> dict:
     for prefix, name in (("", "lamina"), ("panda_", "panda_line")):
         if name not in tim:
             continue
-        entry = tim[name]
+        entry = {"stats": tim[name]["stats_hot"]}  # the hot-path pass (timing.passes)
+        steps = tim[name]
+        s2, s3 = median(steps, "ours_compiled_order2"), median(steps, "ours_compiled_order3")
         o2, o3 = median(entry, "ours_compiled_order2"), median(entry, "ours_compiled_order3")
-        g2, g3 = median(entry, "ours_order2"), median(entry, "ours_order3")
+        g2, g3 = median(steps, "ours_order2"), median(steps, "ours_order3")
         dls, floor = median(entry, "dls_numpy"), median(entry, "floor")
         floor2, core = median(entry, "floor_order2"), median(entry, "floor_core")
         out |= {
@@ -90,8 +100,8 @@ def headline(acc: dict, tim: dict) -> dict:
             f"{prefix}step_us_order3_general": g3,
             f"{prefix}dls_step_us": dls,
             f"{prefix}dls_compiled_step_us": median(entry, "dls_compiled"),
-            f"{prefix}dls_methods_step_us": median(entry, "dls_rate"),
-            f"{prefix}pink_step_us": median(entry, "pink"),
+            f"{prefix}dls_methods_step_us": median(steps, "dls_rate"),
+            f"{prefix}pink_step_us": median(steps, "pink"),
             f"{prefix}floor_us": floor,
             f"{prefix}floor_order2_us": floor2,
             f"{prefix}floor_core_us": core,
@@ -103,8 +113,11 @@ def headline(acc: dict, tim: dict) -> dict:
             f"{prefix}ratio_order2_to_floor": _ratio(o2, floor2),
             f"{prefix}ratio_order3_to_floor_core": _ratio(o3, core),
             f"{prefix}ratio_order2_to_floor_core": _ratio(o2, median(entry, "floor_core_order2")),
-            f"{prefix}ratio_order3_general_to_floor": _ratio(g3, floor),
-            f"{prefix}max_relative_difference": entry.get("max_relative_difference"),
+            f"{prefix}ratio_order3_general_to_floor": _ratio(g3, median(steps, "floor")),
+            f"{prefix}steps_pass_ratio_order3_to_floor": _ratio(s3, median(steps, "floor")),
+            f"{prefix}steps_pass_ratio_order2_to_floor": _ratio(s2, median(steps, "floor_order2")),
+            f"{prefix}steps_pass_ratio_order3_to_dls": _ratio(s3, median(steps, "dls_numpy")),
+            f"{prefix}max_relative_difference": steps.get("max_relative_difference"),
         }
     out["growth"] = growth(tim)
     for name, evaluation in acc.items():
@@ -123,11 +136,12 @@ def headline(acc: dict, tim: dict) -> dict:
 def growth(tim: dict) -> dict:
     """µs and ratio to the scene's floor per joints count: steps (orders 2-3), coordinate 1-6."""
     table = {}
-    for name, entry in tim.items():
+    for name, scene_entry in tim.items():
+        entry = {"stats": scene_entry["stats_growth"], "nv": scene_entry["nv"]}
         floor = median(entry, "floor")
         row = {"scene": name, "floor_us": floor, "floor_core_us": median(entry, "floor_core")}
         names = [f"coordinate_order{p}" for p in range(1, 7)] + [
-            "ours_order2", "ours_order3", "ours_compiled_order2", "ours_compiled_order3",
+            "ours_compiled_order2", "ours_compiled_order3",
         ]  # fmt: skip
         for function in names:
             us = median(entry, function)
@@ -180,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     timing_names = scenes.names("timing")
     built = {n: scenes.build(n) for n in dict.fromkeys(accuracy_names + timing_names)}
     total = sum(accuracy.count(built[n], args.quick) for n in accuracy_names)
-    total += cfg["repeats"] * len(timing_names)
+    total += len(timing_names)
     bar = Progress(total, "bench", enabled=not args.no_progress)
     acc, tim, plots = {}, {}, {}
     for name in accuracy_names:

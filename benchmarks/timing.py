@@ -35,7 +35,7 @@ import speedratio_pin as srp
 from speedratio_pin.compiled import CompiledTracker
 
 __all__ = [
-    "states", "interleaved", "floor_step", "traced_floor", "step_functions",
+    "states", "interleaved", "floor_step", "traced_floor", "step_functions", "passes",
     "coordinate_functions", "first_call_latency",
 ]  # fmt: skip
 
@@ -288,6 +288,22 @@ def first_call_latency() -> dict:
                 "first_compiled_step_s": first_compiled, "first_two_steps_s": both,
             }  # fmt: skip
     return out
+
+
+def passes(functions: dict[str, Callable]) -> dict[str, list[str]]:
+    """The interleaved passes, each in a random order per state.
+
+    ``steps``: every per-step function (ours general and compiled, the baselines, the floors);
+    ``hot``: the compiled steps, the floors and the efficient DLS steps alone, the figures of
+    the targets, without 0.3 ms general steps or pink flushing the caches between calls;
+    ``growth``: coordinate() at orders 1-6 (up to ms each) with the floors and compiled steps.
+    """
+    steps = [n for n in functions if not n.startswith(("coordinate_order", "kinematic_state"))]
+    floors = ["floor", "floor_order2", "floor_core", "floor_core_order2", "floor_kernel"]
+    compiled = ["ours_compiled_order2", "ours_compiled_order3"]
+    hot = compiled + floors + ["dls_numpy", "dls_compiled"]
+    growth = [n for n in functions if n.startswith(("coordinate_order", "kinematic_state"))]
+    return {"steps": steps, "hot": hot, "growth": growth + compiled + floors}
 
 
 def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:

@@ -30,7 +30,7 @@ from ..task import ConstantOrientation, PolynomialTiming
 from ..tracker import Tracker
 from . import kernels
 from .kernels import IP, SC, ST, STATUS
-from .lazy import LazyStepInfo
+from .lazy import LazyStepInfo as _LAZY_INFO
 
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
@@ -269,13 +269,8 @@ class FastStep:
             if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer, np.floating)):
                 return None
             t = float(t)
-        feedback = tracker.feedback
-        if (
-            feedback is not self._feedback
-            or feedback.decay_rate != self._decay
-            or tracker._period != self._period
-        ):
-            self._sync_feedback(tracker)
+        if tracker.feedback is not self._feedback or tracker._period != self._period:
+            self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
         st = self._st
         clock = tracker.clock
         last = clock._last
@@ -312,10 +307,10 @@ class FastStep:
         clock._last = self._last_obj = (t, tau, committed_rate, alpha)
         tracker._last_rate = self._rate_obj = rate0
         tracker._point = point
-        info = LazyStepInfo(
-            (lead, self._names[lead], point, tau, delay, nu), out, self._info_layout,
-            self._coordination_layout,
-        )  # fmt: skip
+        info = _new(_LAZY_INFO, (
+            lead, self._names[lead], point, tau, delay, nu, out, self._info_layout,
+            self._coordination_layout, [None, None],
+        ))  # fmt: skip
         if not self.lazy:
             info = info.materialize()._replace(coordination=info.coordination.materialize())
         return make_command(tracker, out, self._nv, info)

@@ -3,8 +3,11 @@
 :class:`LazyStepInfo` and :class:`LazyCoordination` are a :class:`~speedratio_pin.StepInfo` and
 a :class:`~speedratio_pin.Coordination` (``isinstance`` holds) whose array fields are views of the
 step's one output array, made when first read: a step that nobody inspects builds none of them.
-Attribute access, indexing, iteration, unpacking, ``==``, ``_asdict``, ``_replace`` and pickling
-behave as on the plain named tuples (pickling and ``_replace`` give plain ones).
+Attribute access, indexing, iteration, unpacking, ``len``, ``==``, ``_asdict``, ``_replace`` and
+pickling behave as on the plain named tuples (pickling and ``_replace`` give plain ones).
+
+Each holds its sources in its own tuple slots (no instance dict; one C-level construction per
+step), the last slot a one-element list that caches the materialized plain tuple.
 """
 
 from __future__ import annotations
@@ -12,11 +15,10 @@ from __future__ import annotations
 from ..commands import StepInfo
 from ..coordination import Coordination
 
-__all__ = ["LazyCoordination", "LazyStepInfo"]
+__all__ = ["LazyCoordination", "LazyStepInfo", "lazy_info"]
 
-
-def _field(index: int):
-    return property(lambda self: self.materialize()[index])
+_get = tuple.__getitem__
+_new = tuple.__new__
 
 
 class _Lazy:
@@ -50,6 +52,9 @@ class _Lazy:
         value = self.materialize()
         return type(value), tuple(value)
 
+    def __getnewargs__(self):
+        return tuple(self.materialize())
+
     def _asdict(self):
         return self.materialize()._asdict()
 
@@ -57,83 +62,95 @@ class _Lazy:
         return self.materialize()._replace(**changes)
 
 
-class LazyCoordination(_Lazy, Coordination):
-    """A :class:`Coordination` whose arrays are views of ``out`` made on first access."""
+def _view(out, entry):
+    start, stop, shape = entry
+    return out[start:stop].reshape(shape)
 
-    def __new__(cls, out, layout, lead: int):
-        """The step's output array, the (start, stop, shape) of each array field, the lead."""
-        self = tuple.__new__(cls, ())
-        self._source, self._value = (out, layout, lead), None
-        return self
+
+class LazyCoordination(_Lazy, Coordination):
+    """A :class:`Coordination` whose arrays are views of the step's output made on access.
+
+    Slots: (out, layout of n, u, s, curve, residual, stacked, lead, cache).
+    """
+
+    __slots__ = ()
 
     def materialize(self) -> Coordination:
         """The plain :class:`Coordination` (made once)."""
-        if self._value is None:
-            out, (n, u, s, curve, residual, stacked), lead = self._source
-            self._value = tuple.__new__(Coordination, (
-                out[n[0] : n[1]].reshape(n[2]), out[u[0] : u[1]].reshape(u[2]),
-                out[s[0] : s[1]].reshape(s[2]), out[curve[0] : curve[1]].reshape(curve[2]),
-                False, out[residual[0] : residual[1]], lead,
-                out[stacked[0] : stacked[1]].reshape(stacked[2]), False,
+        cache = _get(self, 3)
+        if cache[0] is None:
+            out, (n, u, s, curve, residual, stacked), lead = (
+                _get(self, 0),
+                _get(self, 1),
+                _get(self, 2),
+            )
+            cache[0] = _new(Coordination, (
+                _view(out, n), _view(out, u), _view(out, s), _view(out, curve), False,
+                out[residual[0] : residual[1]], lead, _view(out, stacked), False,
             ))  # fmt: skip
-        return self._value
+        return cache[0]
 
-    @property
-    def lead(self) -> int:
-        """Index of the leading joint."""
-        return self._source[2]
-
+    lead = property(lambda self: _get(self, 2))
     singular = property(lambda self: False)
     deficient = property(lambda self: False)
-
-
-for _i, _name in enumerate(Coordination._fields):
-    if _name not in ("lead", "singular", "deficient"):
-        setattr(LazyCoordination, _name, _field(_i))
+    n = property(lambda self: self.materialize()[0])
+    u = property(lambda self: self.materialize()[1])
+    s = property(lambda self: self.materialize()[2])
+    curve = property(lambda self: self.materialize()[3])
+    residual = property(lambda self: self.materialize()[5])
+    stacked = property(lambda self: self.materialize()[7])
 
 
 class LazyStepInfo(_Lazy, StepInfo):
-    """A :class:`StepInfo` whose scalars are at hand and whose arrays are made on access."""
+    """A :class:`StepInfo` whose scalars are at hand and whose arrays are made on access.
 
-    def __new__(cls, scalars: tuple, out, layout, coordination_layout):
-        """(lead, name, point, τ, delay, ν), the output array, the layouts of both."""
-        self = tuple.__new__(cls, ())
-        self._scalars, self._value, self._coordination = scalars, None, None
-        self._source = (out, layout, coordination_layout)
-        return self
+    Slots: (lead, lead name, temporal point, τ, delay, ν, out, layout, coordination layout,
+    cache).
+    """
+
+    __slots__ = ()
 
     @property
     def coordination(self) -> LazyCoordination:
         """The step's :class:`LazyCoordination` (made on first access)."""
-        if self._coordination is None:
-            out, _, layout = self._source
-            self._coordination = LazyCoordination(out, layout, self._scalars[0])
-        return self._coordination
+        cache = _get(self, 9)
+        if cache[1] is None:
+            cache[1] = _new(LazyCoordination, (_get(self, 6), _get(self, 8), _get(self, 0), [None]))
+        return cache[1]
 
     def materialize(self) -> StepInfo:
         """The plain :class:`StepInfo` (made once; its coordination stays lazy)."""
-        if self._value is None:
-            (lead, name, point, tau, delay, nu) = self._scalars
-            out, (errors, rates_e, rates), _ = self._source
-            coordination = self.coordination
-            self._value = tuple.__new__(StepInfo, (
-                lead, name, "nonsingular", False, out[errors[0] : errors[1]].reshape(errors[2]),
-                out[rates_e[0] : rates_e[1]].reshape(rates_e[2]), coordination,
-                out[rates[0] : rates[1]], False, point, False, tau, delay, nu, "",
+        cache = _get(self, 9)
+        if cache[0] is None:
+            lead, name, point, tau, delay, nu, out, (errors, rates_e, rates) = _get(
+                self, slice(0, 8)
+            )
+            cache[0] = _new(StepInfo, (
+                lead, name, "nonsingular", False, _view(out, errors), _view(out, rates_e),
+                self.coordination, out[rates[0] : rates[1]], False, point, False, tau, delay,
+                nu, "",
             ))  # fmt: skip
-        return self._value
+        return cache[0]
 
-    lead = property(lambda self: self._scalars[0])
-    lead_name = property(lambda self: self._scalars[1])
+    lead = property(lambda self: _get(self, 0))
+    lead_name = property(lambda self: _get(self, 1))
     singularity = property(lambda self: "nonsingular")
     singular = property(lambda self: False)
     saturated = property(lambda self: False)
-    temporal_point = property(lambda self: self._scalars[2])
+    temporal_point = property(lambda self: _get(self, 2))
     dwell = property(lambda self: False)
-    task_time = property(lambda self: self._scalars[3])
-    delay = property(lambda self: self._scalars[4])
-    clock_rate = property(lambda self: self._scalars[5])
+    task_time = property(lambda self: _get(self, 3))
+    delay = property(lambda self: _get(self, 4))
+    clock_rate = property(lambda self: _get(self, 5))
     binding = property(lambda self: "")
-    errors = _field(StepInfo._fields.index("errors"))
-    error_rates = _field(StepInfo._fields.index("error_rates"))
-    lead_rates = _field(StepInfo._fields.index("lead_rates"))
+    errors = property(lambda self: self.materialize()[4])
+    error_rates = property(lambda self: self.materialize()[5])
+    lead_rates = property(lambda self: self.materialize()[7])
+
+
+def lazy_info(lead, name, point, tau, delay, nu, out, layout, coordination_layout) -> LazyStepInfo:
+    """A :class:`LazyStepInfo` of one compiled step."""
+    return _new(
+        LazyStepInfo,
+        (lead, name, point, tau, delay, nu, out, layout, coordination_layout, [None, None]),
+    )
