@@ -117,7 +117,7 @@ class NumpyDLS:
         return Command(dq + change / max(1.0, ratio), np.zeros(self.nv))
 
 
-_jit = numba.njit(cache=True, boundscheck=False)
+_jit = numba.njit(cache=True, boundscheck=False, error_model="numpy")
 
 
 @_jit

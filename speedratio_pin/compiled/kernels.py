@@ -110,7 +110,7 @@ _S_T0, _S_T1, _S_CATCH, _S_MAXCLOCK, _S_SLACK, _S_PITCH = 7, 8, 9, 10, 11, 12
 _T_HAS, _T_T, _T_TAU, _T_NU, _T_ALPHA, _T_HASRATE, _T_RATE, _T_LEAD = range(8)
 _T_OTAU, _T_ONU, _T_OALPHA, _T_ODELAY, _T_OPOINT = 8, 9, 10, 11, 12
 
-_jit = numba.njit(cache=True, fastmath=False, boundscheck=False, nogil=True)
+_jit = numba.njit(cache=True, boundscheck=False, nogil=True, error_model="numpy")
 
 
 @_jit
@@ -226,49 +226,6 @@ def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out, scratch=None):
         for c in range(6):
             Vd[c] += Sd[c] * t1[j] + Sj[c] * t2[j]
             V[c] += Sj[c] * t1[j]
-
-
-@_jit
-def _lu_inverse(a, inv):
-    """Set inv = a⁻¹ by LU with partial pivoting (a is overwritten); False when singular."""
-    n = a.shape[0]
-    piv = np.empty(n, np.int64)
-    for i in range(n):
-        piv[i] = i
-    for k in range(n):
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                p = i
-        if big == 0.0:
-            return False
-        if p != k:
-            for c in range(n):
-                a[k, c], a[p, c] = a[p, c], a[k, c]
-            piv[k], piv[p] = piv[p], piv[k]
-        pivot = a[k, k]
-        for i in range(k + 1, n):
-            f = a[i, k] / pivot
-            a[i, k] = f
-            for c in range(k + 1, n):
-                a[i, c] -= f * a[k, c]
-    for col in range(n):  # solve L U x = P e_col
-        x = inv[:, col]
-        for i in range(n):
-            x[i] = 1.0 if piv[i] == col else 0.0
-        for i in range(n):
-            acc = x[i]
-            for c in range(i):
-                acc -= a[i, c] * x[c]
-            x[i] = acc
-        for i in range(n - 1, -1, -1):
-            acc = x[i]
-            for c in range(i + 1, n):
-                acc -= a[i, c] * x[c]
-            x[i] = acc / a[i, i]
-    return True
 
 
 @_jit
@@ -436,13 +393,14 @@ def _timing(fp, ip, tau, sigma):
 
 
 @_jit
-def _task(fp, ip, tau, base):
+def _task(fp, ip, tau, base, scratch):
     """(K, 4, 3) P_i and its τ-derivatives for a compiled task (helix or line, fixed R)."""
     sc = fp[ip[_P_O_SC] :]
-    sigma = np.empty(4)
+    sigma = scratch[:4]
     _timing(fp, ip, tau, sigma)
     g1, g2, g3 = sigma[1], sigma[2], sigma[3]
-    derivs = np.zeros((4, 3))
+    derivs = scratch[4:16].reshape((4, 3))
+    derivs[:, :] = 0.0
     s0 = sigma[0]
     if ip[_I_TASK] == 1:
         oc, os_ = ip[_P_O_COS], ip[_P_O_SIN]
@@ -535,7 +493,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
         slack = sc[_S_SLACK]
         if tau < sc[_S_T0] - slack or tau > sc[_S_T1] + slack:
             return 3
-        _task(fp, ip, tau, base)
+        _task(fp, ip, tau, base, wk[wk.shape[0] - 16 :])
     lead = int(st[_T_LEAD])
     rows3 = 3 * k_points
     cols = nv - 1 + k_points
@@ -728,10 +686,20 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     w += nv * rows3
     ow = ip[_P_O_W]
     weight = fp[ow : ow + nv]
-    basis0 = np.zeros((nv, d_self))
-    solve = np.zeros((null.shape[0], d_self))
-    basis1 = np.zeros((nv, d_self))
-    basis2 = np.zeros((nv, d_self))
+    d_null = null.shape[0]
+    basis0 = wk[w : w + nv * d_self].reshape((nv, d_self))
+    w += nv * d_self
+    solve = wk[w : w + d_null * d_self].reshape((d_null, d_self))
+    w += d_null * d_self
+    basis1 = wk[w : w + nv * d_self].reshape((nv, d_self))
+    w += nv * d_self
+    basis2 = wk[w : w + nv * d_self].reshape((nv, d_self))
+    w += nv * d_self
+    if rule:
+        basis0[:, :] = 0.0
+        solve[:, :] = 0.0
+        basis1[:, :] = 0.0
+        basis2[:, :] = 0.0
     jterms = wk[w : w + 2 * rows3 * nv].reshape((2, rows3, nv))
     w += 2 * rows3 * nv
     structured_j = False
@@ -1112,4 +1080,5 @@ def work_size(nv: int, k_points: int, order: int) -> int:
     size += 3 * cols * cols + 4 * cols + nv * rows3 + 2 * rows3 * nv
     size += rows3 * nv + 4 * nv * nv + 4 * nv
     size += order * (cols + 2 * rows3) + nv + 3 * rows3 + 36 + rows3 + k_points + 2 * nv + 3
+    size += 4 * nv * nv + 4 * cols * cols  # self-motion bases and their solve
     return 2 * size + 64
