@@ -384,3 +384,19 @@ def test_lazy_info_behaves_like_the_plain_named_tuples():
         again.coordination.stacked, plain.coordination.stacked
     )
     assert lazy._replace(dwell=True).dwell and lazy._asdict()["lead"] == plain.lead
+
+
+def test_refresh_follows_settings_changed_in_place():
+    scenario = paper_example()
+    run = simulate(scenario.tracker(), scenario.q0, rate=scenario.rate, duration=0.3)
+    plain, fast = Tracker(scenario.robot, scenario.task, lead="theta2", period=1 / 90), None
+    fast = CompiledTracker(scenario.robot, scenario.task, lead="theta2", period=1 / 90)
+    for tracker in (plain, fast):
+        tracker.temporal_point = 2
+    fast._fast.refresh()
+    for k in range(len(run.lead)):
+        a = plain.step(run.times[k], run.q[k], run.dq[k])
+        b = fast.step(run.times[k], run.q[k], run.dq[k])
+        assert a.info.temporal_point == b.info.temporal_point
+        assert np.abs(a.dq - b.dq).max() <= 1e-9 * np.abs(a.dq).max() + 1e-300
+    assert fast._fast.counts[0] > 0

@@ -315,6 +315,16 @@ class FastStep:
             info = info.materialize()._replace(coordination=info.coordination.materialize())
         return make_command(tracker, out, self._nv, info)
 
+    def refresh(self) -> None:
+        """Read the tracker's settings again (after changing them in place on the tracker).
+
+        Gains and period are followed by themselves (``set_period``, a new ``feedback``); the
+        order, limits, temporal point, lead mode, tolerances and switch ratio are read here.
+        """
+        counts = self.counts
+        self.__init__(self.tracker, self.lazy)
+        self.counts = counts
+
     @property
     def counts(self) -> np.ndarray:
         """(len(STATUS),) steps per status: [0] answered here, [k] left to the general path."""
