@@ -114,22 +114,22 @@ _jit = numba.njit(cache=True, boundscheck=False, nogil=True, error_model="numpy"
 
 
 @_jit
-def _ad(a, b, out):
-    """Set out = ad(a) b for spatial twists (v, ω): (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
-    out[0] = a[4] * b[2] - a[5] * b[1] + a[1] * b[5] - a[2] * b[4]
-    out[1] = a[5] * b[0] - a[3] * b[2] + a[2] * b[3] - a[0] * b[5]
-    out[2] = a[3] * b[1] - a[4] * b[0] + a[0] * b[4] - a[1] * b[3]
-    out[3] = a[4] * b[5] - a[5] * b[4]
-    out[4] = a[5] * b[3] - a[3] * b[5]
-    out[5] = a[3] * b[4] - a[4] * b[3]
+def _ad6(a0, a1, a2, a3, a4, a5, b0, b1, b2, b3, b4, b5):
+    """The bracket ad(a) b of twists (v, ω), six scalars: (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
+    return (
+        a4 * b2 - a5 * b1 + a1 * b5 - a2 * b4,
+        a5 * b0 - a3 * b2 + a2 * b3 - a0 * b5,
+        a3 * b1 - a4 * b0 + a0 * b4 - a1 * b3,
+        a4 * b5 - a5 * b4,
+        a5 * b3 - a3 * b5,
+        a3 * b4 - a4 * b3,
+    )
 
 
 @_jit
-def _cross_add(w, r, out, scale):
-    """Add scale · (w × r) to out."""
-    out[0] += scale * (w[1] * r[2] - w[2] * r[1])
-    out[1] += scale * (w[2] * r[0] - w[0] * r[2])
-    out[2] += scale * (w[0] * r[1] - w[1] * r[0])
+def _cross3(w0, w1, w2, r0, r1, r2):
+    """The cross product w × r, as three scalars."""
+    return w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
 
 
 @_jit
@@ -137,52 +137,59 @@ def curve_terms(S, r, t1, t2, t3, order, out, scratch=None):
     """d^k r_i/dλ^k, k = 1..order (<= 3), along θ' = t1, θ'' = t2, θ''' = t3: out (order, K, 3).
 
     ``S``: (6, nv) world twists of the joints (Pinocchio's ``data.J``); ``r``: (K, 3) points on
-    the last body. With the top derivative zero this is Φ_{order-1} of Eq. 9.
+    the last body. With the top derivative zero this is Φ_{order-1} of Eq. 9. (``scratch`` is
+    not used; kept for the signature.)
     """
     nv = S.shape[1]
     k_points = r.shape[0]
-    if scratch is None:
-        scratch = np.empty(36)
-    V, Vd, Vdd = scratch[0:6], scratch[6:12], scratch[12:18]
-    Sd, Sdd, tmp = scratch[18:24], scratch[24:30], scratch[30:36]
-    V[:] = 0.0
-    Vd[:] = 0.0
-    Vdd[:] = 0.0
+    v0 = v1 = v2 = v3 = v4 = v5 = 0.0  # V = Σ S_j θ'_j (so far: V_{<j})
+    d0 = d1 = d2 = d3 = d4 = d5 = 0.0  # its first λ-derivative
+    e0 = e1 = e2 = e3 = e4 = e5 = 0.0  # its second
     for j in range(nv):
-        Sj = S[:, j]
+        s0, s1, s2, s3, s4, s5 = S[0, j], S[1, j], S[2, j], S[3, j], S[4, j], S[5, j]
         a1, a2, a3 = t1[j], t2[j], t3[j]
-        if order >= 2:
-            _ad(V, Sj, Sd)  # S_j' = ad(V_{<j}) S_j
-        if order >= 3:
-            _ad(Vd, Sj, Sdd)
-            _ad(V, Sd, tmp)
-            for c in range(6):
-                Sdd[c] += tmp[c]  # S_j'' = ad(V'_{<j}) S_j + ad(V_{<j}) S_j'
-        for c in range(6):
-            if order >= 3:
-                Vdd[c] += Sdd[c] * a1 + 2.0 * Sd[c] * a2 + Sj[c] * a3
-            if order >= 2:
-                Vd[c] += Sd[c] * a1 + Sj[c] * a2
-            V[c] += Sj[c] * a1
+        if order >= 2:  # dS_j/dλ = ad(V_{<j}) S_j
+            p0, p1, p2, p3, p4, p5 = _ad6(v0, v1, v2, v3, v4, v5, s0, s1, s2, s3, s4, s5)
+            if order >= 3:  # d²S_j/dλ² = ad(V'_{<j}) S_j + ad(V_{<j}) S_j'
+                g0, g1, g2, g3, g4, g5 = _ad6(d0, d1, d2, d3, d4, d5, s0, s1, s2, s3, s4, s5)
+                h0, h1, h2, h3, h4, h5 = _ad6(v0, v1, v2, v3, v4, v5, p0, p1, p2, p3, p4, p5)
+                g0, g1, g2, g3, g4, g5 = g0 + h0, g1 + h1, g2 + h2, g3 + h3, g4 + h4, g5 + h5
+                e0 += g0 * a1 + 2.0 * p0 * a2 + s0 * a3
+                e1 += g1 * a1 + 2.0 * p1 * a2 + s1 * a3
+                e2 += g2 * a1 + 2.0 * p2 * a2 + s2 * a3
+                e3 += g3 * a1 + 2.0 * p3 * a2 + s3 * a3
+                e4 += g4 * a1 + 2.0 * p4 * a2 + s4 * a3
+                e5 += g5 * a1 + 2.0 * p5 * a2 + s5 * a3
+            d0 += p0 * a1 + s0 * a2
+            d1 += p1 * a1 + s1 * a2
+            d2 += p2 * a1 + s2 * a2
+            d3 += p3 * a1 + s3 * a2
+            d4 += p4 * a1 + s4 * a2
+            d5 += p5 * a1 + s5 * a2
+        v0 += s0 * a1
+        v1 += s1 * a1
+        v2 += s2 * a1
+        v3 += s3 * a1
+        v4 += s4 * a1
+        v5 += s5 * a1
     for i in range(k_points):
-        ri = r[i]
-        d1 = out[0, i]
-        for c in range(3):
-            d1[c] = V[c]
-        _cross_add(V[3:], ri, d1, 1.0)
-        if order >= 2:
-            d2 = out[1, i]
-            for c in range(3):
-                d2[c] = Vd[c]
-            _cross_add(Vd[3:], ri, d2, 1.0)
-            _cross_add(V[3:], d1, d2, 1.0)
-        if order >= 3:
-            d3 = out[2, i]
-            for c in range(3):
-                d3[c] = Vdd[c]
-            _cross_add(Vdd[3:], ri, d3, 1.0)
-            _cross_add(Vd[3:], d1, d3, 2.0)
-            _cross_add(V[3:], d2, d3, 1.0)
+        r0, r1, r2 = r[i, 0], r[i, 1], r[i, 2]
+        c0, c1, c2 = _cross3(v3, v4, v5, r0, r1, r2)
+        x0, x1, x2 = v0 + c0, v1 + c1, v2 + c2  # first derivative of the point
+        out[0, i, 0], out[0, i, 1], out[0, i, 2] = x0, x1, x2
+        if order >= 2:  # second: v' + ω' × r + ω × (first)
+            c0, c1, c2 = _cross3(d3, d4, d5, r0, r1, r2)
+            y0, y1, y2 = d0 + c0, d1 + c1, d2 + c2
+            c0, c1, c2 = _cross3(v3, v4, v5, x0, x1, x2)
+            y0, y1, y2 = y0 + c0, y1 + c1, y2 + c2
+            out[1, i, 0], out[1, i, 1], out[1, i, 2] = y0, y1, y2
+            if order >= 3:  # third: v'' + ω'' × r + 2 ω' × (first) + ω × (second)
+                c0, c1, c2 = _cross3(e3, e4, e5, r0, r1, r2)
+                z0, z1, z2 = e0 + c0, e1 + c1, e2 + c2
+                c0, c1, c2 = _cross3(d3, d4, d5, x0, x1, x2)
+                z0, z1, z2 = z0 + 2.0 * c0, z1 + 2.0 * c1, z2 + 2.0 * c2
+                c0, c1, c2 = _cross3(v3, v4, v5, y0, y1, y2)
+                out[2, i, 0], out[2, i, 1], out[2, i, 2] = z0 + c0, z1 + c1, z2 + c2
 
 
 @_jit
@@ -190,42 +197,47 @@ def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out, scratch=None):
     """λ-derivatives of the point Jacobians along θ' = t1 (, θ'' = t2): out (order, 3K, nv).
 
     out[0] = dJ'/dλ (J'^(1)), out[1] = d²J'/dλ² (J'^(2), with ``order`` 2); J' stacks the K
-    point Jacobians. ``curve1``, ``curve2``: (K, 3) r' and r'' of the points along the curve.
+    point Jacobians. ``curve1``, ``curve2``: (K, 3) the first and second λ-derivatives of the
+    points along the curve. (``scratch`` is not used; kept for the signature.)
     """
     nv = S.shape[1]
     k_points = r.shape[0]
-    if scratch is None:
-        scratch = np.empty(36)
-    V, Vd, Sd = scratch[0:6], scratch[6:12], scratch[12:18]
-    Sdd, tmp, col = scratch[18:24], scratch[24:30], scratch[30:33]
-    V[:] = 0.0
-    Vd[:] = 0.0
+    v0 = v1 = v2 = v3 = v4 = v5 = 0.0
+    d0 = d1 = d2 = d3 = d4 = d5 = 0.0
     for j in range(nv):
-        Sj = S[:, j]
-        _ad(V, Sj, Sd)
+        s0, s1, s2, s3, s4, s5 = S[0, j], S[1, j], S[2, j], S[3, j], S[4, j], S[5, j]
+        p0, p1, p2, p3, p4, p5 = _ad6(v0, v1, v2, v3, v4, v5, s0, s1, s2, s3, s4, s5)
+        g0 = g1 = g2 = g3 = g4 = g5 = 0.0
         if order >= 2:
-            _ad(Vd, Sj, Sdd)
-            _ad(V, Sd, tmp)
-            for c in range(6):
-                Sdd[c] += tmp[c]
+            g0, g1, g2, g3, g4, g5 = _ad6(d0, d1, d2, d3, d4, d5, s0, s1, s2, s3, s4, s5)
+            h0, h1, h2, h3, h4, h5 = _ad6(v0, v1, v2, v3, v4, v5, p0, p1, p2, p3, p4, p5)
+            g0, g1, g2, g3, g4, g5 = g0 + h0, g1 + h1, g2 + h2, g3 + h3, g4 + h4, g5 + h5
         for i in range(k_points):
-            for c in range(3):
-                col[c] = Sd[c]
-            _cross_add(Sd[3:], r[i], col, 1.0)
-            _cross_add(Sj[3:], curve1[i], col, 1.0)
-            for c in range(3):
-                out[0, 3 * i + c, j] = col[c]
+            c0, c1, c2 = _cross3(p3, p4, p5, r[i, 0], r[i, 1], r[i, 2])
+            x0, x1, x2 = p0 + c0, p1 + c1, p2 + c2
+            c0, c1, c2 = _cross3(s3, s4, s5, curve1[i, 0], curve1[i, 1], curve1[i, 2])
+            out[0, 3 * i, j], out[0, 3 * i + 1, j] = x0 + c0, x1 + c1
+            out[0, 3 * i + 2, j] = x2 + c2
             if order >= 2:
-                for c in range(3):
-                    col[c] = Sdd[c]
-                _cross_add(Sdd[3:], r[i], col, 1.0)
-                _cross_add(Sd[3:], curve1[i], col, 2.0)
-                _cross_add(Sj[3:], curve2[i], col, 1.0)
-                for c in range(3):
-                    out[1, 3 * i + c, j] = col[c]
-        for c in range(6):
-            Vd[c] += Sd[c] * t1[j] + Sj[c] * t2[j]
-            V[c] += Sj[c] * t1[j]
+                c0, c1, c2 = _cross3(g3, g4, g5, r[i, 0], r[i, 1], r[i, 2])
+                y0, y1, y2 = g0 + c0, g1 + c1, g2 + c2
+                c0, c1, c2 = _cross3(p3, p4, p5, curve1[i, 0], curve1[i, 1], curve1[i, 2])
+                y0, y1, y2 = y0 + 2.0 * c0, y1 + 2.0 * c1, y2 + 2.0 * c2
+                c0, c1, c2 = _cross3(s3, s4, s5, curve2[i, 0], curve2[i, 1], curve2[i, 2])
+                out[1, 3 * i, j], out[1, 3 * i + 1, j] = y0 + c0, y1 + c1
+                out[1, 3 * i + 2, j] = y2 + c2
+        d0 += p0 * t1[j] + s0 * t2[j]
+        d1 += p1 * t1[j] + s1 * t2[j]
+        d2 += p2 * t1[j] + s2 * t2[j]
+        d3 += p3 * t1[j] + s3 * t2[j]
+        d4 += p4 * t1[j] + s4 * t2[j]
+        d5 += p5 * t1[j] + s5 * t2[j]
+        v0 += s0 * t1[j]
+        v1 += s1 * t1[j]
+        v2 += s2 * t1[j]
+        v3 += s3 * t1[j]
+        v4 += s4 * t1[j]
+        v5 += s5 * t1[j]
 
 
 @_jit
