@@ -382,6 +382,12 @@ def _near(value, threshold):
 
 
 @_jit
+def _dot_rows(a, i, j, b, k, m):
+    """a[i, j] · b[k, m] for 3-vectors in the last axis (no views)."""
+    return a[i, j, 0] * b[k, m, 0] + a[i, j, 1] * b[k, m, 1] + a[i, j, 2] * b[k, m, 2]
+
+
+@_jit
 def _sq3(a):
     return a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
 
@@ -593,24 +599,24 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     arcs = wk[w : w + 9 * k_points].reshape((k_points, 3, 3))
     w += 9 * k_points
     for i in range(k_points):
-        speed_sq = _sq3(desired[i, 1])
-        bound = 1e-18 * (1.0 + _sq3(desired[i, 2]))
+        speed_sq = _dot_rows(desired, i, 1, desired, i, 1)
+        bound = 1e-18 * (1.0 + _dot_rows(desired, i, 2, desired, i, 2))
         if not speed_sq > bound or _near(speed_sq, bound):
             return 4
-        csq = _sq3(corrected[i, 1])
-        if not csq > 1e-3 * speed_sq or _near(csq, 1e-3 * speed_sq):
+        aa = _dot_rows(corrected, i, 1, corrected, i, 1)
+        if not aa > 1e-3 * speed_sq or _near(aa, 1e-3 * speed_sq):
             return 4
-        av, bv, cv = corrected[i, 1], corrected[i, 2], corrected[i, 3]
-        aa = _sq3(av)
         speed = math.sqrt(aa)
-        d1 = _dot3(av, bv) / speed
-        d2 = ((_sq3(bv) + _dot3(av, cv)) - d1 * d1) / speed
+        d1 = _dot_rows(corrected, i, 1, corrected, i, 2) / speed
+        bb = _dot_rows(corrected, i, 2, corrected, i, 2)
+        d2 = ((bb + _dot_rows(corrected, i, 1, corrected, i, 3)) - d1 * d1) / speed
         for c in range(3):
-            arcs[i, 0, c] = av[c] / speed
-            arcs[i, 1, c] = (bv[c] - av[c] * (d1 / speed)) / aa
-            arcs[i, 2, c] = (
-                cv[c] - (3 * bv[c] * d1 + av[c] * d2 - 3 * av[c] * (d1 * d1 / speed)) / speed
-            ) / (aa * speed)
+            av, bv, cv = corrected[i, 1, c], corrected[i, 2, c], corrected[i, 3, c]
+            arcs[i, 0, c] = av / speed
+            arcs[i, 1, c] = (bv - av * (d1 / speed)) / aa
+            arcs[i, 2, c] = (cv - (3 * bv * d1 + av * d2 - 3 * av * (d1 * d1 / speed)) / speed) / (
+                aa * speed
+            )
     # 𝕁 = [J_i* | -T_i] (Eq. 39)
     for row in range(rows3):
         for c in range(cols):
@@ -806,8 +812,6 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
     w += nv
     wanted = wk[w : w + max(d_self, 1)]
     w += max(d_self, 1)
-    tmp3 = wk[w : w + 3]
-    w += 3
     for p in range(1, order + 1):
         if p > 1:
             if p == 2:
@@ -958,28 +962,29 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, wk):
             if point < 0 and abs(u[0, i]) >= cut:
                 point = i
     # lead rates (Eqs. 20-22) of the temporal point's corrected motion
-    r1 = curve[0, point]
-    norm_sq = _dot3(r1, r1)
-    target = corrected[point]
-    rate1 = _dot3(target[1], r1) / norm_sq
+    norm_sq = _dot_rows(curve, 0, point, curve, 0, point)
+    rate1 = _dot_rows(corrected, point, 1, curve, 0, point) / norm_sq
     rates[0] = rate1
+    rate2 = 0.0
     if order >= 2:
+        acc = 0.0
         for c in range(3):
-            tmp3[c] = target[2, c] - rate1**2 * curve[1, point, c]
-        rate2 = _dot3(tmp3, r1) / norm_sq
+            acc += (corrected[point, 2, c] - rate1**2 * curve[1, point, c]) * curve[0, point, c]
+        rate2 = acc / norm_sq
         rates[1] = rate2
     if order >= 3:
+        acc = 0.0
         for c in range(3):
             known3 = 3 * rate1 * rate2 * curve[1, point, c] + rate1**3 * curve[2, point, c]
-            tmp3[c] = target[3, c] - known3
-        rates[2] = _dot3(tmp3, r1) / norm_sq
+            acc += (corrected[point, 3, c] - known3) * curve[0, point, c]
+        rates[2] = acc / norm_sq
     # dwell of a fixed lead (lead.check_dwell): the general path warns or raises
     if not ip[_I_AUTO]:
         top_ratio = abs(n[0, best])
         if top_ratio > 1e3 or _near(top_ratio, 1e3):
             return 11
         if st[_T_HASRATE] != 0.0:
-            typical = math.sqrt(_sq3(target[1]) / norm_sq)
+            typical = math.sqrt(_dot_rows(corrected, point, 1, corrected, point, 1) / norm_sq)
             if abs(rate1) <= 1e-9 * typical or rate1 * st[_T_RATE] < 0.0:
                 return 11
     # limiter fast exit (TimeScaler._far_from_limits), with a margin
