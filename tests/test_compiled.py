@@ -400,3 +400,21 @@ def test_refresh_follows_settings_changed_in_place():
         assert a.info.temporal_point == b.info.temporal_point
         assert np.abs(a.dq - b.dq).max() <= 1e-9 * np.abs(a.dq).max() + 1e-300
     assert fast._fast.counts[0] > 0
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_paper_feedback_law_agrees(order):
+    report, fast = _lockstep(paper_example(), order, feedback="paper")
+    assert report["compiled"] >= 0.9 * report["steps"], fast.summary
+
+
+def test_many_self_motions_stay_on_the_general_path():
+    robot = Robot.from_example("panda", points=[[0.0, 0.0, 0.1]])  # 7 joints, 1 point
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    pose = robot.tip_pose(q0)
+    task = Task(
+        Line(pose.translation + pose.rotation @ robot.points[0], np.array([0.0, 0.0, 1.0])),
+        PolynomialTiming.rest_to_rest(1.0, 0.0, 0.05), np.zeros((1, 3)),
+    )  # fmt: skip
+    tracker = CompiledTracker(robot, task, lead="auto", period=0.01)
+    assert tracker._fast.reason is not None

@@ -69,6 +69,8 @@ def unsupported(tracker: Tracker) -> str | None:
         return "the points' joint is not the end of one chain"
     if tracker.order not in (2, 3):
         return f"order {tracker.order}"
+    if robot.nv - robot.task_rank > 1 or 3 * robot.num_points < robot.nv - 1 + robot.num_points:
+        return "more than one self-motion (the kernel's SVD branch is not validated)"
     return None
 
 
