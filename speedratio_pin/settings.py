@@ -75,6 +75,8 @@ def check_settings(robot, task, given: dict) -> dict:
     limits = given["limits"]
     if limits is not None and not isinstance(limits, Limits):
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
+    if not isinstance(given.get("compiled", True), (bool, np.bool_)):
+        raise TaskError(f"compiled must be True or False, got {given['compiled']!r}")
     delay = given["measurement_delay"]
     if delay is not None and (not _integer(delay) or delay < 0):
         raise TaskError(

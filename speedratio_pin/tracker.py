@@ -91,6 +91,8 @@ class Tracker:
             present state from its own last commands (exact on a servo that lands where it is
             sent, the first-order part of the error on a dynamic plant). None: ``simulate``
             takes its sensor's, your loop 0.
+        compiled: take the compiled common step (:mod:`.compiled`, the same commands to
+            1e-10) where it applies; False: always :meth:`general_step`.
         servo_balance: on a velocity servo or a lagging position servo, aim the samples so that
             the error inside each period is balanced, ±E/2 instead of 0 at the instants and E
             between them (:mod:`.servo`); False lands on the path at the instants.
@@ -123,6 +125,7 @@ class Tracker:
         servo_time_constant: float | None = None,
         servo_balance: bool = True,
         measurement_delay: int | None = None,
+        compiled: bool = True,
     ):
         settings = check_settings(robot, task, locals())
         self.robot, self.task = robot, task
@@ -153,6 +156,9 @@ class Tracker:
         if period is not None:
             self.period = period
         self.reset()
+        from .compiled import FastStep  # the compiled common path (imports this module)
+
+        self._fast = FastStep(self) if compiled else None
 
     @property
     def kp(self) -> float:
@@ -219,6 +225,14 @@ class Tracker:
                 or a non-finite command.
             LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
         """
+        if self._fast is not None:
+            fast = self._fast.step(t, q, dq)  # the common step, compiled; None: general path
+            if fast is not None:
+                return fast
+        return self.general_step(t, q, dq)
+
+    def general_step(self, t: float, q, dq) -> Command:
+        """:meth:`step` by the general path only (the compiled one gives the same commands)."""
         robot = self.robot
         q, dq = self._predict(robot.check_configuration(q), robot.check_velocity(dq))
         if self._period is None and (None in self._gains or self.servo.holds_velocity):

@@ -253,3 +253,17 @@ def test_the_dynamic_plant_refuses_a_model_without_inertias():
     example = srp.paper_example()
     with pytest.raises(srp.exceptions.ModelError):
         srp.simulate(example.tracker(), example.q0, rate=example.rate, plant="dynamic")
+
+
+def test_the_compiled_step_gives_the_same_servo_fields(ur5):
+    """q_next and dq_hold from the compiled common step equal the general step's."""
+    task = _line(ur5)
+    fast, general = (srp.Tracker(ur5, task, order=3, period=1 / RATE) for _ in range(2))
+    general._fast.reason = "compared against"  # the general path only
+    q, dq, h = Q0_UR5.copy(), np.zeros(ur5.nv), 1 / RATE
+    for k in range(120):
+        a, b = fast.step(k * h, q, dq), general.step(k * h, q, dq)
+        np.testing.assert_allclose(a.q_next, b.q_next, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(a.dq_hold, b.dq_hold, rtol=1e-10, atol=1e-14)
+        q, dq = b.q_next, b.dq + b.ddq * h + b.dddq * h * h / 2
+    assert fast._fast.counts[0] > 100  # the comparison ran on the compiled path
