@@ -17,7 +17,7 @@ import pinocchio as pin
 from methods import Command
 from scenes import Scene
 
-from speedratio_pin.geometry import Circle, Helix, Line
+from speedratio_pin.paths import Circle, Helix, Line
 from speedratio_pin.task import ConstantOrientation, PolynomialTiming
 
 __all__ = ["NumpyDLS", "CompiledDLS"]
@@ -36,7 +36,7 @@ class _LeanTask:
         if self.kind:
             table = timing._derivative_coefficients
             self.position_poly, self.rate_poly = table[0], table[1]
-            self.offsets = np.ascontiguousarray(task._world_offsets.reshape(-1))
+            self.offsets = np.ascontiguousarray((task.offsets @ task.orientation.rotation.T).reshape(-1))
             if self.kind == 1:
                 self.rows = np.concatenate([curve._cos_rows[:2], curve._sin_rows[:2]])
                 self.center, self.pitch, self.axis = curve.center, curve.pitch, curve.w
