@@ -36,7 +36,8 @@ class _LeanTask:
         if self.kind:
             table = timing._derivative_coefficients
             self.position_poly, self.rate_poly = table[0], table[1]
-            self.offsets = np.ascontiguousarray((task.offsets @ task.orientation.rotation.T).reshape(-1))
+            world = task.offsets @ task.orientation.rotation.T
+            self.offsets = np.ascontiguousarray(world.reshape(-1))
             if self.kind == 1:
                 self.rows = np.concatenate([curve._cos_rows[:2], curve._sin_rows[:2]])
                 self.center, self.pitch, self.axis = curve.center, curve.pitch, curve.w

@@ -22,6 +22,7 @@ from .exceptions import GeometryError
 from .tolerances import STATIONARY_TANGENT, STRAIGHT_CURVATURE
 
 __all__ = [
+    "corrected_arcs",
     "PathGeometry",
     "arc_length_derivatives",
     "regular_arc_derivatives",
@@ -249,3 +250,24 @@ def _arc_series(derivs: np.ndarray) -> np.ndarray:
         f = np.array([sum(inv_speed[i] * df[k - i] for i in range(k + 1)) for k in range(len(df))])
         arc[j] = f[0]
     return arc
+
+
+_ONES3 = np.ones(3)
+
+
+def corrected_arcs(task, tau: float, corrected: np.ndarray, desired: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) arc-length derivatives of each point's corrected motion (Eqs. 3-6).
+
+    From (Ṗ*, P̈*, P⃛*) while the desired point moves, else from ``task``'s path at τ (at rest,
+    or for a point on the screw axis): a correction alone gives no tangent to follow.
+    """
+    speed_sq = (desired[:, 1] * desired[:, 1]) @ _ONES3
+    accel = desired[:, 2]
+    moving = speed_sq > 1e-18 * (1.0 + (accel * accel) @ _ONES3)
+    moving &= (corrected[:, 1] * corrected[:, 1]) @ _ONES3 > 1e-3 * speed_sq
+    if moving.all():
+        return regular_arc_derivatives(corrected)
+    path = np.array([g.arc_derivatives for g in task.path_geometries(tau, 3)])
+    if moving.any():
+        path[moving] = regular_arc_derivatives(corrected[moving])
+    return path

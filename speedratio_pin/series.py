@@ -12,7 +12,7 @@ from math import comb
 
 import numpy as np
 
-__all__ = ["bell", "chain_matrix", "compose", "derivative", "sqrt", "reciprocal"]
+__all__ = ["bell", "chain_matrix", "compose", "derivative", "sqrt", "reciprocal", "timed"]
 
 
 def bell(x: np.ndarray, p: int) -> np.ndarray:
@@ -95,3 +95,8 @@ def reciprocal(a: np.ndarray) -> np.ndarray:
     for k in range(1, len(a)):
         r[k] = -sum(a[j] * r[k - j] for j in range(1, k + 1)) / a[0]
     return r
+
+
+def timed(base: np.ndarray, rate: float, acceleration: float) -> np.ndarray:
+    """(K, 4, 3) time derivatives of P(τ(t)) from its τ-derivatives, τ̇ = ν, τ̈ = α."""
+    return chain_matrix(np.array([rate, acceleration, 0.0])) @ base

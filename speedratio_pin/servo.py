@@ -34,6 +34,7 @@ instants are then about E/2, not 0; ``balance=False`` lands on the path there in
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -41,7 +42,7 @@ from .exceptions import TaskError
 from .plants import lag_setpoint, lag_speed_factor
 from .settings import positive
 
-__all__ = ["SERVOS", "Servo"]
+__all__ = ["SERVOS", "Servo", "UnseenCommands", "end_velocity"]
 
 SERVOS = ("acceleration", "velocity", "position")
 
@@ -138,3 +139,33 @@ class Servo:
         error = tool - task.positions(min(time + rate * s, task.t_end))
         share = s / period
         return -0.5 * (error - (1 - share) * errors - share * aim)
+
+
+class UnseenCommands:
+    """The commands a measurement ``delay`` periods old has not seen yet, to predict from.
+
+    The present state is the measured q moved by their steps, q ⊕ Σ dq_hold h, with the last
+    one's end velocity: exact on a servo that lands where it is sent (docs/design.md §11).
+    """
+
+    def __init__(self, robot, delay: int):
+        self.robot = robot
+        self._steps: deque = deque(maxlen=delay)  # (step ⊖, end velocity)
+
+    def predict(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The present (q, q̇) from a delayed measurement."""
+        if not self._steps:
+            return q, dq
+        for step, _ in self._steps:
+            q = self.robot.integrate(q, step)
+        return q, self._steps[-1][1]
+
+    def remember(self, step: np.ndarray, end_velocity: np.ndarray) -> None:
+        """Keep one command: its step (tangent) over the period and the velocity it ends at."""
+        if self._steps.maxlen:
+            self._steps.append((step, end_velocity))
+
+
+def end_velocity(joint, h: float, order: int) -> np.ndarray:
+    """q̇ at the end of the period under the polynomial (q̇, q̈ [, q⃛])."""
+    return joint[0] + joint[1] * h + (joint[2] * (h * h / 2) if order == 3 else 0.0)

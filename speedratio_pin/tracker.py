@@ -19,8 +19,6 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from . import series
@@ -29,12 +27,12 @@ from .commands import Command, StepInfo
 from .coordination import Coordination, solve
 from .exceptions import LimitsError, SingularityError, TaskError
 from .feedback import Feedback, Stability, default_gains
-from .geometry import PathGeometry, regular_arc_derivatives
+from .geometry import PathGeometry, corrected_arcs
 from .joints import JointMap
 from .lead import LeadSelector, check_dwell, initial_lead, resolve_lead
 from .limits import Limits, TimeScaler
 from .robot import Robot
-from .servo import Servo
+from .servo import Servo, UnseenCommands, end_velocity
 from .settings import check_settings, positive
 from .singular import (
     Singularity,
@@ -47,9 +45,6 @@ from .task import Task
 from .temporal import checked_joint_derivatives, lead_rates, singular_lead_rates
 
 __all__ = ["StepInfo", "Command", "Tracker"]
-
-_ONES3 = np.ones(3)
-
 
 class Tracker:
     """Speed-ratio trajectory tracker with feedback, limits and time scaling (Sec. 4).
@@ -128,28 +123,7 @@ class Tracker:
         compiled: bool = True,
     ):
         settings = check_settings(robot, task, locals())
-        self.robot, self.task = robot, task
-        robot.task_rank  # noqa: B018 (computed once, before the first step)
-        self.joints = JointMap(robot)
-        self._names = self.joints.names
-        self.order, self.branch, self.on_dwell = order, branch, on_dwell
-        self.start_tolerance = settings["start_tolerance"]
-        self.singular_tolerance = settings["singular_tolerance"]
-        self.max_joint_rate = settings["max_joint_rate"]
-        self.temporal_point = temporal_point
-        self.servo = Servo(servo, servo_time_constant, servo_balance)
-        self.measurement_delay = settings["measurement_delay"]
-        self.auto_lead = lead == "auto"
-        self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
-        self.selector = LeadSelector(switch_ratio)
-        self._gains = (settings["kp"], settings["kv"])
-        self.feedback = Feedback(feedback, *(g or 0.0 for g in self._gains))
-        self.limits = limits or Limits()
-        joints = self.joints
-        self.clock = TaskClock(task.t_start, task.t_end)
-        self.scaler = TimeScaler(
-            self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
-        )
+        self._configure(robot, task, locals(), settings)
         self._hold = order
         self._period: float | None = None
         self.stability: Stability | None = None
@@ -159,6 +133,31 @@ class Tracker:
         from .compiled import FastStep  # the compiled common path (imports this module)
 
         self._fast = FastStep(self) if compiled else None
+
+    def _configure(self, robot: Robot, task: Task, given: dict, settings: dict) -> None:
+        """The stages from the checked settings: joints, servo, lead, feedback, limits, clock."""
+        self.robot, self.task = robot, task
+        robot.task_rank  # noqa: B018 (computed once, before the first step)
+        self.joints = joints = JointMap(robot)
+        self._names = joints.names
+        self.order, self.branch, self.on_dwell = given["order"], given["branch"], given["on_dwell"]
+        self.start_tolerance = settings["start_tolerance"]
+        self.singular_tolerance = settings["singular_tolerance"]
+        self.max_joint_rate = settings["max_joint_rate"]
+        self.temporal_point = given["temporal_point"]
+        self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"])
+        self.measurement_delay = settings["measurement_delay"]
+        lead = given["lead"]
+        self.auto_lead = lead == "auto"
+        self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
+        self.selector = LeadSelector(given["switch_ratio"])
+        self._gains = (settings["kp"], settings["kv"])
+        self.feedback = Feedback(given["feedback"], *(g or 0.0 for g in self._gains))
+        self.limits = given["limits"] or Limits()
+        self.clock = TaskClock(task.t_start, task.t_end)
+        self.scaler = TimeScaler(
+            self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
+        )
 
     @property
     def kp(self) -> float:
@@ -208,7 +207,7 @@ class Tracker:
         self.lead = self._fixed_lead
         self._last_hold: np.ndarray | None = None
         self._aim = np.zeros((self.robot.num_points, 3))  # the samples aim at P + this
-        self._unseen: deque = deque(maxlen=self.measurement_delay or 0)  # (step, end q̇)
+        self._unseen = UnseenCommands(self.robot, self.measurement_delay or 0)
         self.clock.reset()
 
     def step(self, t: float, q, dq) -> Command:
@@ -234,7 +233,7 @@ class Tracker:
     def general_step(self, t: float, q, dq) -> Command:
         """:meth:`step` by the general path only (the compiled one gives the same commands)."""
         robot = self.robot
-        q, dq = self._predict(robot.check_configuration(q), robot.check_velocity(dq))
+        q, dq = self._unseen.predict(robot.check_configuration(q), robot.check_velocity(dq))
         if self._period is None and (None in self._gains or self.servo.holds_velocity):
             raise TaskError(
                 "set the feedback period (period=...): the default gains and a velocity or "
@@ -242,7 +241,7 @@ class Tracker:
             )
         clock = self.clock.at(t)
         base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
-        desired = _timed(base, clock.rate, clock.acceleration)
+        desired = series.timed(base, clock.rate, clock.acceleration)
         state = robot.state(q)
         errors = state.positions - desired[:, 0]
         if not self._started:
@@ -250,7 +249,7 @@ class Tracker:
         error_rates = state.jacobians @ dq - desired[:, 1]
         aimed = errors - self._aim
         corrected = self.feedback.correct(desired, aimed, error_rates)
-        arcs = self._arcs(clock.time, corrected, desired)
+        arcs = corrected_arcs(self.task, clock.time, corrected, desired)
         coordination, singularity = self._coordinate(state, arcs, corrected, desired, dq)
         point = self._point = self._temporal_point(coordination)
         velocity = state.jacobians[point] @ dq
@@ -272,35 +271,21 @@ class Tracker:
             scaling.rates, scaling.saturated, point, dwell, clock.time, clock.delay,
             scaling.clock_rate, scaling.binding,
         )  # fmt: skip
+        return self._servo_command(q, joint, info, clock.time, scaling.clock_rate)
+
+    def _servo_command(self, q, joint, info: StepInfo, time: float, rate: float) -> Command:
+        """The command with the servo's fields; remember it for the delay and the aim."""
         jerk = joint[2] if self.order == 3 else None
-        q_next, dq_hold = self.servo.targets(robot, q, (joint[0], joint[1], jerk), self._period)
-        self._remember(joint, dq_hold)
-        if self.servo.holds_velocity:
+        h, servo = self._period, self.servo
+        q_next, dq_hold = servo.targets(self.robot, q, (joint[0], joint[1], jerk), h)
+        if h is not None and dq_hold is not None:
+            self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else
+                                  end_velocity(joint, h, self.order))  # fmt: skip
+        if servo.holds_velocity:
             self._last_hold = dq_hold
-            self._aim = self.servo.aim(
-                robot, self.task, q, dq_hold, errors, self._aim, self._period, clock.time,
-                scaling.clock_rate,
-            )  # fmt: skip
+            self._aim = servo.aim(self.robot, self.task, q, dq_hold, info.errors, self._aim, h,
+                                  time, rate)  # fmt: skip
         return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
-
-    def _predict(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The present state from a delayed measurement and the commands it has not seen."""
-        if not self._unseen:
-            return q, dq
-        for step, _ in self._unseen:
-            q = self.robot.integrate(q, step)
-        return q, self._unseen[-1][1]
-
-    def _remember(self, joint, dq_hold) -> None:
-        """Keep this command's step and end velocity for the delayed measurements to come."""
-        h = self._period
-        if not self.measurement_delay or dq_hold is None or h is None:
-            return
-        if self.servo.holds_velocity:
-            end = dq_hold
-        else:
-            end = joint[0] + joint[1] * h + (joint[2] * (h * h / 2) if self.order == 3 else 0.0)
-        self._unseen.append((dq_hold * h, end))
 
     def _rates_function(self, singularity, curve, base, error, velocity, dq, nominal_rate):
         """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.
@@ -311,7 +296,7 @@ class Tracker:
         base, error = base[None], error[None]
 
         def rates_at(rate: float, acceleration: float) -> np.ndarray:
-            timed = _timed(base, rate, acceleration)
+            timed = series.timed(base, rate, acceleration)
             own = self.feedback.correct(timed, error, velocity - timed[:, 1])
             try:
                 return self._lead_rates(singularity, curve, own[0, 1:], dq)
@@ -406,29 +391,8 @@ class Tracker:
             speed = np.abs(coordination.u[0])
         return int(np.argmax(speed >= 0.99 * speed.max()))
 
-    def _arcs(self, tau: float, corrected: np.ndarray, desired: np.ndarray) -> np.ndarray:
-        """(K, 3, 3) arc-length derivatives of each point's corrected motion.
-
-        From (Ṗ*, P̈*, P⃛*) while the desired point moves, else from the path at τ (at rest,
-        or for a point on the screw axis): a correction alone gives no tangent to follow.
-        """
-        speed_sq = (desired[:, 1] * desired[:, 1]) @ _ONES3
-        accel = desired[:, 2]
-        moving = speed_sq > 1e-18 * (1.0 + (accel * accel) @ _ONES3)
-        moving &= (corrected[:, 1] * corrected[:, 1]) @ _ONES3 > 1e-3 * speed_sq
-        if moving.all():
-            return regular_arc_derivatives(corrected)
-        path = np.array([g.arc_derivatives for g in self.task.path_geometries(tau, 3)])
-        if moving.any():
-            path[moving] = regular_arc_derivatives(corrected[moving])
-        return path
-
     def _branch(self, dq: np.ndarray) -> int:
         if self.branch != "auto":
             return int(self.branch)
         return -1 if dq[self.lead] < 0 else 1
 
-
-def _timed(base: np.ndarray, rate: float, acceleration: float) -> np.ndarray:
-    """(K, 4, 3) time derivatives of P(τ(t)) from its τ-derivatives, τ̇ = ν, τ̈ = α."""
-    return series.chain_matrix(np.array([rate, acceleration, 0.0])) @ base

@@ -87,7 +87,9 @@ def test_wheel_ships_the_urdfs(tree):
         assert f"speedratio_pin/robots/{urdf}" in names
     assert not any(n.startswith("robots/") for n in names), "robots/ must live in the package"
     assert "speedratio_pin/py.typed" in names  # the type information (PEP 561)
-    assert "speedratio_pin/paths/__init__.py" in names
+    package = ROOT / "speedratio_pin"
+    for module in package.rglob("*.py"):  # every module and subpackage of the checkout
+        assert f"speedratio_pin/{module.relative_to(package).as_posix()}" in names, module
 
 
 def test_sdist_ships_the_urdfs_and_builds_a_wheel_with_them(sdist, tmp_path):
