@@ -71,7 +71,7 @@ def simulate(
         quantization: encoder resolution [rad or m], e.g. 2π/2¹⁹ (0: none).
         time_constant: the position servo's lag [s]; default the tracker's
             ``servo_time_constant``, else two periods. A position-servo tracker that knows no
-            lag is told this one.
+            lag is told this one for the run (and a tracker that knows no delay, the delay).
 
     Raises:
         TaskError: a bad hold, rate, duration, substeps, noise, tolerance, plant, delay or
@@ -84,23 +84,39 @@ def simulate(
     steps, h = _check_run(task, duration, rate, hold, substeps, tolerance)
     q = robot.check_configuration(q0)
     dq = np.zeros(robot.nv) if dq0 is None else robot.check_velocity(dq0, "dq0")
-    servo = tracker.servo
-    lag = servo.time_constant if time_constant is None else time_constant
-    model = make_plant(servo.kind if plant is None else plant, robot, h, hold, lag)
-    if servo.kind == "position" and servo.time_constant is None and model.name == "position":
-        servo.time_constant = model.meta()["time_constant"]
+    lag = tracker.servo.time_constant if time_constant is None else time_constant
+    model = make_plant(tracker.servo.kind if plant is None else plant, robot, h, hold, lag)
     sensor = Sensor(robot, noise, seed, delay, quantization)
-    if tracker.measurement_delay is None:  # as the period: the tracker is told its sensor's
-        tracker.measurement_delay = sensor.delay
-    tracker.set_period(h, hold if model.name in ("acceleration", "dynamic") else tracker.order)
-    tracker.reset()
-    log = _Log(robot.nv, q, dq)
-    failure, error = _closed_loop(tracker, model, sensor, log, steps, h, substeps)
+    untold = _tell(tracker, model, sensor)
+    try:
+        tracker.set_period(h, hold if model.name in ("acceleration", "dynamic") else tracker.order)
+        tracker.reset()
+        log = _Log(robot.nv, q, dq)
+        failure, error = _closed_loop(tracker, model, sensor, log, steps, h, substeps)
+    finally:
+        untold()
     run = _finish(tracker, model, log, rate, hold, substeps, tolerance, failure)
     run.meta.update(plant=model.name, delay_samples=sensor.delay, noise=sensor.noise,
                     quantization=sensor.quantization, **model.meta())  # fmt: skip
     run.error = error
     return run
+
+
+def _tell(tracker, model, sensor):
+    """Tell a tracker what it does not know of its servo: a position lag, the sensor's delay.
+
+    As the period is told; the returned call forgets it again after the run.
+    """
+    servo, before = tracker.servo, (tracker.servo.time_constant, tracker.measurement_delay)
+    if servo.kind == "position" and servo.time_constant is None and model.name == "position":
+        servo.time_constant = model.meta()["time_constant"]
+    if tracker.measurement_delay is None:
+        tracker.measurement_delay = sensor.delay
+
+    def untold() -> None:
+        servo.time_constant, tracker.measurement_delay = before
+
+    return untold
 
 
 def _closed_loop(tracker, plant, sensor, log: _Log, steps, h, substeps) -> tuple:

@@ -77,11 +77,15 @@ def test_position_servo_with_its_lag_lands_on_the_same_samples(ur5):
     assert behind.max_position_error > 3 * position.max_position_error
 
 
-def test_simulate_gives_an_unknown_lag_to_the_tracker(ur5):
+def test_simulate_tells_the_tracker_an_unknown_lag_and_delay_for_the_run(ur5):
     tracker = _tracker(ur5, _line(ur5), servo="position")
-    run = srp.simulate(tracker, Q0_UR5, rate=RATE)
-    assert run.meta["plant"] == "position"
-    assert tracker.servo.time_constant == pytest.approx(2 / RATE)
+    run = srp.simulate(tracker, Q0_UR5, rate=RATE, delay=1)
+    assert run.meta["plant"] == "position" and run.meta["time_constant"] == pytest.approx(0.02)
+    told = _tracker(ur5, _line(ur5), servo="position", servo_time_constant=0.02,
+                    measurement_delay=1)  # fmt: skip
+    same = srp.simulate(told, Q0_UR5, rate=RATE, delay=1)
+    assert run.max_position_error == same.max_position_error  # it was told both
+    assert tracker.servo.time_constant is None and tracker.measurement_delay is None  # forgot
 
 
 def test_velocity_servo_error_is_the_chord_error(ur5):
