@@ -136,6 +136,20 @@ class FastStep:
         self._kernel = kernels.step_entry
         self._compiled = 0
         self._layout()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the kernels now (compile them, with a cold cache), at construction.
+
+        Then no step in the control loop waits for them. It runs on copies: no state changes.
+        """
+        q = np.array(pin.neutral(self._model), dtype=float)  # typed as the steps' q will be
+        self._compute(self._model, self._data, q)
+        out = _empty(self._out_size)
+        st = self._st.copy()
+        kernels.clock_at(self._fp.copy(), self._ip.copy(), st, 0.0)
+        self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, self._pose.homogeneous,
+                     q, np.zeros(self._nv), 0.0, out)  # fmt: skip
 
     # -- parameters -------------------------------------------------------------------------
     def _build_parameters(self) -> None:
