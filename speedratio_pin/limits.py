@@ -26,15 +26,13 @@ from typing import NamedTuple
 import numpy as np
 
 from .exceptions import JointRangeError, LimitsError
+from .tolerances import LIMIT_SLACK as SLACK
+from .tolerances import RANGE_TOLERANCE
 
 __all__ = ["Limits", "Scaling", "TimeScaler"]
 
-#: Relative slack on every limit (rounding only).
-SLACK = 1e-9
 #: Bisection steps on the clock rate ν when a limit binds.
 BISECTIONS = 20
-#: A joint this close to its range end [rad or m] counts as at the end.
-RANGE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
