@@ -249,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "latest.json").write_text(json.dumps(report, indent=2, default=float))
+    (out_dir / "latest.md").write_text(markdown(report) + "\n")  # every table, as printed
     if args.json:
         print(json.dumps({**report["headline"], **report}, indent=2, default=float))
     else:

@@ -170,12 +170,13 @@ def kernel_floor(robot: srp.Robot) -> Callable:
 
 
 def _replayed(ours: SpeedRatio) -> Callable:
-    """ours.step on replayed states: the task clock starts at each state's t (no delay)."""
-    clock = ours.tracker.clock
+    """``Tracker.step`` itself on replayed states: the task clock starts at each state's t."""
+    tracker = ours.tracker
+    clock, step_of = tracker.clock, tracker.step
 
     def step(t, q, dq):
         clock.reset()
-        return ours.step(t, q, dq)
+        return step_of(t, q, dq)
 
     return step
 
