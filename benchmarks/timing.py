@@ -170,13 +170,12 @@ def kernel_floor(robot: srp.Robot) -> Callable:
 
 
 def _replayed(ours: SpeedRatio) -> Callable:
-    """``Tracker.step`` itself on replayed states: the task clock starts at each state's t."""
-    tracker = ours.tracker
-    clock, step_of = tracker.clock, tracker.step
+    """ours.step on replayed states: the task clock starts at each state's t (no delay)."""
+    clock = ours.tracker.clock
 
     def step(t, q, dq):
         clock.reset()
-        return step_of(t, q, dq)
+        return ours.step(t, q, dq)
 
     return step
 
