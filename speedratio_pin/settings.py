@@ -46,7 +46,6 @@ def check_settings(robot, task, given: dict) -> dict:
         TaskError, OrderError, SingularityError, ControlPointError, LeadJointError,
         LimitsError: a bad setting, naming the value and the valid choices.
     """
-    from .limits import Limits
     from .task import Task
 
     if not isinstance(task, Task):
@@ -57,6 +56,32 @@ def check_settings(robot, task, given: dict) -> dict:
             task.num_points,
             [robot.num_points],
         )
+    _check_choices(robot, given)
+    delay = given["measurement_delay"]
+    if delay is not None and (not _integer(delay) or delay < 0):
+        raise TaskError(
+            f"measurement_delay must be a whole number of periods >= 0, got {delay!r}", delay
+        )
+    return {
+        "measurement_delay": delay,
+        "kp": None if given["kp"] is None else positive("kp", given["kp"], TaskError, zero=True),
+        "kv": None if given["kv"] is None else positive("kv", given["kv"], TaskError, zero=True),
+        "start_tolerance": positive(
+            "start_tolerance", given["start_tolerance"], TaskError, inf=True
+        ),
+        "singular_tolerance": positive(
+            "singular_tolerance", given["singular_tolerance"], SingularityError, zero=True
+        ),
+        "max_joint_rate": positive(
+            "max_joint_rate", given["max_joint_rate"], LimitsError, inf=True
+        ),
+    }
+
+
+def _check_choices(robot, given: dict) -> None:
+    """The settings that take one of a few values: order, branch, point, dwell, limits, compiled."""
+    from .limits import Limits
+
     order = given["order"]
     if not _integer(order) or order not in (2, 3):
         raise OrderError(f"tracker order {order!r} is not supported", order, [2, 3])
@@ -77,22 +102,3 @@ def check_settings(robot, task, given: dict) -> dict:
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
     if not isinstance(given.get("compiled", True), (bool, np.bool_)):
         raise TaskError(f"compiled must be True or False, got {given['compiled']!r}")
-    delay = given["measurement_delay"]
-    if delay is not None and (not _integer(delay) or delay < 0):
-        raise TaskError(
-            f"measurement_delay must be a whole number of periods >= 0, got {delay!r}", delay
-        )
-    return {
-        "measurement_delay": delay,
-        "kp": None if given["kp"] is None else positive("kp", given["kp"], TaskError, zero=True),
-        "kv": None if given["kv"] is None else positive("kv", given["kv"], TaskError, zero=True),
-        "start_tolerance": positive(
-            "start_tolerance", given["start_tolerance"], TaskError, inf=True
-        ),
-        "singular_tolerance": positive(
-            "singular_tolerance", given["singular_tolerance"], SingularityError, zero=True
-        ),
-        "max_joint_rate": positive(
-            "max_joint_rate", given["max_joint_rate"], LimitsError, inf=True
-        ),
-    }

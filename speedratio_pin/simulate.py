@@ -30,22 +30,12 @@ OVERTIME = 0.5
 
 
 def simulate(
-    tracker: Tracker,
-    q0,
-    duration: float | None = None,
-    rate: float = 90.0,
-    hold: int = 2,
-    dq0=None,
-    substeps: int = 10,
-    tolerance: float = TOLERANCE,
-    noise: float = 0.0,
-    seed: int = 0,
-    plant: str | Plant | None = None,
-    delay: int = 0,
-    quantization: float = 0.0,
+    tracker: Tracker, q0, duration: float | None = None, rate: float = 90.0, hold: int = 2,
+    dq0=None, substeps: int = 10, tolerance: float = TOLERANCE, noise: float = 0.0,
+    seed: int = 0, plant: str | Plant | None = None, delay: int = 0, quantization: float = 0.0,
     time_constant: float | None = None,
-) -> Run:
-    """Run ``tracker`` in closed loop with a plant from ``q0`` (docs/design.md §5).
+) -> Run:  # fmt: skip
+    """Run ``tracker`` in closed loop with a plant from ``q0`` (docs/design.md §5, §11).
 
     A typed error the tracker raises mid-run ends the run: ``status == "failed"``, the message
     in ``failure``, the exception in ``run.error``. Bad arguments and a refused start raise.
@@ -53,45 +43,29 @@ def simulate(
     Args:
         tracker: the tracker (its task sets the start time); its period is set to 1/rate.
         q0: (nq,) start configuration, on the desired path.
-        duration: run length [s]; default the task's whole timing domain. A run that is still
-            behind the task's timing at its end goes on for up to half the duration more.
+        duration: run length [s], default the task's (and up to half more while behind).
         rate: feedback rate [Hz].
-        hold: the acceleration servo's (and the dynamic plant's reference) polynomial order:
-            2 (q⃛ ignored) or 3.
-        dq0: (nv,) initial measured velocity (default zero).
-        substeps: error sub-samples per feedback interval (>= 1); the dynamic plant's joint
-            loop runs on each.
-        tolerance: tracking tolerance of the run's status [m].
-        noise: standard deviation of Gaussian encoder noise added to every measured joint
-            position, step 0 included [rad or m]; the plant moves from the true position.
-        seed: seed of the noise.
-        plant: "acceleration", "velocity", "position", "dynamic" or a :class:`~.plants.Plant`
-            (:mod:`.plants`); default the tracker's servo.
-        delay: measurement delay in feedback samples; a tracker that knows none is told it.
+        hold: polynomial order of the acceleration servo and the dynamic plant, 2 or 3.
+        dq0: (nv,) start velocity (default zero).
+        substeps: error sub-samples per interval (>= 1; the dynamic plant's loop runs on each).
+        tolerance: the run's tracking tolerance [m].
+        noise: standard deviation of Gaussian noise on the measured q [rad or m].
+        seed: the noise's seed.
+        plant: "acceleration", "velocity", "position", "dynamic" or a Plant (default the servo).
+        delay: measurement delay [samples]; a tracker that knows none is told it for the run.
         quantization: encoder resolution [rad or m], e.g. 2π/2¹⁹ (0: none).
-        time_constant: the position servo's lag [s]; default the tracker's
-            ``servo_time_constant``, else two periods. A position-servo tracker that knows no
-            lag is told this one for the run (and a tracker that knows no delay, the delay).
+        time_constant: position servo lag [s]; default the tracker's, else two periods.
 
     Raises:
-        TaskError: a bad hold, rate, duration, substeps, noise, tolerance, plant, delay or
-            quantization; or a start off the path.
-        SpeedRatioError: any typed error of the tracker's first step (the start is refused).
-        GainsError: gains that are unstable at this rate.
-        StateError: q0 or dq0 of the wrong shape or not finite.
+        TaskError: a bad argument, or a start off the path. SpeedRatioError: a typed error of
+            the first step. GainsError: unstable gains. StateError: a bad q0 or dq0.
     """
-    robot, task = tracker.robot, tracker.task
-    steps, h = _check_run(task, duration, rate, hold, substeps, tolerance)
-    q = robot.check_configuration(q0)
-    dq = np.zeros(robot.nv) if dq0 is None else robot.check_velocity(dq0, "dq0")
-    lag = tracker.servo.time_constant if time_constant is None else time_constant
-    model = make_plant(tracker.servo.kind if plant is None else plant, robot, h, hold, lag)
-    sensor = Sensor(robot, noise, seed, delay, quantization)
+    steps, h, q, dq, model, sensor = _setup(tracker, locals())
     untold = _tell(tracker, model, sensor)
     try:
         tracker.set_period(h, hold if model.name in ("acceleration", "dynamic") else tracker.order)
         tracker.reset()
-        log = _Log(robot.nv, q, dq)
+        log = _Log(tracker.robot.nv, q, dq)
         failure, error = _closed_loop(tracker, model, sensor, log, steps, h, substeps)
     finally:
         untold()
@@ -100,6 +74,22 @@ def simulate(
                     quantization=sensor.quantization, **model.meta())  # fmt: skip
     run.error = error
     return run
+
+
+def _setup(tracker, given: dict) -> tuple:
+    """The checked run length and period, start state, plant and sensor of a run."""
+    robot, hold = tracker.robot, given["hold"]
+    steps, h = _check_run(tracker.task, given["duration"], given["rate"], hold,
+                          given["substeps"], given["tolerance"])  # fmt: skip
+    q = robot.check_configuration(given["q0"])
+    dq0 = given["dq0"]
+    dq = np.zeros(robot.nv) if dq0 is None else robot.check_velocity(dq0, "dq0")
+    servo, lag = tracker.servo, given["time_constant"]
+    lag = servo.time_constant if lag is None else lag
+    plant = given["plant"]
+    model = make_plant(servo.kind if plant is None else plant, robot, h, hold, lag)
+    sensor = Sensor(robot, given["noise"], given["seed"], given["delay"], given["quantization"])
+    return steps, h, q, dq, model, sensor
 
 
 def _tell(tracker, model, sensor):

@@ -52,6 +52,47 @@ def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -
     return _new(Command, (joint[:nv], joint[nv : 2 * nv], third, info, q_next, dq_hold))
 
 
+def _task_arrays(task, mode: int, rows: int, cols: int, k: int) -> dict[str, np.ndarray]:
+    """The task's arrays for the kernel (zeros where it evaluates the task in Python)."""
+    out = {
+        "o_offsets": np.zeros((k, 3)), "o_cos": np.zeros((4, 3)), "o_sin": np.zeros((4, 3)),
+        "o_center": np.zeros(3), "o_axis": np.zeros(3), "o_line_point": np.zeros(3),
+        "o_line_dir": np.zeros(3), "o_timing": np.zeros((1, 1)),
+    }  # fmt: skip
+    if not mode:
+        return out
+    out["o_offsets"] = task.offsets @ task.orientation.rotation.T
+    table = out["o_timing"] = np.zeros((rows, cols))
+    for r, row in enumerate(task.timing._derivative_coefficients):
+        table[r, cols - len(row) :] = row
+    curve = task.curve
+    if mode == 1:
+        out["o_cos"], out["o_sin"] = curve._cos_rows[:4], curve._sin_rows[:4]
+        out["o_center"], out["o_axis"] = curve.center, curve.w
+    else:
+        out["o_line_point"], out["o_line_dir"] = curve.point, curve.direction
+    return out
+
+
+def _integer_parameters(tracker: Tracker, offsets: dict, mode, rows, cols, pitch) -> np.ndarray:
+    """The kernel's integer parameters: the float blocks' offsets and the step's settings."""
+    robot, nv, k = tracker.robot, tracker.robot.nv, tracker.robot.num_points
+    ip = np.zeros(IP["n_ip"], dtype=np.int64)
+    for name, offset in offsets.items():
+        ip[IP[name]] = offset
+    point = tracker.temporal_point
+    ip[IP["nv"]], ip[IP["K"]], ip[IP["order"]] = nv, k, tracker.order
+    ip[IP["temporal_point"]] = -1 if point == "auto" else int(point)
+    ip[IP["auto_lead"]] = int(tracker.auto_lead)
+    ip[IP["count_jumps"]] = int(tracker.scaler.count_jumps)
+    ip[IP["redundant"]] = int(nv > robot.task_rank)
+    ip[IP["task_rank"]] = robot.task_rank
+    ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols
+    ip[IP["has_pitch"]] = int(bool(pitch))
+    ip[IP["has_period"]] = 1
+    return ip
+
+
 def _settings(tracker: Tracker) -> tuple:
     """What the kernel's parameters are built from, beyond the gains and the period."""
     scaler = tracker.scaler
@@ -155,7 +196,7 @@ class FastStep:
     def _build_parameters(self) -> None:
         tracker, task = self.tracker, self.task_of()
         robot, scaler, clock = tracker.robot, tracker.scaler, tracker.clock
-        nv, k = self._nv, self._k
+        k = self._k
         blocks: list[np.ndarray] = []
         offsets: dict[str, int] = {}
         size = 0
@@ -179,44 +220,11 @@ class FastStep:
         add("o_points", robot.points_in_joint)
         mode, rows, cols, pitch = self._task_mode(task)
         self.task_mode = mode
-        offsets_world = np.zeros((k, 3))
-        cos_rows = sin_rows = np.zeros((4, 3))
-        center = axis = line_point = line_dir = np.zeros(3)
-        table = np.zeros((1, 1))
-        if mode:
-            offsets_world = task.offsets @ task.orientation.rotation.T
-            table = np.zeros((rows, cols))
-            for r, row in enumerate(task.timing._derivative_coefficients):
-                table[r, cols - len(row) :] = row
-            curve = task.curve
-            if mode == 1:
-                cos_rows, sin_rows = curve._cos_rows[:4], curve._sin_rows[:4]
-                center, axis = curve.center, curve.w
-            else:
-                line_point, line_dir = curve.point, curve.direction
-        add("o_offsets", offsets_world)
-        add("o_cos", cos_rows)
-        add("o_sin", sin_rows)
-        add("o_center", center)
-        add("o_axis", axis)
-        add("o_line_point", line_point)
-        add("o_line_dir", line_dir)
-        add("o_timing", table)
+        for name, values in _task_arrays(task, mode, rows, cols, k).items():
+            add(name, values)
         add("o_speed_finite", np.isfinite(scaler.velocity).astype(float))
         self._fp = np.concatenate(blocks)
-        ip = np.zeros(IP["n_ip"], dtype=np.int64)
-        for name, offset in offsets.items():
-            ip[IP[name]] = offset
-        point = tracker.temporal_point
-        ip[IP["nv"]], ip[IP["K"]], ip[IP["order"]] = nv, k, tracker.order
-        ip[IP["temporal_point"]] = -1 if point == "auto" else int(point)
-        ip[IP["auto_lead"]] = int(tracker.auto_lead)
-        ip[IP["count_jumps"]] = int(scaler.count_jumps)
-        ip[IP["redundant"]] = int(nv > robot.task_rank)
-        ip[IP["task_rank"]] = robot.task_rank
-        ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols
-        ip[IP["has_pitch"]] = int(bool(pitch))
-        ip[IP["has_period"]] = 1
+        ip = _integer_parameters(tracker, offsets, mode, rows, cols, pitch)
         self._ip = ip
         sc = self._fp[: SC["n_sc"]]
         sc[SC["switch_ratio"]] = tracker.selector.switch_ratio
@@ -289,6 +297,43 @@ class FastStep:
         tracker = self.tracker
         if self._settings != _settings(tracker):  # changed in place since: read them again
             self.refresh()
+        t = self._eligible(tracker, t, q, dq)
+        lead = tracker.lead
+        if t is None or lead is None:
+            return None
+        self._sync_state(tracker, lead)
+        st = self._st
+        self._compute(self._model, self._data, q)
+        pose = self._pose.homogeneous
+        if not self.task_mode:
+            status = kernels.clock_at(self._fp, self._ip, st, t)
+            if status:
+                self._counts[status] += 1
+                return None
+            self._base[:] = self._task.time_derivatives(float(st[8]), 3)
+        out = _empty(self._out_size)
+        status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
+        if status:
+            self._counts[status] += 1
+            return None
+        self._compiled += 1
+        tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
+        point = int(point)
+        tracker.clock._last = self._last_obj = (t, tau, committed_rate, alpha)
+        tracker._last_rate = self._rate_obj = rate0
+        tracker._point = point
+        info = _new(_LAZY_INFO, (
+            lead, self._names[lead], point, tau, delay, nu, out, self._info_layout,
+            self._coordination_layout, [None, None],
+        ))  # fmt: skip
+        if self.lazy:
+            return make_command(tracker, out, self._nv, info)
+        plain = info.materialize()
+        plain = plain._replace(coordination=info.coordination.materialize())
+        return make_command(tracker, out, self._nv, plain)
+
+    def _eligible(self, tracker: Tracker, t, q, dq) -> float | None:
+        """The time as a float when this step may take the compiled path, else None."""
         if (
             self.reason is not None
             or not tracker._started
@@ -307,11 +352,14 @@ class FastStep:
             if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer, np.floating)):
                 return None
             t = float(t)
+        return t
+
+    def _sync_state(self, tracker: Tracker, lead: int) -> None:
+        """Copy the tracker's clock, last lead rate, lead and gains into the kernel's state."""
         if tracker.feedback is not self._feedback or tracker._period != self._period:
             self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
         st = self._st
-        clock = tracker.clock
-        last = clock._last
+        last = tracker.clock._last
         if last is not self._last_obj:
             if last is None:
                 st[0] = 0.0
@@ -322,38 +370,7 @@ class FastStep:
         if rate is not self._rate_obj:
             st[5], st[6] = (0.0, 0.0) if rate is None else (1.0, rate)
             self._rate_obj = rate
-        lead = tracker.lead
-        if lead is None:
-            return None
         st[7] = lead
-        self._compute(self._model, self._data, q)
-        pose = self._pose.homogeneous
-        if not self.task_mode:
-            status = kernels.clock_at(self._fp, self._ip, st, t)
-            if status:
-                self._counts[status] += 1
-                return None
-            self._base[:] = self._task.time_derivatives(float(st[8]), 3)
-        out = _empty(self._out_size)
-        status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
-        if status:
-            self._counts[status] += 1
-            return None
-        self._compiled += 1
-        tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
-        point = int(point)
-        clock._last = self._last_obj = (t, tau, committed_rate, alpha)
-        tracker._last_rate = self._rate_obj = rate0
-        tracker._point = point
-        info = _new(_LAZY_INFO, (
-            lead, self._names[lead], point, tau, delay, nu, out, self._info_layout,
-            self._coordination_layout, [None, None],
-        ))  # fmt: skip
-        if self.lazy:
-            return make_command(tracker, out, self._nv, info)
-        plain = info.materialize()
-        plain = plain._replace(coordination=info.coordination.materialize())
-        return make_command(tracker, out, self._nv, plain)
 
     def refresh(self) -> None:
         """Read the tracker's settings again (after changing them in place on the tracker).
