@@ -17,7 +17,6 @@ Baselines work on the stacked 3K × nv point Jacobian of the same K control poin
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -27,6 +26,7 @@ from plant import ACCELERATION, Servo
 from scenes import Scene
 
 from speedratio_pin.plants import lag_setpoint
+from speedratio_pin.servo import UnseenCommands, end_velocity
 
 __all__ = [
     "Command",
@@ -234,24 +234,21 @@ class DelayCompensated:
     """
 
     def __init__(self, method, robot, delay: int, period: float):
-        self.method, self.robot, self.h = method, robot, period
+        self.method, self.robot, self.h, self.delay = method, robot, period, delay
         self.hold, self.name, self.params = method.hold, method.name, method.params
-        self.unseen: deque = deque(maxlen=delay)
+        self.unseen = UnseenCommands(robot, delay)
 
     def reset(self) -> None:
         """Forget the commands (and the method's own state)."""
-        self.unseen.clear()
+        self.unseen = UnseenCommands(self.robot, self.delay)
         self.method.reset()
 
     def step(self, t: float, q, dq) -> Command:
         """The method's step from the predicted present state."""
-        for step, _ in self.unseen:
-            q = self.robot.integrate(q, step)
-        dq = self.unseen[-1][1] if self.unseen else dq
-        command = self.method.step(t, q, dq)
-        h = self.h
-        end = command.dq + command.ddq * h
-        self.unseen.append((command.dq_hold * h, end if self.hold > 1 else command.dq_hold))
+        command = self.method.step(t, *self.unseen.predict(q, dq))
+        joint = (command.dq, command.ddq)
+        end = end_velocity(joint, self.h, 2) if self.hold > 1 else command.dq_hold
+        self.unseen.remember(command.dq_hold * self.h, end)
         return command
 
 
