@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from .coordination import Coordination
 
-__all__ = ["StepInfo", "Command"]
+if TYPE_CHECKING:
+    from .clock import ClockState
+    from .limits import Scaling
+    from .stages import SingularityStrategy
+
+__all__ = ["StepInfo", "Command", "StepPlan"]
 
 
 class StepInfo(NamedTuple):
@@ -73,3 +78,36 @@ class Command(NamedTuple):
     info: StepInfo
     q_next: np.ndarray | None = None
     dq_hold: np.ndarray | None = None
+
+
+class StepPlan(NamedTuple):
+    """The stage results of one step, before anything is committed (``Tracker.plan``).
+
+    ``Tracker.command(plan)`` turns it into the :class:`Command` and commits the clock, the
+    lead and the servo's memory; ``Tracker.step`` is ``command(plan(t, q, dq))``.
+
+    Attributes:
+        t: the wall time [s]; q, dq: the state the step used (predicted when the measurement
+            is delayed).
+        clock: the task clock at t (:class:`~.clock.ClockState`: τ, ν, α, delay).
+        base: (K, 4, 3) P and its τ-derivatives at τ; errors, error_rates: (K, 3) e, ė.
+        coordination: the speed ratios the strategy chose (Eq. 39 or App. C).
+        strategy: the :class:`~.stages.SingularityStrategy` that handled the step.
+        point: the temporal point; nominal_rates: its lead rates at the nominal clock.
+        scaling: the limiter's decision (:class:`~.limits.Scaling`).
+        dwell: a fixed lead dwelt at this step (Sec. 2.6).
+    """
+
+    t: float
+    q: np.ndarray
+    dq: np.ndarray
+    clock: ClockState
+    base: np.ndarray
+    errors: np.ndarray
+    error_rates: np.ndarray
+    coordination: Coordination
+    strategy: SingularityStrategy
+    point: int
+    nominal_rates: np.ndarray
+    scaling: Scaling
+    dwell: bool

@@ -30,8 +30,12 @@ from .tolerances import RANK_TOLERANCE, TINY
 
 if TYPE_CHECKING:  # coordination imports robot only; keep lead importable from it
     from .coordination import Coordination
+    from .stages import LeadPolicy
 
-__all__ = ["LeadSelector", "initial_lead", "check_dwell", "resolve_lead"]
+__all__ = [
+    "FixedLead", "AutoLead", "LeadSelector", "initial_lead", "check_dwell",
+    "resolve_lead", "lead_policy",
+]  # fmt: skip
 
 #: Largest first-order speed ratio a fixed lead may reach before it counts as dwelling.
 DWELL_RATIO = 1e3
@@ -153,3 +157,60 @@ class LeadSelector:
         if best != coordination.lead and ratios[best] > self.switch_ratio:
             return best
         return None
+
+
+class FixedLead:
+    """One leading joint for the whole run; a dwell warns or raises (``on_dwell``).
+
+    Raises:
+        LeadJointTypeError, LeadJointError: see :func:`resolve_lead`.
+    """
+
+    checks_dwell = True
+
+    def __init__(self, robot: Robot, lead: int | str):
+        self.fixed: int | None = resolve_lead(robot, lead)
+
+    def initial(self, state: KinematicState, geometries: Sequence[PathGeometry]) -> int:
+        """The fixed lead."""
+        assert self.fixed is not None
+        return self.fixed
+
+    def switch(self, coordination: Coordination) -> int | None:
+        """Never switches."""
+        return None
+
+
+class AutoLead:
+    """The lead of :func:`initial_lead` at the start, switched by :class:`LeadSelector`.
+
+    Raises:
+        LeadJointError: ``switch_ratio`` is not above 1.
+    """
+
+    checks_dwell = False
+    fixed: int | None = None
+
+    def __init__(self, switch_ratio: float = 2.0):
+        self.selector = LeadSelector(switch_ratio)
+
+    def initial(self, state: KinematicState, geometries: Sequence[PathGeometry]) -> int:
+        """The joint that moves most along the desired tangents (:func:`initial_lead`)."""
+        return initial_lead(state, geometries)
+
+    def switch(self, coordination: Coordination) -> int | None:
+        """The fastest joint once a first-order ratio passes the switch ratio."""
+        return self.selector.propose(coordination)
+
+
+def lead_policy(robot: Robot, lead, switch_ratio: float = 2.0) -> LeadPolicy:
+    """The :class:`LeadPolicy` for a tracker's ``lead`` setting: "auto", a joint, or a policy.
+
+    Raises:
+        LeadJointTypeError, LeadJointError: an unknown joint, or a bad ``switch_ratio``.
+    """
+    if isinstance(lead, str) and lead == "auto":
+        return AutoLead(switch_ratio)
+    if callable(getattr(lead, "switch", None)) and callable(getattr(lead, "initial", None)):
+        return lead  # a LeadPolicy of the caller's (:mod:`.stages`)
+    return FixedLead(robot, lead)

@@ -100,5 +100,31 @@ def _check_choices(robot, given: dict) -> None:
     limits = given["limits"]
     if limits is not None and not isinstance(limits, Limits):
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
+    _check_stages(given)
     if not isinstance(given.get("compiled", True), (bool, np.bool_)):
         raise TaskError(f"compiled must be True or False, got {given['compiled']!r}")
+
+
+def _check_stages(given: dict) -> None:
+    """A limiter and strategies of the caller's have the methods of :mod:`.stages`."""
+    limiter = given.get("limiter")
+    if limiter is not None:
+        if given["limits"] is not None:
+            raise LimitsError("give limits or a limiter, not both (the limiter holds its own)")
+        if not all(callable(getattr(limiter, m, None)) for m in ("apply", "for_servo")):
+            raise LimitsError(
+                f"limiter {limiter!r} is not a Limiter (speedratio_pin.stages): it needs "
+                "apply(...) and for_servo(...)",
+                limiter,
+            )
+    strategies = given.get("singularity_strategies")
+    if strategies is None:
+        return
+    methods = ("claims", "coordinate", "lead_rates")
+    bad = [s for s in strategies if not all(callable(getattr(s, m, None)) for m in methods)]
+    if bad or not len(strategies):
+        raise SingularityError(
+            f"singularity_strategies must be a non-empty sequence of SingularityStrategy "
+            f"(speedratio_pin.stages: {', '.join(methods)}); got {bad or strategies!r}",
+            strategies,
+        )

@@ -39,11 +39,17 @@ __all__ = [
 
 
 class Singularity(str, enum.Enum):
-    """Class of a configuration with respect to a desired motion."""
+    """Class of a configuration with respect to a desired motion (a str: its value)."""
 
     NONSINGULAR = "nonsingular"
     ORDINARY = "ordinary"
     NON_ORDINARY = "non-ordinary"
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+    def __format__(self, spec: str) -> str:
+        return format(str(self.value), spec)
 
 
 def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:

@@ -9,6 +9,7 @@ follow from the speed ratios by Faà di Bruno's formula (Eqs. 23-25, App. B).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,11 +17,15 @@ from . import series
 from .exceptions import SingularityError
 from .tolerances import SINGULAR_ACCELERATION, TINY
 
+if TYPE_CHECKING:
+    from .coordination import Coordination
+
 __all__ = [
     "lead_rates",
     "singular_lead_rates",
     "joint_derivatives",
     "checked_joint_derivatives",
+    "temporal_point",
 ]
 
 
@@ -127,3 +132,18 @@ def checked_joint_derivatives(
         )
     return joint
 
+
+
+def temporal_point(coordination: Coordination, setting: int | str) -> int:
+    """The point whose trajectory times the lead (Eqs. 20-22).
+
+    ``setting``: its index, or "auto": the fastest along its path (the first within 1%;
+    |r_λλ| where u_1 = 0, Sec. 2.5).
+    """
+    if setting != "auto":
+        return int(setting)
+    if coordination.singular:
+        speed = np.linalg.norm(coordination.curve[1], axis=1)  # |r_λλ|
+    else:
+        speed = np.abs(coordination.u[0])
+    return int(np.argmax(speed >= 0.99 * speed.max()))

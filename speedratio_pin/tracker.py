@@ -1,15 +1,19 @@
 """The tracker: one feedback step from measured (q, q̇) to a joint command (paper Sec. 4).
 
-Per step, top to bottom:
+:meth:`Tracker.plan` runs the stages, top to bottom, and commits nothing:
 
 1. task clock τ(t) (:mod:`.clock`): the task time followed, behind t while limits slow it;
 2. kinematics at q → errors e_i, ė_i against the desired motion timed by the clock;
 3. feedback (:mod:`.feedback`): corrected Ṗ*, P̈*, P⃛*, the motion the command aims at;
-4. local geometry of each point's corrected motion → speed ratios (Eq. 39);
-5. singularity class, robust to encoder noise (Sec. 2.5, App. C);
-6. leading-joint rates (Eqs. 20-22, or 32-33 at a singularity);
-7. limits by time scaling (:mod:`.limits`): the clock slows, the path is kept;
-8. joint command (Eqs. 23-25).
+4. local geometry of each point's corrected motion → speed ratios (Eq. 39) with the lead of
+   the :class:`~.stages.LeadPolicy`;
+5. the first :class:`~.stages.SingularityStrategy` that claims the step classifies and
+   coordinates it (Sec. 2.5, App. C; :mod:`.strategies`);
+6. its temporal branch: the leading joint's rates (Eqs. 20-22, or 32-33 at a singularity);
+7. the :class:`~.stages.Limiter` (:mod:`.limits`): the clock slows, the path is kept.
+
+:meth:`Tracker.command` then makes the joint command (Eqs. 23-25) and the servo's fields, and
+commits the clock, the lead and the servo's memory; :meth:`Tracker.step` is both.
 
 At a singularity Eqs. 32-33 give two branches, λ̇ = ±sqrt(...). Eq. 34 cannot choose between
 them when λ̈ comes from Eq. 33 (both give the same arc length to third order), so the branch
@@ -19,32 +23,30 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from . import series
 from .clock import CATCH_UP, TaskClock
-from .commands import Command, StepInfo
+from .commands import Command, StepInfo, StepPlan
 from .coordination import Coordination, solve
 from .exceptions import LimitsError, SingularityError, TaskError
 from .feedback import Feedback, Stability, default_gains
 from .geometry import PathGeometry, corrected_arcs
 from .joints import JointMap
-from .lead import LeadSelector, check_dwell, initial_lead, resolve_lead
+from .lead import AutoLead, FixedLead, LeadSelector, check_dwell, lead_policy
 from .limits import Limits, TimeScaler
 from .robot import Robot
 from .servo import Servo, UnseenCommands, end_velocity
 from .settings import check_settings, positive
-from .singular import (
-    Singularity,
-    check_leavable,
-    classify,
-    coordinate_nonordinary,
-    near_singular,
-)
+from .singular import Singularity, check_leavable
+from .stages import LeadPolicy, Limiter, SingularityStrategy
+from .strategies import DEFAULT_STRATEGIES, Situation, select
 from .task import Task
-from .temporal import checked_joint_derivatives, lead_rates, singular_lead_rates
+from .temporal import checked_joint_derivatives, temporal_point
 
-__all__ = ["StepInfo", "Command", "Tracker"]
+__all__ = ["StepInfo", "Command", "StepPlan", "Tracker"]
 
 class Tracker:
     """Speed-ratio trajectory tracker with feedback, limits and time scaling (Sec. 4).
@@ -52,8 +54,9 @@ class Tracker:
     Args:
         robot: the robot; its control points must match the task's.
         task: the timed rigid-body task.
-        lead: leading joint, by index or name, or "auto" (Sec. 2.6, :mod:`.lead`). A fixed
-            lead that dwells warns or raises, as ``on_dwell`` says.
+        lead: leading joint, by index or name, "auto" (Sec. 2.6, :mod:`.lead`), or a
+            :class:`~.stages.LeadPolicy`. A fixed lead that dwells warns or raises, as
+            ``on_dwell`` says.
         order: 2 (second-order command, third-order coordination only at singular
             configurations: the paper's scheme) or 3 (third-order commands with jerk).
         kp, kv: feedback gains [1/s²], [1/s]; None (default) picks them from the period
@@ -63,6 +66,10 @@ class Tracker:
         limits: joint velocity, acceleration and position limits (:class:`Limits`; the URDF
             position range by default). They hold over every period: the task clock slows
             where the task is faster than they allow (``info.delay``).
+        limiter: the :class:`~.stages.Limiter` stage; None: a :class:`TimeScaler` of
+            ``limits`` (give one or the other).
+        singularity_strategies: the :class:`~.stages.SingularityStrategy` chain, asked in
+            order (:data:`~.strategies.DEFAULT_STRATEGIES` by default).
         branch: sign of λ̇ at a singularity (Eqs. 32-33): +1, -1, or "auto" (keep the sign of
             the measured lead velocity, +1 from rest).
         start_tolerance: largest position error accepted at the first step [m] (1 mm: encoder
@@ -108,6 +115,8 @@ class Tracker:
         kv: float | None = None,
         feedback: str = "reference",
         limits: Limits | None = None,
+        limiter: Limiter | None = None,
+        singularity_strategies: Sequence[SingularityStrategy] | None = None,
         branch: int | str = "auto",
         start_tolerance: float = 1e-3,
         singular_tolerance: float = 1e-4,
@@ -132,7 +141,15 @@ class Tracker:
         self.reset()
         from .compiled import FastStep  # the compiled common path (imports this module)
 
-        self._fast = FastStep(self) if compiled else None
+        self._fast = FastStep(self) if compiled and self._own_stages() else None
+
+    def _own_stages(self) -> bool:
+        """The package's own lead policy, strategies and limiter (the compiled step's)."""
+        return (
+            type(self.lead_policy) in (FixedLead, AutoLead)
+            and self.singularity_strategies == DEFAULT_STRATEGIES
+            and type(self.scaler) is TimeScaler
+        )
 
     def _configure(self, robot: Robot, task: Task, given: dict, settings: dict) -> None:
         """The stages from the checked settings: joints, servo, lead, feedback, limits, clock."""
@@ -147,15 +164,18 @@ class Tracker:
         self.temporal_point = given["temporal_point"]
         self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"])
         self.measurement_delay = settings["measurement_delay"]
-        lead = given["lead"]
-        self.auto_lead = lead == "auto"
-        self._fixed_lead = None if self.auto_lead else resolve_lead(robot, lead)
-        self.selector = LeadSelector(given["switch_ratio"])
+        self.lead_policy: LeadPolicy = lead_policy(robot, given["lead"], given["switch_ratio"])
+        self.auto_lead = isinstance(self.lead_policy, AutoLead)
+        self.selector = getattr(self.lead_policy, "selector", None) or LeadSelector(
+            given["switch_ratio"]
+        )
+        strategies = given["singularity_strategies"]
+        self.singularity_strategies = tuple(strategies or DEFAULT_STRATEGIES)
         self._gains = (settings["kp"], settings["kv"])
         self.feedback = Feedback(given["feedback"], *(g or 0.0 for g in self._gains))
         self.limits = given["limits"] or Limits()
         self.clock = TaskClock(task.t_start, task.t_end)
-        self.scaler = TimeScaler(
+        self.scaler: Limiter = given["limiter"] or TimeScaler(
             self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
         )
 
@@ -204,7 +224,7 @@ class Tracker:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
         self._started = False
         self._last_rate: float | None = None
-        self.lead = self._fixed_lead
+        self.lead = self.lead_policy.fixed
         self._last_hold: np.ndarray | None = None
         self._aim = np.zeros((self.robot.num_points, 3))  # the samples aim at P + this
         self._unseen = UnseenCommands(self.robot, self.measurement_delay or 0)
@@ -232,6 +252,14 @@ class Tracker:
 
     def general_step(self, t: float, q, dq) -> Command:
         """:meth:`step` by the general path only (the compiled one gives the same commands)."""
+        return self.command(self.plan(t, q, dq))
+
+    def plan(self, t: float, q, dq) -> StepPlan:
+        """The stage results of the step at time t (see the module docstring); commits nothing.
+
+        Raises:
+            As :meth:`step`, but for the joint command's own check (:meth:`command`).
+        """
         robot = self.robot
         q, dq = self._unseen.predict(robot.check_configuration(q), robot.check_velocity(dq))
         if self._period is None and (None in self._gains or self.servo.holds_velocity):
@@ -239,39 +267,55 @@ class Tracker:
                 "set the feedback period (period=...): the default gains and a velocity or "
                 "position servo's command need it"
             )
-        clock = self.clock.at(t)
+        clock = self.clock.at(t)  # 1. the task clock
         base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
         desired = series.timed(base, clock.rate, clock.acceleration)
-        state = robot.state(q)
+        state = robot.state(q)  # 2. kinematics and errors
         errors = state.positions - desired[:, 0]
         if not self._started:
             self._check_start(t, errors, state, clock.time)
         error_rates = state.jacobians @ dq - desired[:, 1]
         aimed = errors - self._aim
-        corrected = self.feedback.correct(desired, aimed, error_rates)
-        arcs = corrected_arcs(self.task, clock.time, corrected, desired)
-        coordination, singularity = self._coordinate(state, arcs, corrected, desired, dq)
-        point = self._point = self._temporal_point(coordination)
-        velocity = state.jacobians[point] @ dq
+        corrected = self.feedback.correct(desired, aimed, error_rates)  # 3. feedback
+        arcs = corrected_arcs(self.task, clock.time, corrected, desired)  # 4. geometry, ratios
+        situation = Situation(robot, state, arcs, corrected, desired, dq,
+                              self._solve(state, arcs, corrected), self._situation_settings())
+        strategy = select(self.singularity_strategies, situation)  # 5. class, coordination
+        coordination = strategy.coordinate(situation)
+        point = temporal_point(coordination, self.temporal_point)  # 6. the temporal branch
         rates_at = self._rates_function(
-            singularity, coordination.curve[:, point], base[point], aimed[point], velocity, dq,
-            clock.rate,
-        )
+            strategy, situation, coordination.curve[:, point], base[point], aimed[point],
+            state.jacobians[point] @ dq, clock.rate,
+        )  # fmt: skip
         rates = rates_at(clock.rate, clock.acceleration)
-        dwell = self._check_dwell(t, coordination, singularity, rates)
+        dwell = self._check_dwell(t, coordination, strategy, rates)
         servo_dq = self._last_hold if self._last_hold is not None else dq
-        scaling = self.scaler.apply(
+        scaling = self.scaler.apply(  # 7. the limits
             coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
         )
-        self._advance_clock(t, clock, scaling, coordination, base[point])
-        joint = self._joint_command(t, coordination, scaling.rates)
+        return StepPlan(t, q, dq, clock, base, errors, error_rates, coordination, strategy,
+                        point, rates, scaling, dwell)  # fmt: skip
+
+    def command(self, plan: StepPlan) -> Command:
+        """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.
+
+        Raises:
+            SingularityError: a non-finite command, or |q̇| above ``max_joint_rate`` without
+                velocity limits (the path passes a singularity at speed).
+        """
+        coordination, scaling, t = plan.coordination, plan.scaling, plan.t
+        joint = self._joint_command(t, coordination, scaling.rates)  # 8. the joint command
+        self._started, self.lead, self._point = True, coordination.lead, plan.point
+        self._last_rate = float(plan.nominal_rates[0])
+        self._advance_clock(t, plan.clock, scaling, coordination, plan.base[plan.point])
+        singularity = plan.strategy.singularity
         info = StepInfo(
-            coordination.lead, self._names[coordination.lead], singularity.value,
-            singularity is not Singularity.NONSINGULAR, errors, error_rates, coordination,
-            scaling.rates, scaling.saturated, point, dwell, clock.time, clock.delay,
-            scaling.clock_rate, scaling.binding,
+            coordination.lead, self._names[coordination.lead], singularity,
+            singularity != Singularity.NONSINGULAR, plan.errors, plan.error_rates, coordination,
+            scaling.rates, scaling.saturated, plan.point, plan.dwell, plan.clock.time,
+            plan.clock.delay, scaling.clock_rate, scaling.binding,
         )  # fmt: skip
-        return self._servo_command(q, joint, info, clock.time, scaling.clock_rate)
+        return self._servo_command(plan.q, joint, info, plan.clock.time, scaling.clock_rate)
 
     def _servo_command(self, q, joint, info: StepInfo, time: float, rate: float) -> Command:
         """The command with the servo's fields; remember it for the delay and the aim."""
@@ -287,19 +331,20 @@ class Tracker:
                                   time, rate)  # fmt: skip
         return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
 
-    def _rates_function(self, singularity, curve, base, error, velocity, dq, nominal_rate):
+    def _rates_function(self, strategy, situation, curve, base, error, velocity, nominal_rate):
         """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.
 
         ``curve``: (order, 3) d^k r/dλ^k of the point; ``base``: (4, 3) its P and τ-derivatives
-        in task time; ``error``, ``velocity``: its e and measured ṙ.
+        in task time; ``error``, ``velocity``: its e and measured ṙ. The strategy's temporal
+        branch gives the rates.
         """
-        base, error = base[None], error[None]
+        base, error, dq = base[None], error[None], situation.dq
 
         def rates_at(rate: float, acceleration: float) -> np.ndarray:
             timed = series.timed(base, rate, acceleration)
             own = self.feedback.correct(timed, error, velocity - timed[:, 1])
             try:
-                return self._lead_rates(singularity, curve, own[0, 1:], dq)
+                return strategy.lead_rates(curve, own[0, 1:], dq, situation)
             except SingularityError:
                 if rate < nominal_rate:  # a slowed clock at a singular rest pose: hold still
                     return np.zeros(self.order)
@@ -322,21 +367,13 @@ class Tracker:
             ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), self.robot.nv))])
         return checked_joint_derivatives(ratios, rates, t, self.max_joint_rate)
 
-    def _lead_rates(self, singularity, curve, targets, dq) -> np.ndarray:
-        """λ̇, λ̈ (, λ⃛) for the temporal point's corrected motion (Eqs. 20-22 or 32-33)."""
-        if singularity is Singularity.ORDINARY:
-            return singular_lead_rates(curve[:3], targets[:3], self._branch(dq))[: self.order]
-        return lead_rates(curve[: self.order], targets[: self.order])
-
-    def _check_dwell(self, t, coordination, singularity, rates) -> bool:
-        dwell = False
-        if not self.auto_lead and singularity is Singularity.NONSINGULAR:
-            dwell = check_dwell(
-                coordination, self._names, t, rates[0], self._last_rate,
-                self.on_dwell,
-            )
-        self._last_rate = float(rates[0])
-        return dwell
+    def _check_dwell(self, t, coordination, strategy, rates) -> bool:
+        """A fixed lead's dwell on a regular step (Sec. 2.6): warn or raise (``on_dwell``)."""
+        if not self.lead_policy.checks_dwell or strategy.singularity != Singularity.NONSINGULAR:
+            return False
+        return check_dwell(
+            coordination, self._names, t, rates[0], self._last_rate, self.on_dwell
+        )
 
     def _check_start(self, t: float, errors: np.ndarray, state, tau: float) -> None:
         """The start pose is on the path, and not at a singularity the method cannot leave."""
@@ -350,49 +387,17 @@ class Tracker:
         check_leavable(self.robot, state, self.task.path_geometries(tau, 3), t)
         self._started = True
 
-    def _coordinate(self, state, arcs, corrected, desired, dq) -> tuple[Coordination, Singularity]:
-        """Speed ratios with the current lead (switching it in auto mode) and the class."""
-        geometries = None
-        if self.lead is None:
-            geometries = self._as_geometries(arcs, corrected)
-            self.lead = initial_lead(state, geometries)
-        coordination = solve(state, arcs, self.lead, self.order)
-        if self.auto_lead:
-            better = self.selector.propose(coordination)
-            if better is not None:
-                self.lead = better
-                coordination = solve(state, arcs, better, self.order)
-        singular = coordination.singular or near_singular(
-            state, coordination, arcs, desired, dq, self.singular_tolerance, self._period
-        )
-        singularity = Singularity.NONSINGULAR
-        if singular or coordination.deficient:
-            geometries = geometries or self._as_geometries(arcs, corrected)
-            singularity = classify(self.robot, state, geometries)
-            if singular and singularity is Singularity.NONSINGULAR:
-                singularity = Singularity.ORDINARY  # u_1 ≈ 0 (Sec. 2.5): r_λ vanishes anyway
-        if singularity is Singularity.ORDINARY and coordination.order < 3:
-            coordination = solve(state, arcs, self.lead, 3)  # Eq. 33 needs u_3
-        elif singularity is Singularity.NON_ORDINARY and geometries:  # classified from them
-            coordination = coordinate_nonordinary(self.robot, state, geometries[0], self.lead)
-        return coordination, singularity
+    def _solve(self, state, arcs, corrected) -> Coordination:
+        """Speed ratios with the policy's lead, switched when it proposes another (Sec. 2.6)."""
+        lead = self.lead
+        if lead is None:
+            geometries = [PathGeometry(p[0], a) for p, a in zip(corrected, arcs)]
+            lead = self.lead_policy.initial(state, geometries)
+        coordination = solve(state, arcs, lead, self.order)
+        better = self.lead_policy.switch(coordination)
+        if better is not None and better != lead:
+            coordination = solve(state, arcs, better, self.order)
+        return coordination
 
-    @staticmethod
-    def _as_geometries(arcs: np.ndarray, corrected: np.ndarray) -> list[PathGeometry]:
-        return [PathGeometry(p[0], a) for p, a in zip(corrected, arcs)]
-
-    def _temporal_point(self, coordination: Coordination) -> int:
-        """The point that times the lead: the given one, or the fastest (first within 1%)."""
-        if self.temporal_point != "auto":
-            return int(self.temporal_point)
-        if coordination.singular:
-            speed = np.linalg.norm(coordination.curve[1], axis=1)  # |r_λλ|
-        else:
-            speed = np.abs(coordination.u[0])
-        return int(np.argmax(speed >= 0.99 * speed.max()))
-
-    def _branch(self, dq: np.ndarray) -> int:
-        if self.branch != "auto":
-            return int(self.branch)
-        return -1 if dq[self.lead] < 0 else 1
-
+    def _situation_settings(self) -> tuple:
+        return (self.order, self._period, self.singular_tolerance, self.branch)
