@@ -30,7 +30,8 @@ from .exceptions import (
     ViewerError,
 )
 from .geometry import PathGeometry
-from .limits import Limits
+from .lead import AutoLead, FixedLead
+from .limits import Limits, Scaling, TimeScaler
 from .paper import paper_example
 from .paths import (
     AxisRotation,
@@ -45,10 +46,27 @@ from .paths import (
 )
 from .robot import KinematicState, Robot
 from .simulate import Run, simulate
+from .singular import Singularity
+from .stages import LeadPolicy, Limiter, SingularityStrategy
+from .strategies import DEFAULT_STRATEGIES, NearSingular, NonOrdinary, Ordinary, Regular
 from .task import PolynomialTiming, Task
-from .tracker import Command, StepInfo, Tracker
+from .tracker import Command, StepInfo, StepPlan, Tracker
 
 __all__ = [
+    "AutoLead",
+    "FixedLead",
+    "LeadPolicy",
+    "Limiter",
+    "Scaling",
+    "TimeScaler",
+    "Singularity",
+    "SingularityStrategy",
+    "DEFAULT_STRATEGIES",
+    "NearSingular",
+    "NonOrdinary",
+    "Ordinary",
+    "Regular",
+    "StepPlan",
     "TimeDomainTypeError",
     "TaskTypeError",
     "StateTypeError",

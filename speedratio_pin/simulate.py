@@ -244,7 +244,7 @@ def _violations(tracker, plant, run: Run, log: _Log, h: float) -> dict:
     reached (acceleration servo) or from the last one held (velocity and position servos); the
     dynamic plant's velocity is continuous. A lag's own acceleration is not counted.
     """
-    scaler = tracker.scaler
+    scaler = tracker.limiter
     starts = np.array(log.starts).reshape(len(log.starts), -1)
     if plant.name == "acceleration":
         before = run.dq[: len(starts)]

@@ -67,7 +67,10 @@ class SingularityStrategy(Protocol):
             package's own strategies). A fixed lead's dwell is checked on "nonsingular" steps.
     """
 
-    singularity: str
+    @property
+    def singularity(self) -> str:
+        """What ``StepInfo.singularity`` reports for its steps."""
+        ...
 
     def claims(self, situation: Situation) -> bool:
         """True when this strategy handles the step (the classification, Sec. 2.5)."""

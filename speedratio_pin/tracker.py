@@ -24,6 +24,7 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -141,15 +142,9 @@ class Tracker:
         self.reset()
         from .compiled import FastStep  # the compiled common path (imports this module)
 
-        self._fast = FastStep(self) if compiled and self._own_stages() else None
-
-    def _own_stages(self) -> bool:
-        """The package's own lead policy, strategies and limiter (the compiled step's)."""
-        return (
-            type(self.lead_policy) in (FixedLead, AutoLead)
-            and self.singularity_strategies == DEFAULT_STRATEGIES
-            and type(self.scaler) is TimeScaler
-        )
+        own = type(self.lead_policy) in (FixedLead, AutoLead) and type(self.limiter) is TimeScaler
+        own = own and self.singularity_strategies == DEFAULT_STRATEGIES  # the compiled step's
+        self._fast = FastStep(self) if compiled and own else None
 
     def _configure(self, robot: Robot, task: Task, given: dict, settings: dict) -> None:
         """The stages from the checked settings: joints, servo, lead, feedback, limits, clock."""
@@ -166,18 +161,17 @@ class Tracker:
         self.measurement_delay = settings["measurement_delay"]
         self.lead_policy: LeadPolicy = lead_policy(robot, given["lead"], given["switch_ratio"])
         self.auto_lead = isinstance(self.lead_policy, AutoLead)
-        self.selector = getattr(self.lead_policy, "selector", None) or LeadSelector(
-            given["switch_ratio"]
-        )
+        self.selector = getattr(self.lead_policy, "selector", LeadSelector(given["switch_ratio"]))
         strategies = given["singularity_strategies"]
         self.singularity_strategies = tuple(strategies or DEFAULT_STRATEGIES)
         self._gains = (settings["kp"], settings["kv"])
         self.feedback = Feedback(given["feedback"], *(g or 0.0 for g in self._gains))
         self.limits = given["limits"] or Limits()
         self.clock = TaskClock(task.t_start, task.t_end)
-        self.scaler: Limiter = given["limiter"] or TimeScaler(
+        self.limiter: Limiter = given["limiter"] or TimeScaler(
             self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
         )
+        self.scaler = cast(TimeScaler, self.limiter)  # what the compiled step reads (its own)
 
     @property
     def kp(self) -> float:
@@ -206,7 +200,7 @@ class Tracker:
             GainsError: gains that make the error loop unstable at this period.
         """
         if value is None:
-            self._period = self.scaler.period = None
+            self._period = self.limiter.period = None
             return
         period = positive("period", value, LimitsError)
         self._hold = hold or self._hold
@@ -217,8 +211,8 @@ class Tracker:
             self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
         self.stability = self.feedback.for_period(period, self._hold)
         self.clock.catch_up = min(max(self.feedback.decay_rate, CATCH_UP), 1.0 / period)
-        self._period = self.scaler.period = period
-        self.scaler.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
+        self._period = self.limiter.period = period
+        self.limiter.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""
@@ -278,8 +272,9 @@ class Tracker:
         aimed = errors - self._aim
         corrected = self.feedback.correct(desired, aimed, error_rates)  # 3. feedback
         arcs = corrected_arcs(self.task, clock.time, corrected, desired)  # 4. geometry, ratios
+        settings = (self.order, self._period, self.singular_tolerance, self.branch)
         situation = Situation(robot, state, arcs, corrected, desired, dq,
-                              self._solve(state, arcs, corrected), self._situation_settings())
+                              self._solve(state, arcs, corrected), settings)  # fmt: skip
         strategy = select(self.singularity_strategies, situation)  # 5. class, coordination
         coordination = strategy.coordinate(situation)
         point = temporal_point(coordination, self.temporal_point)  # 6. the temporal branch
@@ -290,7 +285,7 @@ class Tracker:
         rates = rates_at(clock.rate, clock.acceleration)
         dwell = self._check_dwell(t, coordination, strategy, rates)
         servo_dq = self._last_hold if self._last_hold is not None else dq
-        scaling = self.scaler.apply(  # 7. the limits
+        scaling = self.limiter.apply(  # 7. the limits
             coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
         )
         return StepPlan(t, q, dq, clock, base, errors, error_rates, coordination, strategy,
@@ -398,6 +393,3 @@ class Tracker:
         if better is not None and better != lead:
             coordination = solve(state, arcs, better, self.order)
         return coordination
-
-    def _situation_settings(self) -> tuple:
-        return (self.order, self._period, self.singular_tolerance, self.branch)
