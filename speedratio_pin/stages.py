@@ -2,7 +2,7 @@
 
 One step of the tracker (:meth:`~.tracker.Tracker.plan`, then
 :meth:`~.tracker.Tracker.command`) runs its stages in order; three of them are parts a user can
-replace (``docs/design.md`` §8, "Extension points"):
+replace (``docs/design.md`` §10, "Extension points"):
 
 - :class:`LeadPolicy` (``Tracker(lead=...)``): which joint leads (Sec. 2.6). The package has
   :class:`~.lead.FixedLead` and :class:`~.lead.AutoLead` (switching with hysteresis).
