@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .exceptions import TimeDomainError, TimeDomainTypeError
+from .tolerances import CLOCK_SLACK, NEGLIGIBLE_CURVING, REST_SPEED, TINY
 
 __all__ = ["CATCH_UP", "ClockState", "TaskClock"]
 
@@ -68,7 +69,7 @@ class TaskClock:
         if isinstance(t, (bool, str)) or not isinstance(t, (int, float, np.integer, np.floating)):
             raise TimeDomainTypeError(f"time t must be a real number [s], got {t!r}", t)
         t = float(t)
-        if not math.isfinite(t) or t < self.t_start - 1e-12:
+        if not math.isfinite(t) or t < self.t_start - CLOCK_SLACK:
             raise TimeDomainError(
                 f"time {t!r} is before the task's start {self.t_start:g} s", t, [self.t_start]
             )
@@ -77,7 +78,7 @@ class TaskClock:
         else:
             t_last, tau_last, nu, alpha = self._last
             dt = t - t_last
-            if dt < -1e-12:
+            if dt < -CLOCK_SLACK:
                 raise TimeDomainError(
                     f"time went backwards: t = {t!r} after {t_last!r}; call reset() to restart",
                     t,
@@ -108,8 +109,8 @@ class TaskClock:
         step = sum(r * h ** (k + 1) / math.factorial(k + 1) for k, r in enumerate(rates))
         powers = np.array([step ** (k + 1) / math.factorial(k + 1) for k in range(len(curve))])
         speed = float(np.linalg.norm(base[1]))
-        along = base[1] if speed > 1e-12 else base[2]  # from rest, the path leaves along P''
-        tangent = along / max(float(np.linalg.norm(along)), 1e-300)
+        along = base[1] if speed > REST_SPEED else base[2]  # from rest, the path leaves along P''
+        tangent = along / max(float(np.linalg.norm(along)), TINY)
         progress = max(float((powers @ curve) @ tangent), 0.0)
         advance = _arc_to_time(progress, speed, float(base[2] @ tangent))
         ahead = max(t + h - state.time, 0.0)  # the clock catches up with t, never passes it
@@ -120,7 +121,7 @@ def _arc_to_time(arc: float, speed: float, curving: float) -> float:
     """The Δτ >= 0 with speed Δτ + curving Δτ²/2 = arc (the task's arc length over Δτ)."""
     if arc <= 0.0:
         return 0.0
-    if abs(curving) * arc <= 1e-12 * speed * speed:
+    if abs(curving) * arc <= NEGLIGIBLE_CURVING * speed * speed:
         return arc / speed if speed > 0 else 0.0
     disc = speed * speed + 2.0 * curving * arc
     if disc < 0.0:  # the task stops before covering that arc: go to where it stops

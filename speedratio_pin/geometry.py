@@ -19,7 +19,12 @@ import numpy as np
 
 from . import series
 from .exceptions import GeometryError
-from .tolerances import STATIONARY_TANGENT, STRAIGHT_CURVATURE
+from .tolerances import (
+    CORRECTED_SPEED_FRACTION,
+    MOVING_SPEED_SQ,
+    STATIONARY_TANGENT,
+    STRAIGHT_CURVATURE,
+)
 
 __all__ = [
     "corrected_arcs",
@@ -263,8 +268,8 @@ def corrected_arcs(task, tau: float, corrected: np.ndarray, desired: np.ndarray)
     """
     speed_sq = (desired[:, 1] * desired[:, 1]) @ _ONES3
     accel = desired[:, 2]
-    moving = speed_sq > 1e-18 * (1.0 + (accel * accel) @ _ONES3)
-    moving &= (corrected[:, 1] * corrected[:, 1]) @ _ONES3 > 1e-3 * speed_sq
+    moving = speed_sq > MOVING_SPEED_SQ * (1.0 + (accel * accel) @ _ONES3)
+    moving &= (corrected[:, 1] * corrected[:, 1]) @ _ONES3 > CORRECTED_SPEED_FRACTION * speed_sq
     if moving.all():
         return regular_arc_derivatives(corrected)
     path = np.array([g.arc_derivatives for g in task.path_geometries(tau, 3)])

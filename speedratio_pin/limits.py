@@ -26,8 +26,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .exceptions import JointRangeError, LimitsError
+from .tolerances import BINDING_ROOM, RANGE_TOLERANCE, STOPPED_FRACTION, TINY, ZERO_RATIO
 from .tolerances import LIMIT_SLACK as SLACK
-from .tolerances import RANGE_TOLERANCE
 
 __all__ = ["Limits", "Scaling", "TimeScaler"]
 
@@ -202,7 +202,7 @@ class TimeScaler:
         def slowed(x: float) -> np.ndarray:  # the clock at x ν
             return rates_at(x * nu, alpha)
 
-        found = self._search(n, slowed, q, bounds, target, self.max_rate / max(nu, 1e-300))
+        found = self._search(n, slowed, q, bounds, target, self.max_rate / max(nu, TINY))
         if found is None:  # even a stopped clock is too fast: slow the correction down too
             still = np.array(rates_at(0.0, alpha), dtype=float)
 
@@ -215,7 +215,7 @@ class TimeScaler:
             found = found._replace(clock_rate=0.0)
         else:
             found = found._replace(clock_rate=found.clock_rate * nu)
-        self._check_range(n, target, found.clock_rate / max(nu, 1e-300), q)
+        self._check_range(n, target, found.clock_rate / max(nu, TINY), q)
         return found._replace(
             clock_acceleration=alpha, saturated=True, binding=self._tightest(n, found, bounds)
         )
@@ -279,7 +279,7 @@ class TimeScaler:
 
     def _check_range(self, n, nominal_rate: float, fraction: float, q) -> None:
         """A :class:`JointRangeError` when the path pushes a joint stopped at its range end."""
-        if fraction > 1e-3:
+        if fraction > STOPPED_FRACTION:
             return
         outward = n[0] * nominal_rate
         at_upper = (self.upper - q <= RANGE_TOLERANCE) & (outward > 0)
@@ -336,10 +336,10 @@ class TimeScaler:
     def _tightest(self, n, found: Scaling, bounds: _Bounds) -> str:
         velocity = n[0] * found.rates[0]
         room = np.minimum(bounds.high - velocity, velocity - bounds.low)
-        room /= np.maximum(self.velocity, 1e-300) if np.isfinite(self.velocity).all() else 1.0
+        room /= np.maximum(self.velocity, TINY) if np.isfinite(self.velocity).all() else 1.0
         j = int(np.argmin(room))
         what = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)")[bounds.kind[j]]
-        if room[j] > 1e-6:
+        if room[j] > BINDING_ROOM:
             what = "acceleration limit"
         return f"{what} of {self.names[j]!r}"
 
@@ -385,7 +385,7 @@ def _within(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> bool:
 def _interval(slope, offset, low, high) -> tuple[float, float] | None:
     """The x with low <= slope x + offset <= high for every joint, or None if empty."""
     scale = SLACK * (1.0 + np.abs(offset) + np.abs(low) + np.abs(high))
-    moving = np.abs(slope) > 1e-12
+    moving = np.abs(slope) > ZERO_RATIO
     fixed = ~moving
     if np.any(offset[fixed] > high[fixed] + scale[fixed]) or np.any(
         offset[fixed] < low[fixed] - scale[fixed]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .tolerances import LIMIT_SLACK, TINY
+
 __all__ = ["path_errors", "count_violations"]
 
 _GRIDS: dict[int, tuple] = {}
@@ -54,7 +56,7 @@ def path_errors(task, positions: np.ndarray, size: int = 4000) -> np.ndarray:
             tangent = p1 + p2 * delta[:, None]
             grad = np.sum(offset * tangent, axis=1)
             hess = np.sum(tangent * tangent + offset * p2, axis=1)
-            delta = np.clip(delta - grad / np.maximum(hess, 1e-300), -step, step)
+            delta = np.clip(delta - grad / np.maximum(hess, TINY), -step, step)
         # no extrapolation past the ends of the traversed path
         at_start, at_end = nearest == 0, nearest == len(sigma) - 1
         delta = np.where(at_start, np.maximum(delta, 0.0), delta)
@@ -65,7 +67,7 @@ def path_errors(task, positions: np.ndarray, size: int = 4000) -> np.ndarray:
     return out
 
 
-def count_violations(samples_dq, samples_ddq, jumps, positions, limits, slack=1e-9) -> dict:
+def count_violations(samples_dq, samples_ddq, jumps, positions, limits, slack=LIMIT_SLACK) -> dict:
     """Samples whose motion leaves a limit, per kind, with a relative ``slack``.
 
     Args:

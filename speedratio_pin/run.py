@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .runfile import RunFile
+from .tolerances import TRACKING_TOLERANCE
 
 __all__ = ["Run", "TOLERANCE"]
 
 #: Default tracking tolerance of a run [m].
-TOLERANCE = 1e-3
+TOLERANCE = TRACKING_TOLERANCE
 
 
 @dataclass

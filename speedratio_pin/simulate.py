@@ -21,6 +21,7 @@ from .exceptions import SpeedRatioError, TaskError
 from .metrics import count_violations, path_errors
 from .plants import Plant, Sensor, make_plant
 from .run import TOLERANCE, Run
+from .tolerances import TIME_SLACK
 from .tracker import Tracker
 
 __all__ = ["Run", "simulate", "TOLERANCE"]
@@ -152,7 +153,7 @@ def _check_run(task, duration, rate, hold, substeps, tolerance) -> tuple[int, fl
         duration = task.timing.duration if duration is None else float(duration)
     except (TypeError, ValueError) as exc:
         raise TaskError(f"duration must be a number [s], got {duration!r}", duration) from exc
-    if not (1.0 / rate <= duration <= task.timing.duration * (1 + 1e-9)):
+    if not (1.0 / rate <= duration <= task.timing.duration * (1 + TIME_SLACK)):
         raise TaskError(
             f"duration must lie in [1/rate, {task.timing.duration:g}] s (the task's timing), "
             f"got {duration!r}",
@@ -275,7 +276,7 @@ def _judge(run: Run, tolerance: float, info) -> str:
             f"max error {run.max_position_error:.3g} m > tolerance {tolerance:g} m (path error "
             f"{run.max_path_error:.3g} m, delay up to {run.max_delay:.3g} s)"
         )
-    if info and info[-1].delay > 1e-9:
+    if info and info[-1].delay > TIME_SLACK:
         return f"the run ended {info[-1].delay:.3g} s behind the task's timing"
     return ""
 

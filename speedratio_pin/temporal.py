@@ -15,7 +15,7 @@ import numpy as np
 
 from . import series
 from .exceptions import SingularityError
-from .tolerances import SINGULAR_ACCELERATION, TINY
+from .tolerances import SINGULAR_ACCELERATION, TIE_FRACTION, TINY
 
 if TYPE_CHECKING:
     from .coordination import Coordination
@@ -146,4 +146,4 @@ def temporal_point(coordination: Coordination, setting: int | str) -> int:
         speed = np.linalg.norm(coordination.curve[1], axis=1)  # |r_λλ|
     else:
         speed = np.abs(coordination.u[0])
-    return int(np.argmax(speed >= 0.99 * speed.max()))
+    return int(np.argmax(speed >= TIE_FRACTION * speed.max()))

@@ -46,6 +46,7 @@ from .stages import LeadPolicy, Limiter, SingularityStrategy
 from .strategies import DEFAULT_STRATEGIES, Situation, select
 from .task import Task
 from .temporal import checked_joint_derivatives, temporal_point
+from .tolerances import NEAR_SINGULAR_TOLERANCE, START_TOLERANCE
 
 __all__ = ["StepInfo", "Command", "StepPlan", "Tracker"]
 
@@ -119,8 +120,8 @@ class Tracker:
         limiter: Limiter | None = None,
         singularity_strategies: Sequence[SingularityStrategy] | None = None,
         branch: int | str = "auto",
-        start_tolerance: float = 1e-3,
-        singular_tolerance: float = 1e-4,
+        start_tolerance: float = START_TOLERANCE,
+        singular_tolerance: float = NEAR_SINGULAR_TOLERANCE,
         temporal_point: int | str = "auto",
         switch_ratio: float = 2.0,
         on_dwell: str = "warn",
