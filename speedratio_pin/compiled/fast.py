@@ -12,7 +12,10 @@ orientation with polynomial timing, and by ``Task.time_derivatives`` otherwise.
 
 :meth:`Tracker.step` takes it first (``Tracker(compiled=True)``, the default) and falls back
 on :meth:`Tracker.general_step`. Settings changed in place on the tracker are noticed and read
-again at the next step. :class:`CompiledTracker` only adds the choice of plain ``info`` tuples.
+again at the next step: every step compares one tuple of what the kernel's parameters and the
+path's eligibility are built from (:func:`.parameters.settings`, the start, the period, the
+servo, the measurement delay, the feedback law) with the last one that was admitted.
+:class:`CompiledTracker` only adds the choice of plain ``info`` tuples.
 """
 
 from __future__ import annotations
@@ -22,23 +25,19 @@ import pinocchio as pin
 
 from ..commands import Command, StepInfo
 from ..feedback import Feedback
-from ..paths import Circle, Helix, Line
-from ..task import ConstantOrientation, PolynomialTiming
 from ..tracker import Tracker
 from . import kernels
 from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO
+from .parameters import float_parameters, integer_parameters, settings, unsupported
 
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
-_ONE_DOF = {
-    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
-    "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
-}  # fmt: skip
-_NONSINGULAR = "nonsingular"
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 _new = tuple.__new__  # a named tuple without its Python-level __new__
 _empty = np.empty
+_OUT = ("joint", "errors", "error_rates", "n", "u", "s", "curve", "residual", "stacked",
+        "rates", "q_next", "dq_hold")  # fmt: skip
 
 
 def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -> Command:
@@ -52,76 +51,29 @@ def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -
     return _new(Command, (joint[:nv], joint[nv : 2 * nv], third, info, q_next, dq_hold))
 
 
-def _task_arrays(task, mode: int, rows: int, cols: int, k: int) -> dict[str, np.ndarray]:
-    """The task's arrays for the kernel (zeros where it evaluates the task in Python)."""
-    out = {
-        "o_offsets": np.zeros((k, 3)), "o_cos": np.zeros((4, 3)), "o_sin": np.zeros((4, 3)),
-        "o_center": np.zeros(3), "o_axis": np.zeros(3), "o_line_point": np.zeros(3),
-        "o_line_dir": np.zeros(3), "o_timing": np.zeros((1, 1)),
-    }  # fmt: skip
-    if not mode:
-        return out
-    out["o_offsets"] = task.offsets @ task.orientation.rotation.T
-    table = out["o_timing"] = np.zeros((rows, cols))
-    for r, row in enumerate(task.timing._derivative_coefficients):
-        table[r, cols - len(row) :] = row
-    curve = task.curve
-    if mode == 1:
-        out["o_cos"], out["o_sin"] = curve._cos_rows[:4], curve._sin_rows[:4]
-        out["o_center"], out["o_axis"] = curve.center, curve.w
-    else:
-        out["o_line_point"], out["o_line_dir"] = curve.point, curve.direction
-    return out
-
-
-def _integer_parameters(tracker: Tracker, offsets: dict, mode, rows, cols, pitch) -> np.ndarray:
-    """The kernel's integer parameters: the float blocks' offsets and the step's settings."""
-    robot, nv, k = tracker.robot, tracker.robot.nv, tracker.robot.num_points
-    ip = np.zeros(IP["n_ip"], dtype=np.int64)
-    for name, offset in offsets.items():
-        ip[IP[name]] = offset
-    point = tracker.temporal_point
-    ip[IP["nv"]], ip[IP["K"]], ip[IP["order"]] = nv, k, tracker.order
-    ip[IP["temporal_point"]] = -1 if point == "auto" else int(point)
-    ip[IP["auto_lead"]] = int(tracker.auto_lead)
-    ip[IP["count_jumps"]] = int(tracker.scaler.count_jumps)
-    ip[IP["redundant"]] = int(nv > robot.task_rank)
-    ip[IP["task_rank"]] = robot.task_rank
-    ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols
-    ip[IP["has_pitch"]] = int(bool(pitch))
-    ip[IP["has_period"]] = 1
-    return ip
-
-
-def _settings(tracker: Tracker) -> tuple:
-    """What the kernel's parameters are built from, beyond the gains and the period."""
-    scaler = tracker.scaler
-    return (
-        tracker.order, tracker.temporal_point, tracker.auto_lead, tracker.singular_tolerance,
-        tracker.max_joint_rate, tracker.selector.switch_ratio, scaler.count_jumps,
-        id(scaler.velocity), id(scaler.acceleration), tracker.task, tracker.clock.catch_up,
+def _key(tracker: Tracker) -> tuple:
+    """:func:`.parameters.settings` and what the path's eligibility and k_e depend on."""
+    return settings(tracker) + (
+        tracker._started, tracker._period, tracker.servo.kind, tracker.measurement_delay,
+        tracker.feedback,
     )  # fmt: skip
 
 
-def unsupported(tracker: Tracker) -> str | None:
-    """Why ``tracker`` never takes the compiled path (None: it can)."""
-    robot = tracker.robot
-    model = robot.model
-    if robot._multi_dof or robot._has_mimic:
-        return "multi-DOF or mimic joints"
-    if robot.nq != robot.nv:
-        return "continuous joints (nq != nv)"
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
-        if joint.shortname() not in _ONE_DOF or joint.idx_q != joint.idx_v:
-            return f"joint kind {joint.shortname()}"
-    if list(model.supports[robot.tip_joint])[1:] != list(range(1, model.njoints)):
-        return "the points' joint is not the end of one chain"
-    if tracker.order not in (2, 3):
-        return f"order {tracker.order}"
-    if robot.nv - robot.task_rank > 1 or 3 * robot.num_points < robot.nv - 1 + robot.num_points:
-        return "more than one self-motion (the kernel's SVD branch is not validated)"
-    return None
+def _pose_view(pose) -> np.ndarray | None:
+    """[R | p] (3, 4) as one view of the pose's memory in ``Data``, or None if not laid out so.
+
+    Pinocchio's SE3 holds the rotation (column-major) and then the translation; the view saves
+    building ``pose.homogeneous`` at every step.
+    """
+    rotation, translation = pose.rotation, pose.translation
+    start = rotation.__array_interface__["data"][0]
+    if (
+        rotation.strides != (8, 24) or translation.strides != (8,)
+        or translation.__array_interface__["data"][0] != start + 72
+    ):  # fmt: skip
+        return None
+    view = np.lib.stride_tricks.as_strided(rotation, shape=(3, 4), strides=(8, 24))
+    return view if np.array_equal(view, pose.homogeneous[:3]) else None
 
 
 class FastStep:
@@ -136,48 +88,45 @@ class FastStep:
     _ip: np.ndarray
     _order: int
     _feedback: Feedback | None
-    _decay: float | None
     _period: float | None
 
     def __init__(self, tracker: Tracker, lazy: bool = True):
         self.tracker = tracker
         self.lazy = bool(lazy)
+        self._key: tuple | None = None
         self.reason = unsupported(tracker)
-        self._settings = _settings(tracker)
+        self._settings = settings(tracker)
         self.counts = np.zeros(len(STATUS), dtype=np.int64)
         if self.reason is not None:
             return
-        robot, task = tracker.robot, tracker.task
+        robot = tracker.robot
         self._model, self._data = robot.model, robot.model.createData()
-        self._point_joint = robot.tip_joint
         self._nq, self._nv, self._k = robot.nq, robot.nv, robot.num_points
         self._q_shape, self._v_shape = (robot.nq,), (robot.nv,)
         self._names = list(tracker.joints.names)
         self._compute = pin.computeJointJacobians
         self._jacobian = self._data.J  # a view: computeJointJacobians fills it in place
         self._pose = self._data.oMi[robot.tip_joint]  # likewise a reference
-        self._task = task
+        self._compute(self._model, self._data, pin.neutral(self._model))
+        self._H = _pose_view(self._pose)
+        self._task = tracker.task
         self._build_parameters()
-        # one float array: parameters | clock and lead state | task values | work space
-        n_fp, n_st, n_base = self._fp.size, ST["n_st"], 12 * self._k
-        n_wk = kernels.work_size(self._nv, self._k, self._order)
-        mem = np.zeros(n_fp + n_st + n_base + n_wk)
-        mem[:n_fp] = self._fp
-        ip = self._ip
-        ip[IP["m_st"]], ip[IP["m_base"]] = n_fp, n_fp + n_st
-        ip[IP["m_wk"]], ip[IP["m_end"]] = n_fp + n_st + n_base, mem.size
-        self._mem, self._fp = mem, mem[:n_fp]
-        self._sc = self._fp[: SC["n_sc"]]
-        self._st = mem[n_fp : n_fp + n_st]
-        self._base = mem[n_fp + n_st : n_fp + n_st + n_base].reshape(self._k, 4, 3)
-        self._wk = mem[n_fp + n_st + n_base :]
+        self._layout()
         self._last_obj: object = object()
         self._rate_obj: object = object()
-        self._scalars = self._st[ST["tau"] : ST["tau"] + 7]  # τ ν α delay point ν_c λ̇
+        self._lead = -1
         self._kernel = kernels.step_entry
         self._compiled = 0
-        self._layout()
         self._warm_up()
+
+    @property
+    def reason(self) -> str | None:
+        """Why this tracker never takes the compiled path, or None (setting it is noticed)."""
+        return self._reason
+
+    @reason.setter
+    def reason(self, value: str | None) -> None:
+        self._reason, self._key = value, None
 
     def _warm_up(self) -> None:
         """Load the kernels now (compile them, with a cold cache), at construction.
@@ -187,99 +136,54 @@ class FastStep:
         q = np.array(pin.neutral(self._model), dtype=float)  # typed as the steps' q will be
         self._compute(self._model, self._data, q)
         out = _empty(self._out_size)
-        st = self._st.copy()
-        kernels.clock_at(self._fp.copy(), self._ip.copy(), st, 0.0)
-        self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, self._pose.homogeneous,
-                     q, np.zeros(self._nv), 0.0, out)  # fmt: skip
+        kernels.clock_at(self._fp.copy(), self._ip.copy(), self._st.copy(), 0.0)
+        pose = self._H if self._H is not None else self._pose.homogeneous
+        self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, pose, q,
+                     np.zeros(self._nv), 0.0, out)  # fmt: skip
 
     # -- parameters -------------------------------------------------------------------------
     def _build_parameters(self) -> None:
-        tracker, task = self.tracker, self.task_of()
-        robot, scaler, clock = tracker.robot, tracker.scaler, tracker.clock
-        k = self._k
-        blocks: list[np.ndarray] = []
-        offsets: dict[str, int] = {}
-        size = 0
-
-        def add(name: str, values) -> None:
-            nonlocal size
-            flat = np.ascontiguousarray(values, dtype=float).ravel()
-            offsets[name] = size
-            blocks.append(flat)
-            size += flat.size
-
-        sc = np.zeros(SC["n_sc"])
-        self._sc_offset = 0
-        add("o_sc", sc)
-        add("o_w", 1.0 / robot.speed_scale**2)
-        add("o_vel", scaler.velocity)
-        add("o_acc", scaler.acceleration)
-        add("o_lower", np.where(scaler._ranged, scaler.lower, 0.0))
-        add("o_upper", np.where(scaler._ranged, scaler.upper, 0.0))
-        add("o_ranged", scaler._ranged.astype(float))
-        add("o_points", robot.points_in_joint)
-        mode, rows, cols, pitch = self._task_mode(task)
-        self.task_mode = mode
-        for name, values in _task_arrays(task, mode, rows, cols, k).items():
-            add(name, values)
-        add("o_speed_finite", np.isfinite(scaler.velocity).astype(float))
-        self._fp = np.concatenate(blocks)
-        ip = _integer_parameters(tracker, offsets, mode, rows, cols, pitch)
-        self._ip = ip
-        sc = self._fp[: SC["n_sc"]]
-        sc[SC["switch_ratio"]] = tracker.selector.switch_ratio
-        sc[SC["singular_tolerance"]] = tracker.singular_tolerance
-        sc[SC["max_joint_rate"]] = tracker.max_joint_rate
-        sc[SC["t_start"]], sc[SC["t_end"]] = clock.t_start, clock.t_end
-        sc[SC["catch_up"]], sc[SC["max_rate"]] = clock.catch_up, clock.max_rate
-        if mode:
-            timing = task.timing
-            sc[SC["timing_slack"]] = 1e-9 * max(1.0, abs(timing.t_end))
-            sc[SC["t_start"]] = clock.t_start
-            self._timing_domain = (timing.t_start, timing.t_end)
-        sc[SC["pitch"]] = pitch
-        self._sc = sc
-        self._feedback, self._decay, self._period = None, None, None
-        self._order = tracker.order
-
-    def task_of(self):
-        """The tracker's task."""
-        return self.tracker.task
-
-    @staticmethod
-    def _task_mode(task) -> tuple[int, int, int, float]:
-        """(mode, timing rows, timing columns, pitch): 1 helix, 2 line, 0 Python."""
-        timing, curve = task.timing, task.curve
-        if type(timing) is not PolynomialTiming or type(task.orientation) is not (
-            ConstantOrientation
-        ):
-            return 0, 1, 1, 0.0
-        table = timing._derivative_coefficients
-        rows, cols = len(table), max(len(r) for r in table)
-        if type(curve) in (Helix, Circle):
-            return 1, rows, cols, float(curve.pitch)
-        if type(curve) is Line:
-            return 2, rows, cols, 0.0
-        return 0, 1, 1, 0.0
+        """The parameters, state and work space: fp | st | base | W in ``mem``; ``ip``."""
+        tracker = self.tracker
+        fp, offsets, (mode, rows, cols, pitch) = float_parameters(tracker, self._task)
+        self.task_mode, self._order = mode, tracker.order
+        ip = integer_parameters(tracker, offsets, mode, rows, cols, pitch)
+        blocks, n_rows, width = kernels.work_layout(self._nv, self._k, self._order)
+        for name, row in blocks.items():
+            ip[IP[name]] = row
+        ip[IP["w_rows"]], ip[IP["w_width"]] = n_rows, width
+        n_fp, n_st, n_base = fp.size, ST["n_st"], 12 * self._k
+        mem = np.zeros(n_fp + n_st + n_base + n_rows * width)
+        mem[:n_fp] = fp
+        ip[IP["m_st"]], ip[IP["m_base"]] = n_fp, n_fp + n_st
+        ip[IP["m_wk"]], ip[IP["m_end"]] = n_fp + n_st + n_base, mem.size
+        self._ip, self._mem, self._fp = ip, mem, mem[:n_fp]
+        self._sc = self._fp[: SC["n_sc"]]
+        self._st = mem[n_fp : n_fp + n_st]
+        self._base = mem[n_fp + n_st : n_fp + n_st + n_base].reshape(self._k, 4, 3)
+        self._scalars = self._st[ST["tau"] : ST["tau"] + 7]  # τ ν α delay point ν_c λ̇
+        self._feedback, self._period = None, None
 
     def _layout(self) -> None:
-        """Slices of the per-step output array: joint, errors, ..., 𝕁, lead rates."""
+        """Slices of the per-step output array: joint, errors, ..., 𝕁, lead rates, targets."""
         order, nv, k = self._order, self._nv, self._k
-        cols = nv - 1 + k
         shapes = [
-            ("joint", (order, nv)), ("errors", (k, 3)), ("error_rates", (k, 3)),
-            ("n", (order, nv)), ("u", (order, k)), ("s", (order, k)),
-            ("curve", (order, k, 3)), ("residual", (order,)), ("stacked", (3 * k, cols)),
-            ("rates", (order,)), ("q_next", (nv,)), ("dq_hold", (nv,)),
+            (order, nv), (k, 3), (k, 3), (order, nv), (order, k), (order, k), (order, k, 3),
+            (order,), (3 * k, nv - 1 + k), (order,), (nv,), (nv,),
         ]  # fmt: skip
         views, start = [], 0
-        for _, shape in shapes:
+        for name, shape in zip(_OUT, shapes):
             size = int(np.prod(shape))
             views.append((start, start + size, shape))
+            if name != "joint":
+                self._ip[IP["y_stacked" if name == "stacked" else f"y_{name}"]] = start
             start += size
         self._views, self._out_size = views, start
         self._info_layout = (views[1], views[2], views[9])
         self._coordination_layout = tuple(views[3:9])
+        third = slice(2 * nv, 3 * nv) if order == 3 else None
+        self._slices = (slice(0, nv), slice(nv, 2 * nv), third, slice(*views[10][:2]),
+                        slice(*views[11][:2]))  # fmt: skip
 
     def _sync_feedback(self, tracker: Tracker) -> None:
         """Copy the feedback law, its gains and the period into the kernel's parameters."""
@@ -289,33 +193,59 @@ class FastStep:
         sc[SC["kp"]], sc[SC["kv"]] = feedback.kp, feedback.kv
         sc[SC["decay"]], sc[SC["h"]] = feedback.decay_rate, tracker._period
         sc[SC["catch_up"]] = tracker.clock.catch_up  # set with the period (Tracker.set_period)
-        self._feedback, self._decay, self._period = feedback, feedback.decay_rate, tracker._period
+        self._feedback, self._period = feedback, tracker._period
+
+    def _admit(self, tracker: Tracker, key: tuple) -> bool:
+        """Read changed settings again; True (the key kept) when the compiled path may run."""
+        if self.reason is not None:
+            return False
+        if key[:11] != self._settings:  # changed in place since: read them again
+            self.refresh()
+        if tracker.feedback is not self._feedback or tracker._period != self._period:
+            self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
+        eligible = (
+            tracker._started and tracker._period is not None
+            and not tracker.servo.holds_velocity  # the aim and the held velocity: general path
+            and not tracker.measurement_delay  # the prediction from unseen commands: general
+        )  # fmt: skip
+        self._key = key if eligible else None
+        return bool(eligible)
 
     # -- the step ---------------------------------------------------------------------------
     def step(self, t, q, dq) -> Command | None:
         """The step's :class:`Command` on the common path, else None (nothing changed)."""
         tracker = self.tracker
-        if self._settings != _settings(tracker):  # changed in place since: read them again
-            self.refresh()
-        t = self._eligible(tracker, t, q, dq)
+        key = _key(tracker)
+        if key != self._key and not self._admit(tracker, key):
+            return None
+        if (
+            type(q) is not _NDARRAY or type(dq) is not _NDARRAY or q.dtype is not _F64
+            or dq.dtype is not _F64 or q.shape != self._q_shape or dq.shape != self._v_shape
+        ):  # fmt: skip
+            return None
+        if type(t) is not float:
+            t = _as_time(t)
         lead = tracker.lead
         if t is None or lead is None:
             return None
         self._sync_state(tracker, lead)
-        st = self._st
         self._compute(self._model, self._data, q)
-        pose = self._pose.homogeneous
+        pose = self._H if self._H is not None else self._pose.homogeneous
         if not self.task_mode:
-            status = kernels.clock_at(self._fp, self._ip, st, t)
+            status = kernels.clock_at(self._fp, self._ip, self._st, t)
             if status:
                 self._counts[status] += 1
                 return None
-            self._base[:] = self._task.time_derivatives(float(st[8]), 3)
+            self._base[:] = self._task.time_derivatives(float(self._st[8]), 3)
         out = _empty(self._out_size)
         status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
         if status:
             self._counts[status] += 1
             return None
+        return self._command(tracker, t, lead, out)
+
+    def _command(self, tracker: Tracker, t: float, lead: int, out: np.ndarray) -> Command:
+        """The tracker's state after a compiled step and its :class:`Command`."""
         self._compiled += 1
         tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
         point = int(point)
@@ -326,38 +256,16 @@ class FastStep:
             lead, self._names[lead], point, tau, delay, nu, out, self._info_layout,
             self._coordination_layout, [None, None],
         ))  # fmt: skip
-        if self.lazy:
-            return make_command(tracker, out, self._nv, info)
-        plain = info.materialize()
-        plain = plain._replace(coordination=info.coordination.materialize())
-        return make_command(tracker, out, self._nv, plain)
-
-    def _eligible(self, tracker: Tracker, t, q, dq) -> float | None:
-        """The time as a float when this step may take the compiled path, else None."""
-        if (
-            self.reason is not None
-            or not tracker._started
-            or tracker._period is None
-            or tracker.servo.holds_velocity  # the aim and the held velocity: general path
-            or tracker.measurement_delay  # the prediction from unseen commands: general path
-            or type(q) is not _NDARRAY
-            or type(dq) is not _NDARRAY
-            or q.dtype is not _F64
-            or dq.dtype is not _F64
-            or q.shape != self._q_shape
-            or dq.shape != self._v_shape
-        ):
-            return None
-        if type(t) is not float:
-            if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer, np.floating)):
-                return None
-            t = float(t)
-        return t
+        first, second, top, q_next, dq_hold = self._slices
+        third = out[top] if top is not None else None
+        if not self.lazy:
+            plain = info.materialize()
+            plain = plain._replace(coordination=info.coordination.materialize())
+            return _new(Command, (out[first], out[second], third, plain, out[q_next], out[dq_hold]))
+        return _new(Command, (out[first], out[second], third, info, out[q_next], out[dq_hold]))
 
     def _sync_state(self, tracker: Tracker, lead: int) -> None:
-        """Copy the tracker's clock, last lead rate, lead and gains into the kernel's state."""
-        if tracker.feedback is not self._feedback or tracker._period != self._period:
-            self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
+        """Copy the tracker's clock, last lead rate and lead into the kernel's state."""
         st = self._st
         last = tracker.clock._last
         if last is not self._last_obj:
@@ -370,7 +278,8 @@ class FastStep:
         if rate is not self._rate_obj:
             st[5], st[6] = (0.0, 0.0) if rate is None else (1.0, rate)
             self._rate_obj = rate
-        st[7] = lead
+        if lead != self._lead:
+            st[7] = self._lead = lead
 
     def refresh(self) -> None:
         """Read the tracker's settings again (after changing them in place on the tracker).
@@ -398,6 +307,15 @@ class FastStep:
     def summary(self) -> dict:
         """Steps per status name (how often the compiled path answered, and why not)."""
         return {STATUS[i]: int(c) for i, c in enumerate(self.counts) if c}
+
+
+def _as_time(t) -> float | None:
+    """The time t as a float when the general path takes it (a real number, not a bool)."""
+    if isinstance(t, float):
+        return float(t)
+    if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer, np.floating)):
+        return None
+    return float(t)
 
 
 class CompiledTracker(Tracker):
