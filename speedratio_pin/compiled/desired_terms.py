@@ -40,6 +40,7 @@ from .layout import (
     block,
     jit,
     near,
+    pipeline,
 )  # fmt: skip
 from .task_terms import clock_at, task_base
 
@@ -165,7 +166,7 @@ def _stack(jac, A, lead, M):
         M[row, nv - 1 + row // 3] = -A[3 * (row // 3), row % 3]  # -T_i, axis row % 3
 
 
-@jit
+@pipeline
 def motion_terms(ip, fp, st, S, H, q, dq, t, base, out, W, lead):
     """From the inputs to 𝕁: clock, desired motion, points, errors, arc terms, 𝕁 (Eq. 39)."""
     status = _start(ip, fp, st, q, dq, t, base, W)

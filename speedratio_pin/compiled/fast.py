@@ -13,8 +13,8 @@ orientation with polynomial timing, and by ``Task.time_derivatives`` otherwise.
 :meth:`Tracker.step` takes it first (``Tracker(compiled=True)``, the default) and falls back
 on :meth:`Tracker.general_step`. Settings changed in place on the tracker are noticed and read
 again at the next step: every step compares one tuple of what the kernel's parameters and the
-path's eligibility are built from (:func:`.parameters.settings`, the start, the period, the
-servo, the measurement delay, the feedback law) with the last one that was admitted.
+path's eligibility are built from (:func:`.parameters.settings`: also the start, the period,
+the servo, the measurement delay, the feedback law) with the last one that was admitted.
 :class:`CompiledTracker` only adds the choice of plain ``info`` tuples.
 """
 
@@ -29,7 +29,7 @@ from ..tracker import Tracker
 from . import kernels
 from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO
-from .parameters import float_parameters, integer_parameters, settings, unsupported
+from .parameters import PARAMETERS, float_parameters, integer_parameters, settings, unsupported
 
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
@@ -49,14 +49,6 @@ def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -
     third = joint[2 * nv : 3 * nv] if tracker.order == 3 else None
     q_next, dq_hold = joint[-2 * nv : -nv], joint[-nv:]
     return _new(Command, (joint[:nv], joint[nv : 2 * nv], third, info, q_next, dq_hold))
-
-
-def _key(tracker: Tracker) -> tuple:
-    """:func:`.parameters.settings` and what the path's eligibility and k_e depend on."""
-    return settings(tracker) + (
-        tracker._started, tracker._period, tracker.servo.kind, tracker.measurement_delay,
-        tracker.feedback,
-    )  # fmt: skip
 
 
 def _pose_view(pose) -> np.ndarray | None:
@@ -95,7 +87,7 @@ class FastStep:
         self.lazy = bool(lazy)
         self._key: tuple | None = None
         self.reason = unsupported(tracker)
-        self._settings = settings(tracker)
+        self._settings = settings(tracker)[:PARAMETERS]
         self.counts = np.zeros(len(STATUS), dtype=np.int64)
         if self.reason is not None:
             return
@@ -199,7 +191,7 @@ class FastStep:
         """Read changed settings again; True (the key kept) when the compiled path may run."""
         if self.reason is not None:
             return False
-        if key[:11] != self._settings:  # changed in place since: read them again
+        if key[:PARAMETERS] != self._settings:  # changed in place since: read them again
             self.refresh()
         if tracker.feedback is not self._feedback or tracker._period != self._period:
             self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
@@ -215,7 +207,7 @@ class FastStep:
     def step(self, t, q, dq) -> Command | None:
         """The step's :class:`Command` on the common path, else None (nothing changed)."""
         tracker = self.tracker
-        key = _key(tracker)
+        key = settings(tracker)
         if key != self._key and not self._admit(tracker, key):
             return None
         if (

@@ -48,6 +48,7 @@ WORK_BLOCKS = (
 # rows of the w_vec block
 V_NULL, V_PREV, V_E, V_COL, V_Z0, V_Z1, V_Z2, V_ZERO, V_CUR, V_KT, V_JNULL, V_X, V_TOT = range(13)
 V_TASK = 13  # 16 floats: the task's scratch
+V_INV, V_JINV = 14, 15  # 1 / diag of the factors of 𝕁 and J'
 
 _IP_NAMES = (
     "nv", "K", "order", "law", "temporal_point", "auto_lead", "count_jumps",
@@ -113,6 +114,12 @@ T_HAS, T_T, T_TAU, T_NU, T_ALPHA, T_HASRATE, T_RATE, T_LEAD = range(8)
 T_OTAU, T_ONU, T_OALPHA, T_ODELAY, T_OPOINT = 8, 9, 10, 11, 12
 
 jit = numba.njit(cache=True, boundscheck=False, nogil=True, error_model="numpy")
+#: The pipeline functions (a few calls of stages each): inlined into their caller at numba's
+#: IR level, which saves the calls' argument passing (measured: 8 % of the kernel); the stages
+#: themselves stay separate functions (inlining them too made the kernel slower).
+pipeline = numba.njit(
+    cache=True, boundscheck=False, nogil=True, error_model="numpy", inline="always"
+)
 
 
 def work_layout(nv: int, k_points: int, order: int) -> tuple[dict[str, int], int, int]:

@@ -17,13 +17,18 @@ import numpy as np
 from .layout import jit
 
 __all__ = [
-    "cholesky", "cholesky_solve", "gram", "inverse_trace", "pinv_apply", "truncated_factor",
+    "cholesky", "cholesky_solve", "deflated_solve", "gram", "inverse_trace", "pinv_apply",
+    "stacked_gram", "stacked_t_apply", "truncated_factor",
 ]  # fmt: skip
 
 
 @jit
-def cholesky(a, lower):
-    """Lower-triangular L with L Lᵀ = a (a symmetric); False when a is not positive definite."""
+def cholesky(a, lower, inv):
+    """Lower-triangular L with L Lᵀ = a (a symmetric) and inv = 1 / diag(L), or False.
+
+    False when a is not positive definite. The reciprocals take the divisions out of the
+    solves' dependency chains.
+    """
     n = a.shape[0]
     for i in range(n):
         for j in range(i + 1):
@@ -34,27 +39,28 @@ def cholesky(a, lower):
                 if not acc > 0.0:
                     return False
                 lower[i, i] = math.sqrt(acc)
+                inv[i] = 1.0 / lower[i, i]
             else:
-                lower[i, j] = acc / lower[j, j]
+                lower[i, j] = acc * inv[j]
         for j in range(i + 1, n):
             lower[i, j] = 0.0
     return True
 
 
 @jit
-def cholesky_solve(lower, b, x):
-    """Solve L Lᵀ x = b (x may be b)."""
+def cholesky_solve(lower, inv, b, x):
+    """Solve L Lᵀ x = b (x may be b; inv = 1 / diag(L))."""
     n = lower.shape[0]
     for i in range(n):
         acc = b[i]
         for k in range(i):
             acc -= lower[i, k] * x[k]
-        x[i] = acc / lower[i, i]
+        x[i] = acc * inv[i]
     for i in range(n - 1, -1, -1):
         acc = x[i]
         for k in range(i + 1, n):
             acc -= lower[k, i] * x[k]
-        x[i] = acc / lower[i, i]
+        x[i] = acc * inv[i]
 
 
 @jit
@@ -75,7 +81,7 @@ def gram(a, out):
 
 
 @jit
-def inverse_trace(lower, e):
+def inverse_trace(lower, inv, e):
     """trace(M⁻¹) = |L⁻¹|_F² of M = L Lᵀ, column by column of L⁻¹ (``e``: scratch, n)."""
     n = lower.shape[0]
     total = 0.0
@@ -84,7 +90,7 @@ def inverse_trace(lower, e):
             acc = 1.0 if i == col else 0.0
             for k in range(col, i):
                 acc -= lower[i, k] * e[k]
-            e[i] = acc / lower[i, i]
+            e[i] = acc * inv[i]
             total += e[i] * e[i]
     return total
 
@@ -101,7 +107,7 @@ def _unit(v):
 
 
 @jit
-def _null_vector(lower, v, previous):
+def _null_vector(lower, inv, v, previous):
     """The smallest eigenvector of G by inverse iteration on the factor of G + δI: into v."""
     n = v.shape[0]
     for i in range(n):
@@ -110,7 +116,7 @@ def _null_vector(lower, v, previous):
     for _ in range(8):
         for i in range(n):
             previous[i] = v[i]
-        cholesky_solve(lower, v, v)
+        cholesky_solve(lower, inv, v, v)
         _unit(v)
         change = 0.0
         for i in range(n):
@@ -120,37 +126,48 @@ def _null_vector(lower, v, previous):
 
 
 @jit
-def truncated_factor(a, g, shifted, lower, v, previous, e):
+def truncated_factor(g, trace, shifted, lower, inv, v, previous, e):
     """The factor of a⁺ (a: m × n of rank n - 1) truncated at rank n - 1, and its null vector.
 
-    The smallest right singular vector v of ``a`` is the smallest eigenvector of G = aᵀa, found
-    by inverse iteration on G + δI; then a⁺ = (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ, which is the truncated
-    SVD pseudoinverse (G + s vvᵀ has the eigenvalues σ_1², ..., σ_{n-1}², s + σ_n²): ``lower``
-    is left holding the factor of M = G + s vvᵀ for :func:`pinv_apply`. Returns
-    trace(M) trace(M⁻¹) (>= its condition number), or inf when a factorization fails.
+    ``g`` = G = aᵀa and ``trace`` its trace (:func:`gram`). The smallest right singular vector
+    v of ``a`` is the smallest eigenvector of G, found by inverse iteration on G + δI; then
+    a⁺ = (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ, which is the truncated SVD pseudoinverse (G + s vvᵀ has the
+    eigenvalues σ_1², ..., σ_{n-1}², s + σ_n²): ``lower`` and ``inv`` are left holding the
+    factor of M = G + s vvᵀ for :func:`deflated_solve`. Returns trace(M) trace(M⁻¹) (>= its
+    condition number), or inf when a factorization fails.
     """
-    n = a.shape[1]
-    trace = gram(a, g)
+    n = g.shape[0]
     if not trace > 0.0:
         return np.inf
     for i in range(n):
         for j in range(n):
             shifted[i, j] = g[i, j]
         shifted[i, i] += 1e-12 * trace
-    if not cholesky(shifted, lower):
+    if not cholesky(shifted, lower, inv):
         return np.inf
-    _null_vector(lower, v, previous)
+    _null_vector(lower, inv, v, previous)
     s = trace / n
     for i in range(n):
         for j in range(n):
             shifted[i, j] = g[i, j] + s * v[i] * v[j]
-    if not cholesky(shifted, lower):
+    if not cholesky(shifted, lower, inv):
         return np.inf
-    return (trace + s) * inverse_trace(lower, e)
+    return (trace + s) * inverse_trace(lower, inv, e)
 
 
 @jit
-def pinv_apply(a, lower, v, y, x):
+def deflated_solve(lower, inv, v, x):
+    """Set x = (I - vvᵀ)(G + s vvᵀ)⁻¹ x with the factor of :func:`truncated_factor`."""
+    cholesky_solve(lower, inv, x, x)
+    along = 0.0
+    for i in range(x.shape[0]):
+        along += v[i] * x[i]
+    for i in range(x.shape[0]):
+        x[i] -= along * v[i]
+
+
+@jit
+def pinv_apply(a, lower, inv, v, y, x):
     """Set x = a⁺ y with the factor of :func:`truncated_factor`: (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ y."""
     m, n = a.shape
     for i in range(n):
@@ -158,9 +175,41 @@ def pinv_apply(a, lower, v, y, x):
         for r in range(m):
             acc += a[r, i] * y[r]
         x[i] = acc
-    cholesky_solve(lower, x, x)
-    along = 0.0
-    for i in range(n):
-        along += v[i] * x[i]
-    for i in range(n):
-        x[i] -= along * v[i]
+    deflated_solve(lower, inv, v, x)
+
+
+@jit
+def stacked_gram(M, out, nv):
+    """Set out = 𝕁ᵀ𝕁 for 𝕁 = [J* | -T] (Eq. 39): column nv - 1 + i is zero but in rows 3i..3i+2.
+
+    The same sums as :func:`gram`'s, without their zero terms; returns the trace.
+    """
+    split = nv - 1
+    for i in range(M.shape[1]):
+        for j in range(i + 1):
+            lo, hi = 0, M.shape[0]
+            if i >= split:  # a T column: its three rows (none in common with another T)
+                lo, hi = 3 * (i - split), 3 * (i - split) + 3
+                if j >= split and j != i:
+                    lo = hi
+            acc = 0.0
+            for r in range(lo, hi):
+                acc += M[r, i] * M[r, j]
+            out[i, j] = acc
+            out[j, i] = acc
+    trace = 0.0
+    for i in range(M.shape[1]):
+        trace += out[i, i]
+    return trace
+
+
+@jit
+def stacked_t_apply(M, y, x, nv):
+    """Set x = 𝕁ᵀ y (the sums of aᵀ y without the zero terms of 𝕁's T columns)."""
+    split = nv - 1
+    for a in range(M.shape[1]):
+        lo, hi = (0, M.shape[0]) if a < split else (3 * (a - split), 3 * (a - split) + 3)
+        acc = 0.0
+        for r in range(lo, hi):
+            acc += M[r, a] * y[r]
+        x[a] = acc

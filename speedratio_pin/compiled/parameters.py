@@ -14,7 +14,9 @@ from ..paths import Circle, Helix, Line
 from ..task import ConstantOrientation, PolynomialTiming
 from .layout import IP, SC
 
-__all__ = ["unsupported", "settings", "task_mode", "float_parameters", "integer_parameters"]
+__all__ = [
+    "PARAMETERS", "unsupported", "settings", "task_mode", "float_parameters", "integer_parameters",
+]  # fmt: skip
 
 _ONE_DOF = {
     "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
@@ -43,13 +45,24 @@ def unsupported(tracker) -> str | None:
     return None
 
 
+#: How many leading entries of :func:`settings` the kernel's parameters are built from.
+PARAMETERS = 11
+
+
 def settings(tracker) -> tuple:
-    """What the kernel's parameters are built from, beyond the gains and the period."""
+    """What the compiled step depends on, read at every step to notice changes in place.
+
+    The first :data:`PARAMETERS` entries are what the kernel's parameters are built from,
+    beyond the gains and the period; then the start, the period, the servo kind, the
+    measurement delay and the feedback law (the path's eligibility and k_e).
+    """
     scaler = tracker.scaler
     return (
         tracker.order, tracker.temporal_point, tracker.auto_lead, tracker.singular_tolerance,
         tracker.max_joint_rate, tracker.selector.switch_ratio, scaler.count_jumps,
         id(scaler.velocity), id(scaler.acceleration), tracker.task, tracker.clock.catch_up,
+        tracker._started, tracker._period, tracker.servo.kind, tracker.measurement_delay,
+        tracker.feedback,
     )  # fmt: skip
 
 

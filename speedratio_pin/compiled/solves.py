@@ -20,6 +20,8 @@ from .layout import (
     P_O_W,
     V_CUR,
     V_E,
+    V_INV,
+    V_JINV,
     V_JNULL,
     V_KT,
     V_NULL,
@@ -53,8 +55,19 @@ from .layout import (
     W_X,
     block,
     jit,
+    pipeline,
 )  # fmt: skip
-from .linalg import cholesky, cholesky_solve, gram, inverse_trace, pinv_apply, truncated_factor
+from .linalg import (
+    cholesky,
+    cholesky_solve,
+    deflated_solve,
+    gram,
+    inverse_trace,
+    pinv_apply,
+    stacked_gram,
+    stacked_t_apply,
+    truncated_factor,
+)
 
 __all__ = ["factor", "rule_setup", "solve_orders"]
 
@@ -68,7 +81,7 @@ def _vec(W, ip, row, n):
     return W[ip[W_VEC] + row, :n]
 
 
-@jit
+@pipeline
 def factor(ip, W):
     """𝕁 of Eq. 39 factored once: 0, or 6 when ill-conditioned (the general path decides).
 
@@ -79,17 +92,19 @@ def factor(ip, W):
     rows3, cols = 3 * k, nv - 1 + k
     M, L = block(W, ip, W_MAT, rows3, cols), block(W, ip, W_LOW, cols, cols)
     G, e = block(W, ip, W_GRAM, cols, cols), _vec(W, ip, V_E, cols)
+    inv = _vec(W, ip, V_INV, cols)
     if rows3 < cols:
         return 6
     if ip[I_RED] == 0:
-        trace = gram(M, G)
-        if not cholesky(G, L):
+        trace = stacked_gram(M, G, nv)
+        if not cholesky(G, L, inv):
             return 6
-        product = trace * inverse_trace(L, e)
+        product = trace * inverse_trace(L, inv, e)
     elif nv - ip[I_RANK] == 1:
         shifted = block(W, ip, W_SHIFT, cols, cols)
         null, previous = _vec(W, ip, V_NULL, cols), _vec(W, ip, V_PREV, cols)
-        product = truncated_factor(M, G, shifted, L, null, previous, e)
+        trace = stacked_gram(M, G, nv)
+        product = truncated_factor(G, trace, shifted, L, inv, null, previous, e)
     else:
         return 6  # several self-motions: never compiled (fast.unsupported)
     if not product < _CONDITION:
@@ -108,9 +123,10 @@ def rule_setup(ip, fp, W, lead):
     if not (0 < rank < nv) or nv - rank != 1 or 3 * k < nv:
         return 14, 0.0
     jac, z0 = block(W, ip, W_JAC, 3 * k, nv), _vec(W, ip, V_Z0, nv)
+    jgram = block(W, ip, W_JGRAM, nv, nv)
     product = truncated_factor(
-        jac, block(W, ip, W_JGRAM, nv, nv), block(W, ip, W_JSHIFT, nv, nv),
-        block(W, ip, W_JLOW, nv, nv), z0, _vec(W, ip, V_PREV, nv), _vec(W, ip, V_E, nv),
+        jgram, gram(jac, jgram), block(W, ip, W_JSHIFT, nv, nv), block(W, ip, W_JLOW, nv, nv),
+        _vec(W, ip, V_JINV, nv), z0, _vec(W, ip, V_PREV, nv), _vec(W, ip, V_E, nv),
     )  # fmt: skip
     if not product < _CONDITION:
         return 14, 0.0  # J' near singular: the rule is off there (general path)
@@ -178,7 +194,7 @@ def _rhs(p, S, W, ip, k, nv, order):
 
 
 @jit
-def _basis_next(jac, lower, z0, jd, jd1, z1, second, total, x, out):
+def _basis_next(jac, lower, inv, z0, jd, jd1, z1, second, total, x, out):
     """Set out = -J'⁺ (jd Z^(0) + 2 jd1 Z^(1)) (the second term with ``second``) by its factor."""
     rows, nv = jac.shape
     for row in range(rows):
@@ -192,7 +208,7 @@ def _basis_next(jac, lower, z0, jd, jd1, z1, second, total, x, out):
             for j in range(nv):
                 acc += jd1[row, j] * z1[j]
             total[row] += 2.0 * acc
-    pinv_apply(jac, lower, z0, total, x)
+    pinv_apply(jac, lower, inv, z0, total, x)
     for j in range(nv):
         out[j] = -x[j]
 
@@ -219,7 +235,8 @@ def _self_motion(p, S, fp, W, ip, lead, solve, x):
         else:
             jacobian_rows(S, P, N[0], N[1], curve[:k], curve[k : 2 * k], 2, jt)
         _basis_next(
-            jac, block(W, ip, W_JLOW, nv, nv), z0, jt[(p - 2) * rows3 : (p - 1) * rows3],
+            jac, block(W, ip, W_JLOW, nv, nv), _vec(W, ip, V_JINV, nv), z0,
+            jt[(p - 2) * rows3 : (p - 1) * rows3],
             jt[:rows3], z1, p == 3, _vec(W, ip, V_TOT, rows3), _vec(W, ip, V_X, nv),
             z1 if p == 2 else z2,
         )  # fmt: skip
@@ -263,27 +280,23 @@ def _store(p, W, ip, lead, x, k, nv, order):
             curve[row, a] = acc
 
 
-@jit
+@pipeline
 def solve_orders(ip, fp, S, W, lead, solve):
     """Orders 1..p: Ψ_p, x = 𝕁⁺ Ψ_p (by the factor of :func:`factor`), the rule, n̄_p, u_p, s_p."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
     cols = nv - 1 + k
     M, L = block(W, ip, W_MAT, 3 * k, cols), block(W, ip, W_LOW, cols, cols)
     X, rhs = block(W, ip, W_X, order, cols), block(W, ip, W_RHS, order, 3 * k)
-    null = _vec(W, ip, V_NULL, cols)
+    null, inv = _vec(W, ip, V_NULL, cols), _vec(W, ip, V_INV, cols)
     _first(W, ip, lead, k, nv, order)
     for p in range(1, order + 1):
         if p > 1:
             _rhs(p, S, W, ip, k, nv, order)
         x = X[p - 1]
+        stacked_t_apply(M, rhs[p - 1], x, nv)
         if ip[I_RED] == 0:  # x = (𝕁ᵀ𝕁)⁻¹ 𝕁ᵀ Ψ by the Cholesky factor
-            for a in range(cols):
-                acc = 0.0
-                for row in range(3 * k):
-                    acc += M[row, a] * rhs[p - 1, row]
-                x[a] = acc
-            cholesky_solve(L, x, x)
-        else:
-            pinv_apply(M, L, null, rhs[p - 1], x)
+            cholesky_solve(L, inv, x, x)
+        else:  # x = 𝕁⁺ Ψ by the truncated factor
+            deflated_solve(L, inv, null, x)
             _self_motion(p, S, fp, W, ip, lead, solve, x)
         _store(p, W, ip, lead, x, k, nv, order)

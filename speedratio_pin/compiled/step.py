@@ -77,6 +77,7 @@ from .layout import (
     block,
     jit,
     near,
+    pipeline,
 )  # fmt: skip
 from .solves import factor, rule_setup, solve_orders
 
@@ -298,7 +299,7 @@ def _copy_outputs(ip, W, out, k, nv, cols, order):
             out[y_mat + row * cols + c] = M[row, c]
 
 
-@jit
+@pipeline
 def _finish(ip, fp, st, q, dq, t, out, W, lead):
     """After the solves: singular tests, lead, temporal point, rates, dwell, limits, command."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
@@ -332,7 +333,7 @@ def _finish(ip, fp, st, q, dq, t, out, W, lead):
     return 0
 
 
-@jit
+@pipeline
 def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     """One common-path tracker step; 0 with ``out`` filled, else a status (general path).
 
