@@ -11,6 +11,13 @@ on a replayed state, then replayed on a private Data): no ``updateFramePlacement
 tracker never calls; for a redundant arm it includes the self-motion rule's calls. Beside it:
 ``floor_core`` (the 3K + 3 calls of orders 2-3 without the redundancy's) and ``floor_kernel``
 (the one call the compiled step makes, ``computeJointJacobians``, and the points' joint pose).
+
+Ours is timed as a user calls it: ``Tracker.step`` itself, returning its ``Command`` (the
+compiled trackers' with a lazy ``info``), for the general-path trackers and the compiled ones
+alike, not through the benchmark's ``SpeedRatio.step`` (which copies the command into the
+methods' own named tuple). Each timed call first resets the task clock (``clock.reset()``, a
+few tens of ns, the same for every tracker) so that every replayed state starts the clock at its
+own t. The baselines are timed through their ``step`` methods.
 """
 
 from __future__ import annotations
@@ -169,22 +176,23 @@ def kernel_floor(robot: srp.Robot) -> Callable:
     return call
 
 
-def _replayed(ours: SpeedRatio) -> Callable:
-    """ours.step on replayed states: the task clock starts at each state's t (no delay)."""
-    clock = ours.tracker.clock
+def _replayed(tracker: srp.Tracker) -> Callable:
+    """tracker.step on replayed states: the task clock starts at each state's t (no delay)."""
+    clock, step = tracker.clock, tracker.step
 
-    def step(t, q, dq):
+    def call(t, q, dq):
         clock.reset()
-        return ours.step(t, q, dq)
+        return step(t, q, dq)
 
-    return step
+    return call
 
 
 def step_functions(scene: Scene, inputs: list) -> tuple[dict[str, Callable], list[str], dict]:
     """Timed per-step functions on ``scene``, notes on what was left out, and the floors' calls.
 
-    ``ours_order{2,3}``: the general ``Tracker.step``; ``ours_compiled_order{2,3}``: the
-    :class:`~speedratio_pin.compiled.CompiledTracker` (the same commands); ``dls_rate``: the
+    ``ours_order{2,3}``: ``Tracker.step`` by the general path only; ``ours_compiled_order{2,3}``:
+    the :class:`~speedratio_pin.compiled.CompiledTracker`'s ``step`` (the same commands); both
+    timed as :meth:`Tracker.step` itself (module docstring); ``dls_rate``: the
     methods.py DLS; ``dls_numpy``, ``dls_compiled``: the efficient ones of baselines_fast.py.
     """
     notes = []
@@ -207,10 +215,10 @@ def step_functions(scene: Scene, inputs: list) -> tuple[dict[str, Callable], lis
     core = floor_step(scene.robot)
     gain = 0.5 * scene.rate
     functions = {
-        "ours_order2": _replayed(ours2),
-        "ours_order3": _replayed(ours3),
-        "ours_compiled_order2": _replayed(compiled[2]),
-        "ours_compiled_order3": _replayed(compiled[3]),
+        "ours_order2": _replayed(ours2.tracker),
+        "ours_order3": _replayed(ours3.tracker),
+        "ours_compiled_order2": _replayed(compiled[2].tracker),
+        "ours_compiled_order3": _replayed(compiled[3].tracker),
         "dls_rate": ResolvedRateDLS(scene, 1e-2, gain).step,
         "dls_numpy": NumpyDLS(scene, 1e-2, gain).step,
         "dls_compiled": CompiledDLS(scene, 1e-2, gain).step,
@@ -239,8 +247,14 @@ def scene_tracker(scene: Scene, order: int) -> srp.Tracker:
     return CompiledTracker(scene.robot, scene.task, **settings)
 
 
+_ARRAYS = ("dq", "ddq", "dddq", "q_next", "dq_hold")  # the commands' arrays (not ``info``)
+
+
 def check_same(functions: dict[str, Callable], inputs: list) -> dict[str, float]:
-    """Largest relative command difference of each fast variant from its reference."""
+    """Largest relative command difference of each fast variant from its reference.
+
+    The commands' arrays are compared by name (``Tracker.step``'s Command also has ``info``).
+    """
     pairs = {
         "ours_compiled_order2": "ours_order2", "ours_compiled_order3": "ours_order3",
         "dls_numpy": "dls_rate", "dls_compiled": "dls_rate",
@@ -252,7 +266,8 @@ def check_same(functions: dict[str, Callable], inputs: list) -> dict[str, float]
             worst = 0.0
             for args in inputs:
                 a, b = functions[reference](*args), functions[fast](*args)
-                for x, y in zip(a, b):
+                for name in _ARRAYS:
+                    x, y = getattr(a, name, None), getattr(b, name, None)
                     if x is not None and y is not None:
                         scale = max(float(np.abs(x).max()), 1e-300)
                         worst = max(worst, float(np.abs(x - y).max()) / scale)
