@@ -422,3 +422,68 @@ def test_many_self_motions_stay_on_the_general_path():
     )  # fmt: skip
     tracker = CompiledTracker(robot, task, lead="auto", period=0.01)
     assert tracker._fast.reason is not None
+
+
+# -- the linear algebra of the split kernel ------------------------------------------------
+
+
+def _stacked(rng, nv, k):
+    """A random 𝕁 = [J* | -T] of Eq. 39 (3K × nv - 1 + K)."""
+    matrix = np.zeros((3 * k, nv - 1 + k))
+    matrix[:, : nv - 1] = rng.normal(size=(3 * k, nv - 1))
+    for i in range(k):
+        tangent = rng.normal(size=3)
+        matrix[3 * i : 3 * i + 3, nv - 1 + i] = -tangent / np.linalg.norm(tangent)
+    return matrix
+
+
+@pytest.mark.parametrize("nv, k", [(6, 3), (7, 3), (3, 1), (7, 4)])
+def test_stacked_products_equal_the_dense_sums(nv, k):
+    from speedratio_pin.compiled.linalg import gram, stacked_gram, stacked_t_apply
+
+    rng = np.random.default_rng(nv * 10 + k)
+    matrix = _stacked(rng, nv, k)
+    cols = matrix.shape[1]
+    dense, sparse = np.empty((cols, cols)), np.empty((cols, cols))
+    assert gram(matrix, dense) == stacked_gram(matrix, sparse, nv)
+    assert np.array_equal(dense, sparse)  # the same sums, bit for bit
+    y = rng.normal(size=3 * k)
+    x = np.empty(cols)
+    stacked_t_apply(matrix, y, x, nv)
+    assert np.allclose(x, matrix.T @ y, rtol=1e-14, atol=1e-14)
+
+
+def test_truncated_factor_applies_the_truncated_pseudoinverse():
+    from speedratio_pin.compiled.linalg import gram, pinv_apply, truncated_factor
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(9, 7)) @ np.diag([1, 1, 1, 1, 1, 1, 0.0])
+    a = a @ np.linalg.qr(rng.normal(size=(7, 7)))[0]  # rank 6, no zero column
+    n = a.shape[1]
+    g, shifted, lower = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    inv, v, previous, e = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    product = truncated_factor(g, gram(a, g), shifted, lower, inv, v, previous, e)
+    assert np.isfinite(product) and product >= np.linalg.cond(lower @ lower.T) * (1 - 1e-9)
+    assert np.abs(a @ v).max() <= 1e-12 and abs(np.linalg.norm(v) - 1) <= 1e-14
+    y, x = rng.normal(size=9), np.empty(n)
+    pinv_apply(a, lower, inv, v, y, x)
+    expected = np.linalg.pinv(a, rcond=1e-10) @ y
+    assert np.abs(x - expected).max() <= 1e-10 * np.abs(expected).max()
+
+
+def test_settings_changed_in_place_are_noticed_at_the_next_step():
+    """No refresh() call: the step's settings key notices a new temporal point and order."""
+    scenario = paper_example()
+    run = simulate(scenario.tracker(), scenario.q0, rate=scenario.rate, duration=0.3)
+    plain = Tracker(scenario.robot, scenario.task, lead="theta2", period=1 / 90, compiled=False)
+    fast = CompiledTracker(scenario.robot, scenario.task, lead="theta2", period=1 / 90)
+    for k in range(len(run.lead)):
+        if k == 5:
+            for tracker in (plain, fast):
+                tracker.temporal_point, tracker.order = 2, 3
+        a = plain.step(run.times[k], run.q[k], run.dq[k])
+        b = fast.step(run.times[k], run.q[k], run.dq[k])
+        assert a.info.temporal_point == b.info.temporal_point
+        assert (a.dddq is None) == (b.dddq is None)
+        assert np.abs(a.dq - b.dq).max() <= 1e-9 * np.abs(a.dq).max() + 1e-300
+    assert fast._fast.counts[0] > 0 and fast._fast._order == 3
