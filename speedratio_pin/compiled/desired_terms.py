@@ -49,7 +49,7 @@ __all__ = ["motion_terms"]
 
 @jit
 def _start(ip, fp, st, q, dq, t, base, W):
-    """Finite input, the task clock at t and, for a compiled task, P_i and its τ-derivatives."""
+    """Finite input, the task clock at t (§8), and for a compiled task P_i and its τ-derivatives."""
     for j in range(q.shape[0]):
         if not math.isfinite(q[j]):
             return 1

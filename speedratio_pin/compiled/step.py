@@ -86,7 +86,7 @@ __all__ = ["step_kernel", "step_entry"]
 
 @jit
 def _residuals(ip, W, out, k, cols, order):
-    """|𝕁 x_p - Ψ_p| per order (coordination's residual)."""
+    """|𝕁 x_p - Ψ_p| per order: the residual of Eq. 39 (coordination's ``residual``)."""
     X, M = block(W, ip, W_X, order, cols), block(W, ip, W_MAT, 3 * k, cols)
     rhs = block(W, ip, W_RHS, order, 3 * k)
     for p in range(order):
@@ -127,7 +127,7 @@ def _singular(ip, fp, W, lead, k, nv, order):
 
 @jit
 def _lead_switch(ip, fp, n, lead):
-    """(status, best): 9 when an automatic lead would switch or tie (LeadSelector.propose)."""
+    """(status, best): 9 when an automatic lead would switch or tie (Sec. 2.6, LeadSelector)."""
     best = 0
     for j in range(n.shape[1]):
         if abs(n[0, j]) > abs(n[0, best]):
@@ -145,7 +145,10 @@ def _lead_switch(ip, fp, n, lead):
 
 @jit
 def _temporal_point(ip, u, k):
-    """(status, point): the fixed point, or the first within 0.99 of the fastest (10: a tie)."""
+    """(status, point): the point timing the lead rates (Eqs. 20-22); 10 near a tie.
+
+    The fixed point, or the first whose |u_1| is within 0.99 of the fastest (temporal.py).
+    """
     point = ip[I_TP]
     if point >= 0:
         return 0, point
@@ -259,7 +262,7 @@ def _joint_command(ip, fp, n, rates, out, order):
 
 @jit
 def _commit(ip, st, t, q, out, rates, point, h, nv, order):
-    """The clock commits (ν, α) nominal; the servo targets (servo.Servo.targets).
+    """The clock commits (ν, α) nominal (§8); the servo targets (servo.Servo.targets, §11).
 
     q_next = q + Σ q^(k) h^k / k!, dq_hold = step / h (1-DOF joints only: q ⊕ v = q + v).
     """
@@ -282,7 +285,7 @@ def _commit(ip, st, t, q, out, rates, point, h, nv, order):
 
 @jit
 def _copy_outputs(ip, W, out, k, nv, cols, order):
-    """n̄, u, s, the curve derivatives and 𝕁 from W into the step's output (for ``info``)."""
+    """n̄, u, s, r_λ^(p) (Eq. 9) and 𝕁 (Eq. 39) from W into the step's output (``info``)."""
     n, u, s = block(W, ip, W_N, order, nv), block(W, ip, W_U, order, k), block(W, ip, W_S, order, k)
     curve, M = block(W, ip, W_CURVE, order * k, 3), block(W, ip, W_MAT, 3 * k, cols)
     y_n, y_u, y_s, y_curve, y_mat = ip[Y_N], ip[Y_U], ip[Y_S], ip[Y_CURVE], ip[Y_MAT]
