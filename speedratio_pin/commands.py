@@ -20,8 +20,9 @@ class StepInfo(NamedTuple):
     """What one step saw and decided.
 
     Attributes:
-        lead: leading joint index (velocity coordinate); lead_name its name.
-        singularity: "nonsingular", "ordinary" or "non-ordinary" (Sec. 2.5, App. C).
+        lead: leading joint index (velocity coordinate; ``tracker.joints.names[lead]``).
+        singularity: the class, a :class:`~.singular.Singularity` ("nonsingular", "ordinary",
+            "non-ordinary"; Sec. 2.5, App. C), or the label of a strategy of one's own.
         singular: True at a singular configuration (ordinary or not).
         errors: (K, 3) position errors e_i = r_i - P_i(τ) [m]; error_rates: (K, 3) ė_i [m/s].
         coordination: speed ratios and arc-length derivatives (Eq. 39).
@@ -34,7 +35,6 @@ class StepInfo(NamedTuple):
     """
 
     lead: int
-    lead_name: str
     singularity: str
     singular: bool
     errors: np.ndarray

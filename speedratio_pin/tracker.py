@@ -24,7 +24,6 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import cast
 
 import numpy as np
 
@@ -172,7 +171,6 @@ class Tracker:
         self.limiter: Limiter = given["limiter"] or TimeScaler(
             self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
         )
-        self.scaler = cast(TimeScaler, self.limiter)  # what the compiled step reads (its own)
 
     @property
     def kp(self) -> float:
@@ -306,7 +304,7 @@ class Tracker:
         self._advance_clock(t, plan.clock, scaling, coordination, plan.base[plan.point])
         singularity = plan.strategy.singularity
         info = StepInfo(
-            coordination.lead, self._names[coordination.lead], singularity,
+            coordination.lead, singularity,
             singularity != Singularity.NONSINGULAR, plan.errors, plan.error_rates, coordination,
             scaling.rates, scaling.saturated, plan.point, plan.dwell, plan.clock.time,
             plan.clock.delay, scaling.clock_rate, scaling.binding,

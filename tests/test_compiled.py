@@ -26,6 +26,7 @@ from speedratio_pin.compiled import CompiledTracker, FastStep, unsupported
 from speedratio_pin.compiled.kernels import curve_terms, jacobian_terms
 from speedratio_pin.exceptions import StateError, TimeDomainError
 from speedratio_pin.redundancy import SelfMotion
+from speedratio_pin.singular import Singularity
 from speedratio_pin.tracker import Tracker
 
 TIGHT = 1e-10  # relative agreement asked for
@@ -381,8 +382,9 @@ def test_lazy_info_behaves_like_the_plain_named_tuples():
     assert np.array_equal(lazy.errors, plain.errors)
     assert np.array_equal(lazy.coordination.n, plain.coordination.n)
     assert lazy.coordination.order == 3 and len(lazy) == len(plain)
-    lead, name, *_ = lazy
-    assert (lead, name) == (plain.lead, plain.lead_name)
+    lead, singularity, *_ = lazy
+    assert (lead, singularity) == (plain.lead, plain.singularity) == (lazy.lead, "nonsingular")
+    assert lazy.singularity is plain.singularity is Singularity.NONSINGULAR  # typed, both paths
     again = pickle.loads(pickle.dumps(lazy))
     assert type(again) is StepInfo and np.array_equal(
         again.coordination.stacked, plain.coordination.stacked
@@ -487,3 +489,23 @@ def test_settings_changed_in_place_are_noticed_at_the_next_step():
         assert (a.dddq is None) == (b.dddq is None)
         assert np.abs(a.dq - b.dq).max() <= 1e-9 * np.abs(a.dq).max() + 1e-300
     assert fast._fast.counts[0] > 0 and fast._fast._order == 3
+
+
+def test_a_changed_stage_source_drops_the_cached_kernels(tmp_path):
+    """numba keys a cache on its own file only; the subpackage's hash of all sources does not."""
+    from speedratio_pin.compiled.cache import HERE, drop_stale, sources_digest
+
+    (tmp_path / "step.py").write_text("x = 1\n")
+    (tmp_path / "solves.py").write_text("y = 2\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    stale = [cache / "step.step_kernel-1.py311.nbi", cache / "step.step_kernel-1.py311.1.nbc"]
+    for path in stale:
+        path.write_bytes(b"old")
+    assert drop_stale(tmp_path) and not any(p.exists() for p in stale)  # no record: dropped
+    for path in stale:
+        path.write_bytes(b"new")
+    assert not drop_stale(tmp_path) and all(p.exists() for p in stale)  # same sources: kept
+    (tmp_path / "solves.py").write_text("y = 3\n")  # a callee's file only
+    assert drop_stale(tmp_path) and not any(p.exists() for p in stale)
+    assert sources_digest(HERE) != sources_digest(tmp_path)

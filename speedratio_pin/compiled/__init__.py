@@ -4,6 +4,9 @@
 compiled kernel around a single Pinocchio call; ``FastStep`` is the hook for ``Tracker.step``.
 """
 
-from .fast import CompiledTracker, FastStep, make_command, unsupported
+from .cache import drop_stale
+
+drop_stale()  # before the kernels load: a cache compiled from other stage sources goes
+from .fast import CompiledTracker, FastStep, make_command, unsupported  # noqa: E402
 
 __all__ = ["CompiledTracker", "FastStep", "make_command", "unsupported"]

@@ -245,7 +245,7 @@ class FastStep:
         tracker._last_rate = self._rate_obj = rate0
         tracker._point = point
         info = _new(_LAZY_INFO, (
-            lead, self._names[lead], point, tau, delay, nu, out, self._info_layout,
+            lead, point, tau, delay, nu, out, self._info_layout,
             self._coordination_layout, [None, None],
         ))  # fmt: skip
         first, second, top, q_next, dq_hold = self._slices

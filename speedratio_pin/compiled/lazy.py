@@ -14,6 +14,9 @@ from __future__ import annotations
 
 from ..commands import StepInfo
 from ..coordination import Coordination
+from ..singular import Singularity
+
+_NONSINGULAR = Singularity.NONSINGULAR  # the only class a compiled step has
 
 __all__ = ["LazyCoordination", "LazyStepInfo", "lazy_info"]
 
@@ -104,8 +107,7 @@ class LazyCoordination(_Lazy, Coordination):
 class LazyStepInfo(_Lazy, StepInfo):
     """A :class:`StepInfo` whose scalars are at hand and whose arrays are made on access.
 
-    Slots: (lead, lead name, temporal point, τ, delay, ν, out, layout, coordination layout,
-    cache).
+    Slots: (lead, temporal point, τ, delay, ν, out, layout, coordination layout, cache).
     """
 
     __slots__ = ()
@@ -113,44 +115,40 @@ class LazyStepInfo(_Lazy, StepInfo):
     @property
     def coordination(self) -> LazyCoordination:
         """The step's :class:`LazyCoordination` (made on first access)."""
-        cache = _get(self, 9)
+        cache = _get(self, 8)
         if cache[1] is None:
-            cache[1] = _new(LazyCoordination, (_get(self, 6), _get(self, 8), _get(self, 0), [None]))
+            cache[1] = _new(LazyCoordination, (_get(self, 5), _get(self, 7), _get(self, 0), [None]))
         return cache[1]
 
     def materialize(self) -> StepInfo:
         """The plain :class:`StepInfo` (made once; its coordination stays lazy)."""
-        cache = _get(self, 9)
+        cache = _get(self, 8)
         if cache[0] is None:
-            lead, name, point, tau, delay, nu, out, (errors, rates_e, rates) = _get(
-                self, slice(0, 8)
-            )
+            lead, point, tau, delay, nu, out, (errors, rates_e, rates) = _get(self, slice(0, 7))
             cache[0] = _new(StepInfo, (
-                lead, name, "nonsingular", False, _view(out, errors), _view(out, rates_e),
+                lead, _NONSINGULAR, False, _view(out, errors), _view(out, rates_e),
                 self.coordination, out[rates[0] : rates[1]], False, point, False, tau, delay,
                 nu, "",
             ))  # fmt: skip
         return cache[0]
 
     lead = property(lambda self: _get(self, 0))
-    lead_name = property(lambda self: _get(self, 1))
-    singularity = property(lambda self: "nonsingular")
+    singularity = property(lambda self: _NONSINGULAR)
     singular = property(lambda self: False)
     saturated = property(lambda self: False)
-    temporal_point = property(lambda self: _get(self, 2))
+    temporal_point = property(lambda self: _get(self, 1))
     dwell = property(lambda self: False)
-    task_time = property(lambda self: _get(self, 3))
-    delay = property(lambda self: _get(self, 4))
-    clock_rate = property(lambda self: _get(self, 5))
+    task_time = property(lambda self: _get(self, 2))
+    delay = property(lambda self: _get(self, 3))
+    clock_rate = property(lambda self: _get(self, 4))
     binding = property(lambda self: "")
-    errors = property(lambda self: self.materialize()[4])
-    error_rates = property(lambda self: self.materialize()[5])
-    lead_rates = property(lambda self: self.materialize()[7])
+    errors = property(lambda self: self.materialize()[3])
+    error_rates = property(lambda self: self.materialize()[4])
+    lead_rates = property(lambda self: self.materialize()[6])
 
 
-def lazy_info(lead, name, point, tau, delay, nu, out, layout, coordination_layout) -> LazyStepInfo:
+def lazy_info(lead, point, tau, delay, nu, out, layout, coordination_layout) -> LazyStepInfo:
     """A :class:`LazyStepInfo` of one compiled step."""
     return _new(
-        LazyStepInfo,
-        (lead, name, point, tau, delay, nu, out, layout, coordination_layout, [None, None]),
+        LazyStepInfo, (lead, point, tau, delay, nu, out, layout, coordination_layout, [None, None])
     )

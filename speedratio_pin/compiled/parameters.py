@@ -56,7 +56,7 @@ def settings(tracker) -> tuple:
     beyond the gains and the period; then the start, the period, the servo kind, the
     measurement delay and the feedback law (the path's eligibility and k_e).
     """
-    scaler = tracker.scaler
+    scaler = tracker.limiter
     return (
         tracker.order, tracker.temporal_point, tracker.auto_lead, tracker.singular_tolerance,
         tracker.max_joint_rate, tracker.selector.switch_ratio, scaler.count_jumps,
@@ -104,7 +104,7 @@ def _task_arrays(task, mode: int, rows: int, cols: int, k: int) -> dict[str, np.
 
 def float_parameters(tracker, task) -> tuple[np.ndarray, dict[str, int], tuple]:
     """(fp, the blocks' offsets in fp, task_mode(task)): scalars, limits, points, task."""
-    robot, scaler, clock = tracker.robot, tracker.scaler, tracker.clock
+    robot, scaler, clock = tracker.robot, tracker.limiter, tracker.clock
     mode, rows, cols, pitch = task_mode(task)
     blocks = {
         "o_sc": np.zeros(SC["n_sc"]), "o_w": 1.0 / robot.speed_scale**2,
@@ -140,7 +140,7 @@ def integer_parameters(tracker, offsets: dict, mode, rows, cols, pitch) -> np.nd
     ip[IP["nv"]], ip[IP["K"]], ip[IP["order"]] = nv, k, tracker.order
     ip[IP["temporal_point"]] = -1 if point == "auto" else int(point)
     ip[IP["auto_lead"]] = int(tracker.auto_lead)
-    ip[IP["count_jumps"]] = int(tracker.scaler.count_jumps)
+    ip[IP["count_jumps"]] = int(tracker.limiter.count_jumps)
     ip[IP["redundant"]] = int(nv > robot.task_rank)
     ip[IP["task_rank"]] = robot.task_rank
     ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols

@@ -76,7 +76,7 @@ class SweepTracker(Tracker):
             # as Tracker.set_period ends when the loop is stable (the gains are kept)
             period = float(value)
             self.stability = self.feedback.stability(period, self._hold)
-            self._period = self.scaler.period = period
+            self._period = self.limiter.period = period
 
     def reset(self) -> None:
         """Forget the run, and restart the noise."""
