@@ -130,6 +130,19 @@ def markdown(report: dict) -> str:
     parts.append(growth_table(report["timing"]))
     context = report["headline"].get("paper_context")
     lines = [f"- {context}"] if context else []
+    lines += _latency_lines(report["headline"].get("first_call_latency") or {})
     lines.append(f"- wall time {report['wall_time_s']:.1f} s, command `{report['command']}`")
     parts.append("\n".join(lines))
     return "\n\n".join(parts)
+
+
+def _latency_lines(latency: dict) -> list[str]:
+    """The first command of a fresh process, warm and cold numba cache (timing.py)."""
+    return [
+        f"- first step in a fresh process, {label} cache: {e['first_step_total_s']:.2f} s "
+        f"(import {e['import_s']:.2f}, Tracker() {e['tracker_s']:.2f}, first step "
+        f"{e['first_step_s'] * 1e3:.1f} ms, first compiled step "
+        f"{e['first_compiled_step_s'] * 1e6:.0f} µs)"
+        for label, e in latency.items()
+        if "first_step_total_s" in e
+    ]

@@ -276,19 +276,26 @@ def check_same(functions: dict[str, Callable], inputs: list) -> dict[str, float]
 
 
 def first_call_latency() -> dict:
-    """First-call (JIT) latency in fresh processes: warm cache, then an empty (cold) cache."""
+    """First-call latency in fresh processes: warm numba cache, then an empty (cold) one.
+
+    Timed apart: the imports; building the ``Tracker``, which loads the kernels (compiles them
+    with a cold cache); its first step (the general path: the start check); its first compiled
+    step. ``first_step_total_s`` is the sum of all four: a fresh process's first command. The
+    replayed states come from a run of a ``Tracker(compiled=False)`` made after these.
+    """
     script = (
-        "import time; t0 = time.perf_counter(); import warnings, numpy as np\n"
+        "import time; t0 = time.perf_counter(); import warnings\n"
         "from speedratio_pin import Tracker, paper_example, simulate\n"
-        "from speedratio_pin.compiled import CompiledTracker\n"
         "t1 = time.perf_counter(); s = paper_example()\n"
         "kw = dict(lead=s.lead, order=3, kp=s.kp, kv=s.kv, limits=s.limits, period=1/s.rate)\n"
-        "run = simulate(Tracker(s.robot, s.task, **kw), s.q0, rate=s.rate, hold=3, duration=0.1)\n"
-        "tr = CompiledTracker(s.robot, s.task, **kw); t2 = time.perf_counter()\n"
-        "warnings.simplefilter('ignore'); tr.step(run.times[0], run.q[0], run.dq[0])\n"
-        "t3 = time.perf_counter(); tr.step(run.times[1], run.q[1], run.dq[1])\n"
-        "t4 = time.perf_counter(); assert tr._fast.counts[0] == 1, tr._fast.summary\n"
-        "print(t1 - t0, t3 - t2, t4 - t3, t4 - t2)\n"
+        "t2 = time.perf_counter(); tr = Tracker(s.robot, s.task, **kw); t3 = time.perf_counter()\n"
+        "run = simulate(Tracker(s.robot, s.task, compiled=False, **kw), s.q0, rate=s.rate,\n"
+        "               hold=3, duration=0.1)\n"
+        "warnings.simplefilter('ignore'); t4 = time.perf_counter()\n"
+        "tr.step(run.times[0], run.q[0], run.dq[0]); t5 = time.perf_counter()\n"
+        "tr.step(run.times[1], run.q[1], run.dq[1]); t6 = time.perf_counter()\n"
+        "assert tr._fast.counts[0] == 1, tr._fast.summary\n"
+        "print(t1 - t0, t3 - t2, t5 - t4, t6 - t5)\n"
     )
     root = Path(__file__).resolve().parent.parent
     env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
@@ -299,10 +306,11 @@ def first_call_latency() -> dict:
                 [sys.executable, "-c", script], capture_output=True, text=True,
                 env={**env, **extra}, cwd=root, check=True,
             )  # fmt: skip
-            imports, first, first_compiled, both = map(float, result.stdout.split())
+            imports, tracker, first, compiled = map(float, result.stdout.split())
             out[label] = {
-                "import_s": imports, "first_step_s": first,
-                "first_compiled_step_s": first_compiled, "first_two_steps_s": both,
+                "import_s": imports, "tracker_s": tracker, "first_step_s": first,
+                "first_compiled_step_s": compiled,
+                "first_step_total_s": imports + tracker + first + compiled,
             }  # fmt: skip
     return out
 
