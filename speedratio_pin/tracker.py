@@ -208,10 +208,14 @@ class Tracker:
             law = self.feedback.law
             kp = kp if self._gains[0] is None else self._gains[0]
             self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
-        self.stability = self.feedback.for_period(period, self._hold)
+        self.stability = self._loop_stability(period)
         self.clock.catch_up = min(max(self.feedback.decay_rate, CATCH_UP), 1.0 / period)
         self._period = self.limiter.period = period
         self.limiter.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
+
+    def _loop_stability(self, period: float) -> Stability:
+        """The error loop at ``period`` (docs/design.md §7); a GainsError when unstable."""
+        return self.feedback.for_period(period, self._hold)
 
     def reset(self) -> None:
         """Forget the run: the next step checks the start pose again (and picks the lead)."""

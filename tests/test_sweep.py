@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+import speedratio_pin as srp
 from speedratio_pin.sweep import campaign, cli, engine, generate, report, runner
 from speedratio_pin.sweep.specs import grid, make_spec, parse_axis, sample, spec_key, task_spec
 
@@ -142,3 +143,18 @@ def test_cli_sweep_writes_records_and_report(tmp_path, capsys):
     row = "| lamina_paper_hold2 | 10 | 2 | 1 | 1 | 0 | 1 | 0 | 0 | 20, 8: "
     assert row in capsys.readouterr().out
     assert report.best_gains(engine.read_records(out))[10.0]["settings"]["kp"] == 20.0
+
+
+def test_unchecked_unstable_gains_set_the_period_as_the_tracker_does():
+    """gain_check=False passes the loop check only: the clock and the limiter get the period."""
+    from speedratio_pin import scenarios
+    from speedratio_pin.clock import CATCH_UP
+
+    lamina = scenarios.get("lamina")
+    unstable = dict(kp=400.0, kv=8.0, feedback="paper", period=0.1, servo="velocity")
+    with pytest.raises(srp.GainsError):
+        lamina.tracker(**unstable)
+    tracker = runner.SweepTracker(lamina.robot, lamina.task, gain_check=False, **unstable)
+    assert tracker.stability.radius > 1 and tracker.period == tracker.limiter.period == 0.1
+    assert tracker.clock.catch_up == min(max(tracker.feedback.decay_rate, CATCH_UP), 10.0)
+    assert tracker.limiter.jump_share == 0.5  # the velocity servo's bounds were set

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import GainsError, SpeedRatioError, TaskError
-from ..feedback import Feedback
+from ..feedback import Feedback, Stability
 from ..simulate import simulate
 from ..tolerances import TRACKING_TOLERANCE
 from ..tracker import Tracker
@@ -61,22 +61,18 @@ class SweepTracker(Tracker):
         self._rng: np.random.Generator | None = None
         super().__init__(*args, **kwargs)
 
-    def set_period(self, value: float | None, hold: int | None = None) -> None:
-        """The tracker's :meth:`~Tracker.set_period`, past its GainsError without the check.
+    def _loop_stability(self, period: float) -> Stability:
+        """The tracker's loop check, passed with the gain check off (the gains are kept).
 
         Raises:
             GainsError: with the gain check on, gains that make the loop unstable at this period.
-            LimitsError: a period that is not a positive number.
         """
         try:
-            super().set_period(value, hold)
+            return super()._loop_stability(period)
         except GainsError:
-            if self.gain_check or value is None:  # (a None period has no gain check)
+            if self.gain_check:
                 raise
-            # as Tracker.set_period ends when the loop is stable (the gains are kept)
-            period = float(value)
-            self.stability = self.feedback.stability(period, self._hold)
-            self._period = self.limiter.period = period
+            return self.feedback.stability(period, self._hold)
 
     def reset(self) -> None:
         """Forget the run, and restart the noise."""
