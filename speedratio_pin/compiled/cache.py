@@ -39,7 +39,7 @@ def drop_stale(folder: Path = HERE) -> bool:
     except OSError:
         pass
     try:
-        dropped = [path for path in cache.glob("*.nb[ic]")]
+        dropped = list(cache.glob("*.nb[ic]"))
         for path in dropped:
             path.unlink()
         cache.mkdir(exist_ok=True)
