@@ -1,8 +1,9 @@
 """Singular starts as a user meets them, on the example-robot-data UR5 and Panda.
 
 Encoder noise and quantization (2π/2¹⁹), other rates with the default gains, a start a little
-off the singular pose, velocity servos, and a limiter passed in. Prints one line per run: status, max position and path error [m], limit violations, and how
-many steps the compiled path answered. ``python tools/noisy_starts.py``
+off the singular pose, velocity servos, and a limiter passed in. Prints one line per run:
+status, max position and path error [m], limit violations, and how many steps the compiled
+path answered. ``python tools/noisy_starts.py``
 """
 
 from __future__ import annotations
