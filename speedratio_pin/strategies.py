@@ -129,7 +129,8 @@ class Ordinary:
 
     def lead_rates(self, curve, targets, dq, situation: Situation) -> np.ndarray:
         """λ̇ = ±sqrt(...), λ̈, λ⃛ of Eqs. 32-33; the branch as ``Tracker(branch=...)`` says."""
-        rates = singular_lead_rates(curve[:3], targets[:3], situation.branch_sign())
+        rates = singular_lead_rates(curve[:3], targets[:3], situation.branch_sign(),
+                                    situation.period, situation.singular_tolerance)  # fmt: skip
         return rates[: situation.order]
 
 

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 __all__ = [
     "lead_rates",
     "singular_lead_rates",
+    "cubic_lead_rates",
     "joint_derivatives",
     "checked_joint_derivatives",
     "temporal_point",
@@ -53,30 +54,43 @@ def lead_rates(curve: np.ndarray, desired: np.ndarray) -> np.ndarray:
     return rates
 
 
-def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> np.ndarray:
+def singular_lead_rates(
+    curve: np.ndarray,
+    desired: np.ndarray,
+    branch: int,
+    period: float | None = None,
+    vanishing: float = 0.0,
+) -> np.ndarray:
     """λ̇, λ̈ at an ordinary singularity, where r_λ = 0 (Eqs. 32-33); λ⃛ is set to 0.
 
     λ̇ = ±sqrt(R̈·r_λλ / r_λλ·r_λλ) matches the tangential acceleration (Eq. 32) and
     λ̈ = (R⃛ - λ̇³ r_λλλ)·r_λλ / (3 λ̇ r_λλ·r_λλ) the tangential jerk (Eq. 33). Both signs are
     valid solutions; ``branch`` (+1 or -1) picks one.
 
+    Where r_λλ vanishes too (|r_λλ| <= ``vanishing`` · |r_λλλ|: the configuration is within
+    ``vanishing`` rad of a point where r_λλ = 0), Eq. 32 would divide by rounding noise and
+    its sign would decide by the last bits. The generated path is then r_λλλ λ³/6 to leading
+    order, which passes through the point (both sides are reachable, no branch), and λ̇ → ∞
+    as t → 0 (λ ∝ t^(2/3) from rest), so no series in t exists: the step instead matches the
+    desired displacement over one ``period`` h, ΔR = Ṙh + R̈h²/2 + R⃛h³/6, along r_λλλ:
+    λ(h)³ = 6 ΔR·r_λλλ / |r_λλλ|², λ̇ = λ(h)/h, λ̈ = λ⃛ = 0 (:func:`cubic_lead_rates`).
+
     Args:
         curve: (3, 3) r_λ (≈ 0), r_λλ, r_λλλ of the point, from third-order coordination.
         desired: (3, 3) Ṙ, R̈, R⃛ of the point.
         branch: sign of λ̇.
+        period: the feedback period h [s], for the vanishing-r_λλ case.
+        vanishing: the relative size of r_λλ at or below which it vanishes [rad].
 
     Raises:
-        SingularityError: r_λλ vanishes (the singularity is not ordinary), or the desired
-            acceleration points to the side of the singularity the arm cannot reach.
+        SingularityError: r_λλ and r_λλλ vanish (the singularity is not ordinary), r_λλ
+            vanishes and no ``period`` is known, or the desired acceleration points to the
+            side of the singularity the arm cannot reach.
     """
     r2, r3 = curve[1], curve[2]
     norm_sq = r2 @ r2
-    if norm_sq <= TINY:
-        raise SingularityError(
-            "r_λλ vanishes at the singular configuration: the singularity is not ordinary "
-            "(App. C); choose another leading joint",
-            norm_sq,
-        )
+    if norm_sq <= (vanishing * vanishing) * (r3 @ r3) or norm_sq <= TINY:
+        return cubic_lead_rates(curve, desired, period)
     along = desired[1] @ r2 / norm_sq
     scale = max(np.linalg.norm(desired[1]), TINY) / np.sqrt(norm_sq)
     if along < -SINGULAR_ACCELERATION * scale:
@@ -91,6 +105,36 @@ def singular_lead_rates(curve: np.ndarray, desired: np.ndarray, branch: int) -> 
         return rates  # at rest with zero acceleration: hold still
     rates[0] = branch * np.sqrt(along)
     rates[1] = (desired[2] - rates[0] ** 3 * r3) @ r2 / (3.0 * rates[0] * norm_sq)
+    return rates
+
+
+def cubic_lead_rates(curve: np.ndarray, desired: np.ndarray, period: float | None) -> np.ndarray:
+    """λ̇ over one period where r_λ and r_λλ vanish: λ(h)³ = 6 ΔR·r_λλλ / |r_λλλ|².
+
+    See :func:`singular_lead_rates`; the step's generated displacement r_λλλ λ(h)³/6 then has
+    the tangential component of the desired one, ΔR = Ṙh + R̈h²/2 + R⃛h³/6.
+
+    Raises:
+        SingularityError: r_λλλ vanishes too, or ``period`` is None.
+    """
+    r3 = curve[2]
+    norm_sq = float(r3 @ r3)
+    if norm_sq <= TINY:
+        raise SingularityError(
+            "r_λλ and r_λλλ vanish at the singular configuration: the singularity is not "
+            "ordinary (App. C); choose another leading joint",
+            norm_sq,
+        )
+    if period is None:
+        raise SingularityError(
+            "r_λλ vanishes at this singular configuration: leaving it needs the feedback "
+            "period (Tracker(period=...))",
+            norm_sq,
+        )
+    h = float(period)
+    displacement = desired[0] * h + desired[1] * (h * h / 2) + desired[2] * (h**3 / 6)
+    rates = np.zeros(3)
+    rates[0] = float(np.cbrt(6.0 * float(displacement @ r3) / norm_sq)) / h
     return rates
 
 

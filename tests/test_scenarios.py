@@ -106,6 +106,23 @@ def test_panda_start_counting_jumps_fails_with_a_reason(runs):
     assert run.meta["violations"] == {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}
 
 
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_a_singular_start_does_not_hang_on_the_last_bits(name):
+    """q0 + encoder-size noise succeeds, and q0 + 1e-12 rad noise changes the error by at most
+    1e-3 of itself: a well-conditioned run moves by about (noise) x (its sensitivity, below
+    1e5 here) where the Panda's start once hung on the sign of |r_λλ| ≈ 1e-15 (refused at
+    q0 + 1e-15, 0.05 m off at q0)."""
+    scenario = singular_start(name)
+    rng = np.random.default_rng(20)
+    errors = []
+    for noise in (0.0, 1e-12, 1e-6):
+        q0 = scenario.q0 + noise * rng.standard_normal(scenario.q0.shape)
+        run = simulate(scenario.tracker(), q0, scenario.duration, rate=scenario.rate)
+        assert run.status == "succeeded", (noise, run.failure)
+        errors.append(run.max_position_error)
+    assert abs(errors[1] - errors[0]) <= 1e-3 * errors[0], errors
+
+
 def test_unknown_scenario_robot_lists_the_choices():
     with pytest.raises(ModelError, match="valid choices") as info:
         singular_start("xarm7")

@@ -4,6 +4,7 @@ from helpers import convert_lead
 
 from speedratio_pin import SingularityError, series
 from speedratio_pin.temporal import (
+    cubic_lead_rates,
     joint_derivatives,
     lead_rates,
     singular_lead_rates,
@@ -70,6 +71,38 @@ def test_singular_rates_refuse_an_unreachable_direction():
     desired = np.array([np.zeros(3), -r2, np.zeros(3)])
     with pytest.raises(SingularityError, match="against"):
         singular_lead_rates(curve, desired, 1)
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_a_vanishing_r_ll_takes_the_cubic_step_whatever_its_rounding_sign(case):
+    """|r_λλ| at rounding level: no sign of noise decides; the step's generated displacement
+    r_λλλ λ(h)³/6 has the tangential component of the desired ΔR (cubic_lead_rates)."""
+    r3 = RNG.normal(size=3)
+    desired = RNG.normal(size=(3, 3))
+    desired[1] += 2.0 * abs(desired[1] @ r3) * r3 / (r3 @ r3) * (1 if case % 2 else -1)
+    h = 0.01
+    noise = 1e-15 * RNG.normal(size=3)
+    outs = [
+        singular_lead_rates(np.array([np.zeros(3), sign * noise, r3]), desired, 1, h, 1e-4)
+        for sign in (1, -1)
+    ]
+    np.testing.assert_array_equal(outs[0], outs[1])
+    step = outs[0][0] * h
+    displacement = desired[0] * h + desired[1] * h**2 / 2 + desired[2] * h**3 / 6
+    np.testing.assert_allclose(r3 * step**3 / 6 @ r3, displacement @ r3, rtol=1e-12)
+    assert outs[0][1] == outs[0][2] == 0.0
+
+
+def test_a_vanishing_r_ll_needs_the_period_and_a_nonzero_r_lll():
+    curve = np.array([np.zeros(3), np.zeros(3), [0.0, 0.0, 1.0]])
+    desired = np.array([np.zeros(3), [0.0, 0.0, 1.0], np.zeros(3)])
+    with pytest.raises(SingularityError, match="period"):
+        singular_lead_rates(curve, desired, 1, None, 1e-4)
+    with pytest.raises(SingularityError, match="not ordinary"):
+        cubic_lead_rates(np.zeros((3, 3)), desired, 0.01)
+    # r_λλ above the vanishing size keeps Eq. 32
+    curve[1] = [0.0, 0.0, 1e-3]
+    np.testing.assert_allclose(singular_lead_rates(curve, desired, 1, 0.01, 1e-4)[0], 1e3**0.5)
 
 
 def test_lead_conversion_matches_the_papers_formulas():
