@@ -52,9 +52,12 @@ def test_every_family_runs_on_every_servo(ur5_line, servo):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = plant.run(method, ur5_line, servo)
+        # the harness's contract for every method: the whole task, finite errors, and the
+        # final error under the scene's reach tolerance (Result.reached)
         assert result.failure is None and result.reached, (method.name, result.failure)
         assert np.all(np.isfinite(result.errors))
-    assert result.summary()["max_position_error"] < 1e-2
+        if isinstance(method, methods.SpeedRatio):  # ours: on the path all along
+            assert result.summary()["max_position_error"] < ur5_line.reach_tolerance
     if servo.plant == "dynamic":
         assert 0 < result.effort_fraction < 1
 
