@@ -1,0 +1,34 @@
+"""Suite-wide test configuration: the ``closed_loop`` marker.
+
+A closed-loop test runs a tracker in a loop with its state fed back (``simulate``, a loop of
+``tracker.step``, the benchmarks' ``plant.run``, a CLI run). Its figures accumulate floating
+point over hundreds of steps, so these are the tests that would show a run that depends on the
+last bits of a CPU's arithmetic. ``.ci/run`` runs them a second time on other floating-point
+paths (numba's JIT off, one BLAS thread on another kernel, numpy's SIMD dispatch off):
+``python -m pytest -m closed_loop``. ``-m "not closed_loop"`` is the fast, open-loop part.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+#: The test modules whose tests run closed loops (by module name, without ``.py``).
+CLOSED_LOOP_MODULES = frozenset({
+    "test_any_urdf", "test_benchmarks", "test_cli", "test_compiled", "test_examples",
+    "test_extension_path", "test_extension_strategy", "test_guarantees", "test_joint_kinds",
+    "test_lead", "test_random_tasks", "test_scenarios", "test_servos", "test_singular",
+    "test_stages", "test_tracker", "test_urdf_classes",
+})  # fmt: skip
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "closed_loop: runs a tracker in a feedback loop (tests/conftest.py)"
+    )
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        module = getattr(item, "module", None)
+        if module is not None and module.__name__ in CLOSED_LOOP_MODULES:
+            item.add_marker(pytest.mark.closed_loop)
