@@ -53,6 +53,10 @@ class LeadDwellWarning(UserWarning):
     """A fixed leading joint passed through a dwell (its velocity reversed, Sec. 2.6)."""
 
 
+class RecordsWarning(UserWarning):
+    """A sweep's records file had unreadable lines, moved into ``OUT.rejected`` on resume."""
+
+
 class OrderError(SpeedRatioError, ValueError):
     """A coordination order below 1 or above the highest supported order."""
 

@@ -6,6 +6,7 @@ import os
 import pytest
 
 import speedratio_pin as srp
+from speedratio_pin.exceptions import RecordsWarning
 from speedratio_pin.sweep import campaign, cli, engine, generate, report, runner
 from speedratio_pin.sweep.specs import grid, make_spec, parse_axis, sample, spec_key, task_spec
 
@@ -62,7 +63,8 @@ def test_two_worker_local_cluster_resumes_and_equals_serial(serial, tmp_path):
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         with distributed.Client(cluster) as client:
             assert len(client.scheduler_info()["workers"]) == 2
-            records = engine.run(_specs(), out=out, client=client, progress=False)
+            with pytest.warns(RecordsWarning, match="moved 1 unreadable line "):  # the cut one
+                records = engine.run(_specs(), out=out, client=client, progress=False)
     assert [engine.comparable(r) for r in records] == [engine.comparable(r) for r in serial]
     assert records[:2] == serial[:2]  # read back from the file, not run again
     assert {r["worker"] for r in records[2:]}.isdisjoint({os.getpid()})
@@ -158,3 +160,36 @@ def test_unchecked_unstable_gains_set_the_period_as_the_tracker_does():
     assert tracker.stability.radius > 1 and tracker.period == tracker.limiter.period == 0.1
     assert tracker.clock.catch_up == min(max(tracker.feedback.decay_rate, CATCH_UP), 10.0)
     assert tracker.limiter.jump_share == 0.5  # the velocity servo's bounds were set
+
+
+_UNREADABLE = [b"\xff\xfe not utf-8\n", b"[1, 2]\n", b'{"key": [1], "status": "failed"}\n',
+               b'{"key": "cut']  # not UTF-8, not an object, a list-valued key, a cut last line
+
+
+def test_resume_moves_unreadable_lines_aside_and_rewrites_valid_json_lines(serial, tmp_path,
+                                                                           monkeypatch):
+    out = tmp_path / "records.jsonl"
+    good = [json.dumps(r).encode() + b"\n" for r in serial[:2]]
+    out.write_bytes(good[0] + b"".join(_UNREADABLE[:3]) + good[1] + _UNREADABLE[3])
+    assert engine.read_records(out) == serial[:2] and out.read_bytes().endswith(b"cut")
+    monkeypatch.setattr(engine, "run_one", lambda spec: pytest.fail("resumed, not run"))
+    with pytest.warns(RecordsWarning, match=r"moved 4 unreadable lines .*/records\.jsonl\.rej"):
+        records = engine.run(_specs()[:2], out=out, scheduler="serial", progress=False)
+    assert records == serial[:2]
+    assert [json.loads(line) for line in out.read_text("utf-8").splitlines()] == serial[:2]
+    rejected = (tmp_path / "records.jsonl.rejected").read_bytes()
+    assert rejected == b"".join(_UNREADABLE) + b"\n"  # as they were, the cut line ended
+    engine.run(_specs()[:2], out=out, scheduler="serial", progress=False)  # nothing more moved
+    assert (tmp_path / "records.jsonl.rejected").read_bytes() == rejected
+
+
+def test_cli_sweep_resumes_from_a_file_with_unreadable_lines(tmp_path, capsys):
+    out = tmp_path / "s.jsonl"
+    out.write_bytes(b"".join(_UNREADABLE))
+    code = cli.main(["sweep", "--rate", "10", "--kp", "20", "--kv", "8", "--hold", "2",
+                     "--feedback", "paper", "--scheduler", "serial", "--no-progress",
+                     "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 0 and f"moved 4 unreadable lines (not a sweep record) to {out}.rejected" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 2  # with "1 runs -> ..."
+    assert len(engine.read_records(out)) == 1 and out.read_bytes().count(b"\n") == 1

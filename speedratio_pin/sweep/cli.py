@@ -17,6 +17,7 @@ from pathlib import Path
 from ..exceptions import SpeedRatioError, TaskError
 from . import campaign as campaigns
 from . import engine, report
+from .records import moved_note, repair_records
 from .runner import run_one
 from .specs import grid, make_spec, parse_axis, sample, task_spec
 
@@ -82,7 +83,11 @@ def sweep_specs(args) -> list[dict]:
 
 
 def _run(specs, args, out=None, scheduler=None):
-    return engine.timed(specs, out=out or args.out, scheduler=scheduler or args.scheduler,
+    out = out or args.out
+    moved = repair_records(out)[1]  # (before the run, so that its warning is one line)
+    if moved:
+        print(f"speedratio-pin: {moved_note(out, moved)}", file=sys.stderr)
+    return engine.timed(specs, out=out, scheduler=scheduler or args.scheduler,
                         workers=args.workers, chunk=args.chunk,
                         progress=not args.no_progress)
 

@@ -9,7 +9,10 @@
 
 Each finished record is appended to the records file (JSON lines) at once, so an interrupted
 run keeps what it finished; a rerun with the same file skips the specs whose ``key`` is already
-there and returns the old and new records together, in the order of the specs.
+there and returns the old and new records together, in the order of the specs. Before it
+resumes, the lines of the file that are not records (a line the interruption cut short, ...)
+are moved into ``OUT.rejected`` with a :class:`~speedratio_pin.exceptions.RecordsWarning`
+(:mod:`.records`).
 """
 
 from __future__ import annotations
@@ -18,29 +21,16 @@ import json
 import os
 import sys
 import time
+import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..exceptions import TaskError
+from ..exceptions import RecordsWarning, TaskError
+from .records import moved_note, read_records, repair_records
 from .runner import TIMING_FIELDS, run_many, run_one
 from .specs import spec_key
 
 __all__ = ["run", "read_records", "comparable", "local_client", "resolve_scheduler"]
-
-
-def read_records(path: str | Path) -> list[dict]:
-    """The records of a JSON-lines file (a cut last line, from an interruption, is skipped)."""
-    path = Path(path)
-    if not path.is_file():
-        return []
-    records = []
-    with path.open(encoding="utf-8") as file:
-        for line in file:
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # the line a kill cut short: that run runs again
-    return records
 
 
 def comparable(record: dict) -> dict:
@@ -97,6 +87,14 @@ def _append(path: Path):
     return file
 
 
+def _resumed(out: str | Path) -> list[dict]:
+    """The records of ``out``, its unreadable lines moved aside with a RecordsWarning."""
+    records, moved = repair_records(out)
+    if moved:
+        warnings.warn(moved_note(out, moved), RecordsWarning, stacklevel=3)
+    return records
+
+
 def _chunks(specs: list[dict], size: int) -> list[list[dict]]:
     return [specs[i : i + size] for i in range(0, len(specs), size)]
 
@@ -151,6 +149,7 @@ def run(
     Args:
         specs: run specs (:func:`.specs.make_spec`); duplicates run once.
         out: the JSON-lines records file, appended to as runs finish; None keeps them in memory.
+            Its unreadable lines are moved into ``OUT.rejected`` first (:mod:`.records`).
         scheduler: "local", "serial", an address, or None (module docstring).
         workers: worker processes of the local cluster (default: one per core).
         chunk: specs per Dask task (raise it for very short runs or millions of them).
@@ -158,7 +157,7 @@ def run(
         client: an existing ``distributed.Client`` to use instead of ``scheduler``.
     """
     keys = [spec_key(s) for s in specs]
-    done = {r["key"]: r for r in read_records(out)} if out else {}
+    done = {r["key"]: r for r in _resumed(out)} if out else {}
     unique = {k: s for k, s in zip(keys, specs) if k not in done}
     todo = list(unique.values())
     bar = _bar(len(set(keys)), len(set(keys)) - len(todo), progress and bool(todo))
