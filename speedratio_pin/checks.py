@@ -14,12 +14,42 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["real_array", "real_number", "name", "vector"]
+__all__ = [
+    "real_array",
+    "real_number",
+    "name",
+    "vector",
+    "short",
+    "short_path",
+    "ECHO_LIMIT",
+    "PATH_ECHO_LIMIT",
+]
 
 
-def _short(value: Any, limit: int = 120) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+#: Most characters of a user's value that an error message echoes (:func:`short`).
+ECHO_LIMIT = 80
+#: The same for a file path (a path that exists is bounded by the OS; this bounds the others).
+PATH_ECHO_LIMIT = 240
+
+
+def short(value: Any, limit: int = ECHO_LIMIT) -> str:
+    """``repr(value)``, cut to ``limit`` characters with "…": how error messages echo a value.
+
+    Never raises: an integer past Python's int-to-string limit is named by its size, a value
+    nested too deeply by its type.
+    """
+    try:
+        text = repr(value)
+    except ValueError:  # int beyond sys.get_int_max_str_digits()
+        text = f"<an integer of {value.bit_length()} bits>"
+    except RecursionError:
+        text = f"<a {type(value).__name__} nested too deeply to show>"
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def short_path(path: Any) -> str:
+    """:func:`short` of ``str(path)`` with :data:`PATH_ECHO_LIMIT`."""
+    return short(str(path), PATH_ECHO_LIMIT)
 
 
 def _is_real(x: Any) -> bool:
@@ -33,23 +63,25 @@ def _to_float_array(
 ) -> np.ndarray:
     """``value`` (not yet a float64 array) converted to one, or ``error`` / ``type_error``."""
     if value is None or isinstance(value, (str, bytes, dict, set)) or hasattr(value, "keys"):
-        raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+        raise type_error(f"{what} must be real numbers, got {short(value)}", value)
     try:
         arr = np.asarray(value)
     except (ValueError, TypeError) as exc:  # ragged nesting
         raise error(
-            f"{what} must be a rectangular array of numbers, got {_short(value)}", value
+            f"{what} must be a rectangular array of numbers, got {short(value)}", value
         ) from exc
     kind = arr.dtype.kind
     if kind == "O":
         if not all(_is_real(x) for x in arr.ravel().tolist()):
-            raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+            raise type_error(f"{what} must be real numbers, got {short(value)}", value)
         try:
             arr = arr.astype(float)
         except (TypeError, ValueError) as exc:
-            raise type_error(f"{what} must be real numbers, got {_short(value)}", value) from exc
+            raise type_error(f"{what} must be real numbers, got {short(value)}", value) from exc
+        except OverflowError as exc:  # an int beyond the floats
+            raise error(f"{what} must be finite, got {short(value)}", value) from exc
     elif kind not in "iuf":
-        raise type_error(f"{what} must be real numbers, got {_short(value)}", value)
+        raise type_error(f"{what} must be real numbers, got {short(value)}", value)
     return np.asarray(arr, dtype=float)
 
 
@@ -86,7 +118,7 @@ def real_array(
         want = f"({', '.join(sizes)}{',' if len(shape) == 1 else ''})"
         raise error(f"{what} must have shape {want}, got {arr.shape}", arr.shape)
     if finite and not np.isfinite(arr).all():
-        raise error(f"{what} must be finite, got {_short(arr.tolist())}", arr)
+        raise error(f"{what} must be finite, got {short(arr.tolist())}", arr)
     return arr
 
 
@@ -106,13 +138,16 @@ def real_number(
         error: not finite, or outside [low, high].
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise type_error(f"{what} must be a real number, got {_short(value)}", value)
-    number = float(value)
+        raise type_error(f"{what} must be a real number, got {short(value)}", value)
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the floats
+        number = math.inf if value > 0 else -math.inf
     if not math.isfinite(number):
-        raise error(f"{what} must be finite, got {value!r}", value)
+        raise error(f"{what} must be finite, got {short(value)}", value)
     if number < low or number > high or (low_open and number == low):
         bracket = "(" if low_open else "["
-        raise error(f"{what} must be in {bracket}{low:g}, {high:g}], got {value!r}", value)
+        raise error(f"{what} must be in {bracket}{low:g}, {high:g}], got {short(value)}", value)
     return number
 
 
@@ -123,7 +158,7 @@ def name(value: Any, what: str, type_error: type[Exception], choices: Sequence[s
         type_error: ``value`` is not a string.
     """
     if not isinstance(value, str):
-        raise type_error(f"{what} must be a name (a string), got {_short(value)}", value, choices)
+        raise type_error(f"{what} must be a name (a string), got {short(value)}", value, choices)
     return value
 
 
@@ -151,5 +186,5 @@ def vector(x, size: int, what: str, error, type_error, hint: str = "") -> np.nda
         if arr.shape != (size,):
             raise error(f"{what} must have shape ({size},), got {arr.shape}{hint}", arr.shape)
     if not np.isfinite(arr).all():  # (arr @ arr would overflow on 1e300 entries)
-        raise error(f"{what} has non-finite entries: {arr.tolist()}", arr)
+        raise error(f"{what} has non-finite entries: {short(arr.tolist())}", arr)
     return arr

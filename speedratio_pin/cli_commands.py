@@ -7,7 +7,7 @@ and ``view`` (a replay); :func:`run` applies the command line's overrides to a
 
 from __future__ import annotations
 
-from .checks import is_file
+from .checks import is_file, short
 from .cli_output import report
 from .cli_text import LAMINA_DWELL_NOTE
 from .exceptions import ModelError
@@ -74,7 +74,7 @@ def track(args) -> int:
         name = exc.value
         if exc.choices is None and isinstance(name, str) and not is_file(name):
             raise ModelError(
-                f"robot {name!r} is neither a URDF file nor a known robot name",
+                f"robot {short(name)} is neither a URDF file nor a known robot name",
                 name,
                 sorted(named_robots.names()),
             ) from exc

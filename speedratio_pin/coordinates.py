@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .checks import name as check_name
+from .checks import short
 from .exceptions import FrameTypeError, ModelError, StateError, UnknownFrameError
 from .tolerances import NORM_TOLERANCE
 
@@ -160,7 +161,7 @@ class JointLayout(NamedTuple):
             if 0 <= joint < nv:
                 return int(joint)
             raise UnknownFrameError(
-                f"velocity coordinate index {joint!r} out of range", joint, list(range(nv))
+                f"velocity coordinate index {short(joint)} out of range", joint, list(range(nv))
             )
         check_name(joint, "joint", FrameTypeError, choices)
         if joint in choices:
@@ -170,19 +171,20 @@ class JointLayout(NamedTuple):
                 n for n, k in zip(choices, self.velocity_joint) if self.joint_names[k] == joint
             ]
             raise UnknownFrameError(
-                f"joint {joint!r} has {len(coordinates)} velocity coordinates; name one",
+                f"joint {short(joint)} has {len(coordinates)} velocity coordinates; name one",
                 joint,
                 coordinates,
             )
         if joint in mimic:
             raise UnknownFrameError(
-                f"joint {joint!r} mimics {mimic[joint][0]!r} and has no coordinate of its own",
+                f"joint {short(joint)} mimics {short(mimic[joint][0])} and has no coordinate "
+                "of its own",
                 joint,
                 [mimic[joint][0]],
             )
         if joint in locked:
-            raise UnknownFrameError(f"joint {joint!r} is locked", joint, choices)
-        raise UnknownFrameError(f"unknown joint {joint!r}", joint, choices)
+            raise UnknownFrameError(f"joint {short(joint)} is locked", joint, choices)
+        raise UnknownFrameError(f"unknown joint {short(joint)}", joint, choices)
 
 
 def joint_layout(model: pin.Model) -> JointLayout:
@@ -208,7 +210,7 @@ def joint_layout(model: pin.Model) -> JointLayout:
         v_slice = slice(joint.idx_v, joint.idx_v + joint.nv)
         if kind == "other":
             raise ModelError(
-                f"joint {joint_name!r} ({joint.shortname()}) has no angle convention here",
+                f"joint {short(joint_name)} ({joint.shortname()}) has no angle convention here",
                 joint_name,
             )
         velocity_joint += [len(joint_names)] * joint.nv
@@ -280,9 +282,9 @@ def chain_mimics(model: pin.Model, tip: str, tip_frame: pin.Frame) -> dict:
             master = _mimic_master(model, j)
             mimic[model.names[j]] = master
     if any(j not in chain for j in range(1, model.njoints)):
-        raise ModelError(f"model has joints outside the chain to {tip!r}; use from_urdf")
+        raise ModelError(f"model has joints outside the chain to {short(tip)}; use from_urdf")
     if model.nv == 0:
-        raise ModelError(f"no movable joint between the base and {tip!r}", tip)
+        raise ModelError(f"no movable joint between the base and {short(tip)}", tip)
     if any(f.name.startswith("speedratio_point") for f in model.frames):
         raise ModelError(
             "model already has speedratio_point frames (a Robot's model); use "

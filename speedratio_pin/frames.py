@@ -5,6 +5,7 @@ from __future__ import annotations
 import pinocchio as pin
 
 from .checks import name as check_name
+from .checks import short
 from .exceptions import FrameTypeError, ModelTypeError, UnknownFrameError
 
 __all__ = ["tip_frame_id"]
@@ -45,5 +46,5 @@ def tip_frame_id(model: pin.Model, tip: str) -> int:
     check_name(tip, "tip", FrameTypeError, _link_names(model))
     tip_id = _find_frame(model, tip)
     if tip_id is None:
-        raise UnknownFrameError(f"unknown tip frame {tip!r}", tip, _link_names(model))
+        raise UnknownFrameError(f"unknown tip frame {short(tip)}", tip, _link_names(model))
     return tip_id

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .checks import short
 from .exceptions import LeadDwellWarning, LeadJointError, LeadJointTypeError, SpeedRatioError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
@@ -54,7 +55,9 @@ def resolve_lead(robot: Robot, lead: int | str) -> int:
     """
     if isinstance(lead, (bool, np.bool_)) or not isinstance(lead, (str, int, np.integer)):
         raise LeadJointTypeError(
-            f"leading joint must be a name or an index, got {lead!r}", lead, robot.velocity_names
+            f"leading joint must be a name or an index, got {short(lead)}",
+            lead,
+            robot.velocity_names,
         )
     try:
         return robot.velocity_index(lead)
@@ -126,8 +129,8 @@ def check_dwell(
     fastest = joint_names[int(np.argmax(ratios))]
     why = "its velocity reverses" if reversed_ else f"its speed ratios reach {ratios.max():.3g}"
     message = (
-        f"leading joint {lead!r} dwells at t = {t:.4g} s: {why} (Sec. 2.6); use lead='auto' "
-        f"or a joint that keeps moving, e.g. {fastest!r}"
+        f"leading joint {short(lead)} dwells at t = {t:.4g} s: {why} (Sec. 2.6); use lead='auto' "
+        f"or a joint that keeps moving, e.g. {short(fastest)}"
     )
     if on_dwell == "raise":
         raise LeadJointError(message, lead, list(joint_names))
@@ -147,7 +150,9 @@ class LeadSelector:
 
     def __init__(self, switch_ratio: float = 2.0):
         if not switch_ratio > 1.0:
-            raise LeadJointError(f"switch_ratio must be > 1, got {switch_ratio!r}", switch_ratio)
+            raise LeadJointError(
+                f"switch_ratio must be > 1, got {short(switch_ratio)}", switch_ratio
+            )
         self.switch_ratio = float(switch_ratio)
 
     def propose(self, coordination: Coordination) -> int | None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar, overload
 
+from .checks import short
 from .exceptions import SpeedRatioError
 
 __all__ = ["Registry"]
@@ -45,9 +46,11 @@ class Registry(Generic[T]):
             SpeedRatioError: ``name`` is not a non-empty string, or is taken (the kind's error).
         """
         if not isinstance(name, str) or not name:
-            raise self.error(f"a {self.kind} name must be a non-empty string, got {name!r}", name)
+            raise self.error(
+                f"a {self.kind} name must be a non-empty string, got {short(name)}", name
+            )
         if name in self._entries:
-            raise self.error(f"{self.kind} {name!r} is already registered", name, self.names())
+            raise self.error(f"{self.kind} {short(name)} is already registered", name, self.names())
 
         def add(value: T) -> T:
             self._entries[name] = value
@@ -74,7 +77,7 @@ class Registry(Generic[T]):
         try:
             return self._entries[name]
         except (KeyError, TypeError):  # TypeError: an unhashable name
-            raise self.error(f"unknown {self.kind} {name!r}", name, self.names()) from None
+            raise self.error(f"unknown {self.kind} {short(name)}", name, self.names()) from None
 
     def names(self) -> list[str]:
         """The registered names, in registration order."""

@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from . import named_robots
-from .checks import is_file
+from .checks import is_file, short, short_path
 from .exceptions import StateError, TaskError, TaskTypeError
 from .lead import resolve_lead
 from .limits import Limits
@@ -67,6 +67,7 @@ from .taskfile_values import (
     FORMAT_KEYS,
     MAX_GAIN,
     check_keys,
+    finite,
     integer,
     number,
     read_toml,
@@ -79,6 +80,7 @@ __all__ = ["load_task_file", "TaskFile", "PATH_TYPES", "MAX_STEPS", "check_steps
 
 #: Most feedback steps (duration × rate) a task file may ask for.
 MAX_STEPS = 1_000_000
+
 
 @dataclass(frozen=True)
 class TaskFile(Scenario):
@@ -132,7 +134,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
         )
     if not isinstance(name, (str, os.PathLike)):
         raise TaskError(
-            f"task file: 'robot' must be a robot name or a URDF path, got {name!r}",
+            f"task file: 'robot' must be a robot name or a URDF path, got {short(name)}",
             name,
             sorted(named_robots.names()),
         )
@@ -144,7 +146,7 @@ def _robot(spec: dict, robot: str | None, folder: Path) -> Robot:
     }
     if kwargs["locked"] is not None and not isinstance(kwargs["locked"], dict):
         raise TaskError(
-            f"task file: 'locked' must be a table of joint values, got {kwargs['locked']!r}",
+            f"task file: 'locked' must be a table of joint values, got {short(kwargs['locked'])}",
             kwargs["locked"],
         )
     if isinstance(name, str) and name in named_robots.ROBOTS:
@@ -164,14 +166,14 @@ def _start(spec: dict, arm: Robot) -> np.ndarray:
         isinstance(value, list)
         and all(not isinstance(x, bool) and isinstance(x, (int, float)) for x in value)
     ):
-        raise TaskError(f"task file: 'q0' must be a list of numbers, got {value!r}", value)
+        raise TaskError(f"task file: 'q0' must be a list of numbers, got {short(value)}", value)
+    if not all(finite(x) for x in value):
+        raise TaskError(f"task file: 'q0' must be finite, got {short(value)}", value)
     if len(value) == arm.nq and arm.nq != arm.nv:
         q0 = arm.check_configuration(value)  # the (cos, sin) form
         angles = arm.angles(q0)
     elif len(value) == arm.nv:
         angles = np.array(value, dtype=float)
-        if not np.all(np.isfinite(angles)):
-            raise TaskError(f"task file: 'q0' must be finite, got {value!r}", value)
         q0 = arm.configuration(angles)
     else:
         other = f" (or the {arm.nq} entries of q)" if arm.nq != arm.nv else ""
@@ -194,11 +196,12 @@ def _limit(table: dict, key: str, nv: int):
     value = table.get(key, math.inf)
     numbers = value if isinstance(value, list) else [value]
     ok = all(not isinstance(x, bool) and isinstance(x, (int, float)) for x in numbers) and all(
-        x > 0 for x in numbers
-    )
+        x > 0 and (finite(x) or x == math.inf) for x in numbers
+    )  # (inf: no limit; an int too large for a float is refused)
     if not ok or (isinstance(value, list) and len(value) != nv):
         raise TaskError(
-            f"task file: '[limits].{key}' must be a positive number or {nv} of them, got {value!r}",
+            f"task file: '[limits].{key}' must be a positive number or {nv} of them, "
+            f"got {short(value)}",
             value,
         )
     return np.array(value, dtype=float) if isinstance(value, list) else float(value)
@@ -219,10 +222,10 @@ def load_task_file(path: str | Path, robot: str | None = None) -> TaskFile:
         ModelError, LeadJointError, ControlPointError: the robot, lead or points are refused.
     """
     if not isinstance(path, (str, os.PathLike)):
-        raise TaskTypeError(f"task file path must be a string or a Path, got {path!r}", path)
+        raise TaskTypeError(f"task file path must be a string or a Path, got {short(path)}", path)
     path = Path(path)
     if not is_file(path):
-        raise TaskError(f"task file not found: {str(path)!r}", str(path))
+        raise TaskError(f"task file not found: {short_path(path)}", str(path))
     spec = read_toml(path)
     places = path_type_keys()
     check_keys(spec, "", FORMAT_KEYS[""], places)
@@ -249,7 +252,9 @@ def _settings(spec: dict) -> dict:
     """The file's rate, gains, orders and lead (checked, with their defaults)."""
     lead = spec.get("lead", "auto")
     if isinstance(lead, bool) or not isinstance(lead, (str, int)):
-        raise TaskError(f"task file: 'lead' must be a joint name or 'auto', got {lead!r}", lead)
+        raise TaskError(
+            f"task file: 'lead' must be a joint name or 'auto', got {short(lead)}", lead
+        )
     return {
         "rate": number(spec, "rate", 100.0, positive=True),
         "kp": number(spec, "kp", 250.0, low=0.0, high=MAX_GAIN),

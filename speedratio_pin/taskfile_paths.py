@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .checks import short
 from .exceptions import TaskError
 from .paths import ConstantOrientation, Line, ScrewMotion
 from .registry import Registry
@@ -80,7 +81,7 @@ def build_task(path: dict, pose: pin.SE3, timing: dict, offsets: np.ndarray) -> 
     """
     kind = path.get("type")
     if not isinstance(kind, str) or kind not in PATH_TYPES:
-        raise TaskError(f"task file: unknown path type {kind!r}", kind, PATH_TYPES.names())
+        raise TaskError(f"task file: unknown path type {short(kind)}", kind, PATH_TYPES.names())
     entry = PATH_TYPES.get(kind)
     check_keys(path, "path", ("type", *entry.keys), path_type_keys())
     duration = number(timing, "duration", section="timing", positive=True)
@@ -97,13 +98,13 @@ def _waypoints_task(
     if not isinstance(waypoints, list) or not 1 <= len(waypoints) <= MAX_WAYPOINTS:
         raise TaskError(
             f"task file: '[path].waypoints' must be a list of 1 to {MAX_WAYPOINTS} tables "
-            f"{{position = [...], rotation = [...]}}, got {waypoints!r}",
+            f"{{position = [...], rotation = [...]}}, got {short(waypoints)}",
             waypoints,
         )
     poses = [pose]
     for i, waypoint in enumerate(waypoints):
         if not isinstance(waypoint, dict):
-            raise TaskError(f"task file: waypoint {i} must be a table, got {waypoint!r}")
+            raise TaskError(f"task file: waypoint {i} must be a table, got {short(waypoint)}")
         check_keys(waypoint, "waypoint", FORMAT_KEYS["waypoint"], path_type_keys())
         rotation = vector(waypoint, "rotation", default=[0, 0, 0], section="waypoint")
         offset = vector(waypoint, "position", default=[0, 0, 0], section="waypoint")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import short, short_path
 from .exceptions import TaskError
 
 if sys.version_info >= (3, 11):
@@ -27,6 +28,7 @@ __all__ = [
     "MAX_GAIN",
     "MAX_MAGNITUDE",
     "check_keys",
+    "finite",
     "integer",
     "number",
     "read_toml",
@@ -52,6 +54,14 @@ FORMAT_KEYS = {
     "path": ("type",),
     "waypoint": ("position", "rotation"),
 }  # fmt: skip
+
+
+def finite(value) -> bool:
+    """True for a finite int or float (False for an int too large to be a float)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def where(section: str, key: str) -> str:
@@ -80,9 +90,9 @@ def check_keys(
         close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         if elsewhere and section != "path":
-            hint += f" ({key!r} belongs to {elsewhere[0]})"
+            hint += f" ({short(key)} belongs to {elsewhere[0]})"
         raise TaskError(
-            f"task file: unknown key {where(section, key)!r}{hint}", key, sorted(valid)
+            f"task file: unknown key {short(where(section, key))}{hint}", key, sorted(valid)
         )
 
 
@@ -98,7 +108,7 @@ def table(spec: dict, key: str, required: bool = False) -> dict:
         return {}
     value = spec[key]
     if not isinstance(value, dict):
-        raise TaskError(f"task file: [{key}] must be a table, got {value!r}", value)
+        raise TaskError(f"task file: [{key}] must be a table, got {short(value)}", value)
     return value
 
 
@@ -112,13 +122,16 @@ def number(table: dict, key: str, default=None, section: str = "", low=-math.inf
     value = table.get(key, default)
     name = where(section, key)
     if value is None:
-        raise TaskError(f"task file: {name!r} is missing", key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise TaskError(f"task file: {name!r} must be a finite number, got {value!r}", value)
+        raise TaskError(f"task file: {short(name)} is missing", key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not finite(value):
+        raise TaskError(
+            f"task file: {short(name)} must be a finite number, got {short(value)}", value
+        )
     if (positive and not value > 0) or (nonzero and value == 0) or not low <= value <= high:
         need = "positive" if positive else "non-zero" if nonzero else "within"
         raise TaskError(
-            f"task file: {name!r} must be {need} [{low:g}, {high:g}], got {value!r}", value
+            f"task file: {short(name)} must be {need} [{low:g}, {high:g}], got {short(value)}",
+            value,
         )
     return float(value)
 
@@ -132,8 +145,8 @@ def integer(table: dict, key: str, default: int, choices: tuple[int, ...], secti
     value = table.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value not in choices:
         raise TaskError(
-            f"task file: {where(section, key)!r} must be an integer, one of "
-            f"{', '.join(map(str, choices))}; got {value!r}",
+            f"task file: {short(where(section, key))} must be an integer, one of "
+            f"{', '.join(map(str, choices))}; got {short(value)}",
             value,
             choices,
         )
@@ -151,19 +164,15 @@ def vector(table: dict, key: str, size: int = 3, default=None, nonzero=False,
     ok = (
         isinstance(value, list)
         and len(value) == size
-        and all(not isinstance(x, bool) and isinstance(x, (int, float)) for x in value)
-    )
+        and all(not isinstance(x, bool) and isinstance(x, (int, float)) and finite(x)
+                for x in value)
+    )  # fmt: skip
     arr = np.array(value, dtype=float) if ok else None
-    if (
-        arr is None
-        or not np.all(np.isfinite(arr))
-        or np.abs(arr).max() > bound
-        or (nonzero and not arr.any())
-    ):
+    if arr is None or np.abs(arr).max() > bound or (nonzero and not arr.any()):
         need = "non-zero " if nonzero else ""
         raise TaskError(
-            f"task file: {where(section, key)!r} must be {size} finite {need}numbers of size "
-            f"at most {bound:g}, got {value!r}",
+            f"task file: {short(where(section, key))} must be {size} finite {need}numbers of size "
+            f"at most {bound:g}, got {short(value)}",
             value,
         )
     return arr
@@ -177,7 +186,7 @@ def string(spec: dict, key: str) -> str | None:
     """
     value = spec.get(key)
     if value is not None and not isinstance(value, str):
-        raise TaskError(f"task file: {key!r} must be a string, got {value!r}", value)
+        raise TaskError(f"task file: {short(key)} must be a string, got {short(value)}", value)
     return value
 
 
@@ -190,18 +199,26 @@ def read_toml(path: Path) -> dict:
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise TaskError(f"cannot read task file {str(path)!r}: {exc}", str(path)) from exc
+        raise TaskError(f"cannot read task file {short_path(path)}: {exc}", str(path)) from exc
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise TaskError(
-            f"task file {str(path)!r} is not UTF-8 text (byte {exc.start}: "
+            f"task file {short_path(path)} is not UTF-8 text (byte {exc.start}: "
             f"{raw[exc.start : exc.start + 1]!r})",
             str(path),
         ) from exc
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise TaskError(f"task file {str(path)!r} is not valid TOML: {exc}", str(path)) from exc
+        raise TaskError(
+            f"task file {short_path(path)} is not valid TOML: {exc}", str(path)
+        ) from exc
+    except ValueError as exc:  # an integer longer than Python converts (tomllib lets it through)
+        raise TaskError(
+            f"task file {short_path(path)} has an integer too long to read (more digits than "
+            "Python converts; no value of the format needs that many)",
+            str(path),
+        ) from exc
     except RecursionError as exc:
-        raise TaskError(f"task file {str(path)!r} nests too deeply", str(path)) from exc
+        raise TaskError(f"task file {short_path(path)} nests too deeply", str(path)) from exc

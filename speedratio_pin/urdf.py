@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .checks import short, short_path
 from .exceptions import ModelError
 
 __all__ = ["UrdfJoint", "UrdfTree", "load_urdf", "captured_output", "ROOT_JOINTS"]
@@ -123,7 +124,7 @@ def _floats(text: str | None, default: tuple[float, ...], what: str) -> tuple[fl
     except ValueError:
         values = ()
     if not values or not all(np.isfinite(values)):
-        raise ModelError(f"{what}: {text!r} is not a list of finite numbers", text)
+        raise ModelError(f"{what}: {short(text)} is not a list of finite numbers", text)
     return values
 
 
@@ -137,7 +138,7 @@ def read_tree(path: Path, text: bytes) -> UrdfTree:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelError(
-            f"cannot parse URDF {str(path)!r}: not well-formed XML ({exc})", str(path)
+            f"cannot parse URDF {short_path(path)}: not well-formed XML ({exc})", str(path)
         ) from exc
     tree = UrdfTree()
     tree.links = [link.get("name", "") for link in root.findall("link")]
@@ -150,23 +151,25 @@ def read_tree(path: Path, text: bytes) -> UrdfTree:
         axis: tuple[float, float, float] | None = None
         if kind in ("revolute", "continuous", "prismatic", "planar"):
             text_axis = axis_element.get("xyz") if axis_element is not None else None
-            values = _floats(text_axis, (1.0, 0.0, 0.0), f"joint {name!r} axis")
+            values = _floats(text_axis, (1.0, 0.0, 0.0), f"joint {short(name)} axis")
             if len(values) != 3:
-                raise ModelError(f"joint {name!r}: axis {text_axis!r} must have 3 numbers", name)
+                raise ModelError(
+                    f"joint {short(name)}: axis {short(text_axis)} must have 3 numbers", name
+                )
             axis = (values[0], values[1], values[2])
         mimic = None
         mimic_element = element.find("mimic")
         if mimic_element is not None and kind in MOVABLE:
-            multiplier = _floats(mimic_element.get("multiplier"), (1.0,), f"mimic of {name!r}")
-            offset = _floats(mimic_element.get("offset"), (0.0,), f"mimic of {name!r}")
+            multiplier = _floats(mimic_element.get("multiplier"), (1.0,), f"mimic of {short(name)}")
+            offset = _floats(mimic_element.get("offset"), (0.0,), f"mimic of {short(name)}")
             mimic = (mimic_element.get("joint", ""), multiplier[0], offset[0])
         joint = UrdfJoint(name, kind, parent.get("link", ""), child.get("link", ""), axis, mimic)
         if joint.child in tree.by_child:
             first = tree.by_child[joint.child]
             raise ModelError(
-                f"URDF {path.name}: link {joint.child!r} has two parents, through joints "
-                f"{first.name!r} and {name!r} (a closed loop); URDF describes trees only: remove "
-                "one of the joints",
+                f"URDF {path.name}: link {short(joint.child)} has two parents, through joints "
+                f"{short(first.name)} and {short(name)} (a closed loop); URDF describes trees "
+                "only: remove one of the joints",
                 joint.child,
                 [first.name, name],
             )
@@ -189,7 +192,7 @@ def load_urdf(path: Path, root_joint: str | None = None) -> tuple[pin.Model, Urd
     try:
         text = path.read_bytes()
     except OSError as exc:
-        raise ModelError(f"cannot read URDF {str(path)!r}: {exc}", str(path)) from exc
+        raise ModelError(f"cannot read URDF {short_path(path)}: {exc}", str(path)) from exc
     tree = read_tree(path, text)
     args: list = [str(path)]
     if root_joint == "planar":
@@ -204,7 +207,7 @@ def load_urdf(path: Path, root_joint: str | None = None) -> tuple[pin.Model, Urd
     output = printed[0] if printed else ""
     if error is not None:
         detail = f"{error}" + (f"; the parser said: {output}" if output else "")
-        raise ModelError(f"cannot parse URDF {str(path)!r}: {detail}", str(path)) from error
+        raise ModelError(f"cannot parse URDF {short_path(path)}: {detail}", str(path)) from error
     tree.parser_output = output
     return model, tree
 

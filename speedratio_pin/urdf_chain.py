@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .checks import is_file, real_array, real_number
+from .checks import is_file, real_array, real_number, short, short_path
 from .checks import name as check_name
 from .coordinates import _angles_of_joint, _joint_kind, _joint_of_angles, _mimic_master
 from .exceptions import FrameTypeError, ModelError, ModelTypeError, UnknownFrameError
@@ -60,7 +60,7 @@ def load_chain(
     path, root = _checked_arguments(path, locked, root_joint)
     full, tree = load_urdf(path, root)
     if full.nv == 0:
-        raise ModelError(f"URDF {str(path)!r} has no movable joint", str(path))
+        raise ModelError(f"URDF {short_path(path)} has no movable joint", str(path))
     tip, tip_id = _checked_tip(full, tree, path, tip)
     chain = set(full.supports[full.frames[tip_id].parentJoint])
     mimics = {
@@ -83,18 +83,18 @@ def load_chain(
 def _checked_arguments(path, locked, root_joint: str | None) -> tuple[Path, str | None]:
     """The URDF path and the root joint (None for "fixed"), or an error for a bad argument."""
     if not isinstance(path, (str, os.PathLike)):
-        raise ModelTypeError(f"URDF path must be a string or a Path, got {path!r}", path)
+        raise ModelTypeError(f"URDF path must be a string or a Path, got {short(path)}", path)
     path = Path(path)
     if not is_file(path):
-        raise ModelError(f"URDF file not found: {str(path)!r}", str(path))
+        raise ModelError(f"URDF file not found: {short_path(path)}", str(path))
     if root_joint is not None:
         check_name(root_joint, "root_joint", ModelTypeError, ROOT_JOINTS)
         if root_joint not in ROOT_JOINTS:
-            raise ModelError(f"unknown root_joint {root_joint!r}", root_joint, ROOT_JOINTS)
+            raise ModelError(f"unknown root_joint {short(root_joint)}", root_joint, ROOT_JOINTS)
     root = None if root_joint in (None, "fixed") else root_joint
     if locked is not None and not isinstance(locked, Mapping):
         raise ModelTypeError(
-            f"locked must map joint names to values, e.g. {{'elbow': 0.5}}, got {locked!r}",
+            f"locked must map joint names to values, e.g. {{'elbow': 0.5}}, got {short(locked)}",
             locked,
         )
     return path, root
@@ -108,7 +108,7 @@ def _checked_tip(full: pin.Model, tree: UrdfTree, path: Path, tip: str | None) -
     check_name(tip, "tip", FrameTypeError, links)
     tip_id = _find_frame(full, tip)
     if tip_id is None:
-        raise UnknownFrameError(f"unknown tip frame {tip!r} in {path.name}", tip, links)
+        raise UnknownFrameError(f"unknown tip frame {short(tip)} in {path.name}", tip, links)
     return tip, tip_id
 
 
@@ -134,7 +134,7 @@ def _reduced_model(
             error = exc
     if error is not None:
         said = f"; {printed[0]}" if printed and printed[0] else ""
-        raise ModelError(f"cannot reduce {path.name} to the chain to {tip!r}: {error}{said}")
+        raise ModelError(f"cannot reduce {path.name} to the chain to {short(tip)}: {error}{said}")
     for i, frame in enumerate(model.frames):  # the held joints' frames get their names back
         if frame.name in renamed:
             frame.name = renamed[frame.name]
@@ -223,15 +223,16 @@ def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np
         if key in mimic_names:
             master = mimic_names[key][0]
             raise ModelError(
-                f"joint {key!r} mimics {master!r}: it follows its master; lock {master!r}",
+                f"joint {short(key)} mimics {short(master)}: it follows its master; "
+                f"lock {short(master)}",
                 key,
                 [master],
             )
         if not full.existJointName(key) or key == "universe":
-            raise UnknownFrameError(f"unknown locked joint {key!r}", key, joints)
+            raise UnknownFrameError(f"unknown locked joint {short(key)}", key, joints)
         j = full.getJointId(key)
         joint, kind = full.joints[j], _joint_kind(full.joints[j])
-        what = f"locked value of {key!r}"
+        what = f"locked value of {short(key)}"
         if joint.nv == 1:
             number = real_number(value, what, ModelError, ModelTypeError)
             if kind == "1dof":
@@ -240,7 +241,7 @@ def _locked_reference(full: pin.Model, locked: dict, mimics: dict, reference: np
                 inside = low - RANGE_SLACK <= number <= high + RANGE_SLACK
                 if low > high or (low < high and not inside):
                     raise ModelError(
-                        f"{what} is {number!r}, outside the joint's range [{low:g}, {high:g}]",
+                        f"{what} is {short(number)}, outside the joint's range [{low:g}, {high:g}]",
                         value,
                         [f"[{low:g}, {high:g}]"],
                     )
@@ -261,7 +262,7 @@ def _check_kept_joint(full: pin.Model, tree: UrdfTree, j: int) -> None:
     if written is not None and written.axis is not None:
         if not np.linalg.norm(written.axis) > 0:
             raise ModelError(
-                f"joint {joint_name!r} has a zero axis {list(written.axis)}: it cannot move",
+                f"joint {short(joint_name)} has a zero axis {list(written.axis)}: it cannot move",
                 joint_name,
             )
     if _joint_kind(joint) == "1dof":
@@ -269,6 +270,6 @@ def _check_kept_joint(full: pin.Model, tree: UrdfTree, j: int) -> None:
         high = float(full.upperPositionLimit[joint.idx_q])
         if low > high:
             raise ModelError(
-                f"joint {joint_name!r} has lower limit {low:g} > upper limit {high:g}",
+                f"joint {short(joint_name)} has lower limit {low:g} > upper limit {high:g}",
                 joint_name,
             )

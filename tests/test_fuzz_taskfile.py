@@ -1,8 +1,8 @@
 """Fuzzed task files: hand-picked, random-value and raw-byte mutations of ``examples/*.toml``.
 
 Every file either loads (and then gives a tracker and a task that evaluates) or raises a
-:class:`SpeedRatioError`; none raises anything else, takes longer than a few seconds, writes to
-the terminal or warns.
+:class:`SpeedRatioError` whose message is short (a huge value is echoed cut); none raises
+anything else, takes longer than a few seconds, writes to the terminal or warns.
 """
 
 import json
@@ -29,6 +29,8 @@ SEED = 20110211
 RANDOM_CASES = 220
 BYTE_CASES = 120
 CASE_SECONDS = 10.0  # per-case bound: a hang fails the case, not the suite
+HUGE = 10**6  # characters of a huge string value
+MESSAGE_CHARS = 1000  # longest error message: values are echoed cut short (checks.short)
 
 _BARE = set("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
 
@@ -140,6 +142,24 @@ HAND_PICKED = [
     ("timing", 5),
     ("path", "line"),
     ("limits", [1, 2]),
+    # integers too large for a float, and huge values: a typed error that echoes a short repr
+    ("rate", 10**400),
+    ("q0", [10**400] * 6),
+    ("lead", 10**400),
+    ("locked", {"elbow_joint": 10**400}),
+    ("points", [[10**400, 0, 0], [0, 0, 0], [0, 0, 1]]),
+    ("limits.velocity", 10**400),
+    ("timing.duration", 10**400),
+    ("path.length", 10**400),
+    ("path.waypoints", [{"position": [10**400, 0.0, 0.0]}]),
+    ("robot", "x" * HUGE),
+    ("tip", "x" * HUGE),
+    ("lead", "x" * HUGE),
+    ("root_joint", "x" * HUGE),
+    ("path.type", "x" * HUGE),
+    ("locked", {"x" * HUGE: 0.0}),
+    ("x" * HUGE, 1),
+    ("timing.duration", ["x" * HUGE]),
 ]
 RAW_PICKED = [
     b"\xff\xfe\x00robot = 'ur5'\n",
@@ -149,6 +169,8 @@ RAW_PICKED = [
     b"",
     b"robot = 'ur5'\n[timing]\nduration = 1.0\n",
     b"\x00" * 64,
+    b"rate = " + b"1" * 5001 + b"\n",  # past Python's int-string conversion limit
+    b"robot = 'ur5'\nq0 = [" + b"9" * 5001 + b"]\n",
 ]
 
 
@@ -230,7 +252,8 @@ def _cases() -> list[tuple[str, bytes]]:
     cases = [(f"example:{name}", text) for name, text in bases.items()]
     for name, spec in specs.items():
         for dotted, value in HAND_PICKED:
-            cases.append((f"{name}:{dotted}={str(value)[:30]}", dumps(_set(spec, dotted, value))))
+            label = f"{name}:{dotted[:30]}={str(value)[:30]}"
+            cases.append((label, dumps(_set(spec, dotted, value))))
     cases += [(f"raw{i}", raw) for i, raw in enumerate(RAW_PICKED)]
     names = sorted(specs)
     for i in range(RANDOM_CASES):
@@ -272,7 +295,7 @@ def _exercise(path: Path) -> None:
 def test_fuzzed_task_files_give_typed_errors_only(tmp_path, capfd):
     cases = _cases()
     assert len(cases) >= 300
-    untyped, hangs, stray, loaded, typed = [], [], [], 0, 0
+    untyped, hangs, stray, verbose, loaded, typed = [], [], [], [], 0, 0
     previous = signal.signal(signal.SIGALRM, _alarm)
     started = time.perf_counter()
     try:
@@ -287,8 +310,10 @@ def test_fuzzed_task_files_give_typed_errors_only(tmp_path, capfd):
                     loaded += 1
                 except _Timeout:
                     hangs.append(label)
-                except SpeedRatioError:
+                except SpeedRatioError as exc:
                     typed += 1
+                    if len(str(exc)) > MESSAGE_CHARS:
+                        verbose.append(f"{label}: {len(str(exc))} characters: {str(exc)[:200]}")
                 except Exception as exc:  # noqa: BLE001
                     untyped.append(f"{label}: {type(exc).__name__}: {exc}"[:300])
                 finally:
@@ -303,4 +328,26 @@ def test_fuzzed_task_files_give_typed_errors_only(tmp_path, capfd):
     assert untyped == [], untyped
     assert hangs == [], hangs
     assert stray == [], stray
+    assert verbose == [], verbose
     assert loaded >= 20 and typed >= 200  # both outcomes are exercised
+
+
+def test_huge_values_give_short_typed_errors(tmp_path):
+    """A 10 MB value is echoed cut to a short repr; a 5001-digit integer is a TaskError."""
+    from speedratio_pin import TaskError
+    from speedratio_pin.checks import ECHO_LIMIT, short
+
+    path = tmp_path / "huge.toml"
+    path.write_text('robot = "ur5"\nrate = "' + "x" * 10_000_000 + '"\n', "utf-8")
+    with pytest.raises(TaskError, match="'rate' must be a finite number, got 'xxx") as error:
+        load_task_file(path)
+    assert len(str(error.value)) < 200 and str(error.value).endswith("x…")
+    path.write_text("rate = " + "1" * 5001 + "\n", "utf-8")
+    with pytest.raises(TaskError, match="has an integer too long to read"):
+        load_task_file(path)
+    assert short(10**5000) == f"<an integer of {(10**5000).bit_length()} bits>"
+    nested: list = []
+    for _ in range(100_000):
+        nested = [nested]
+    assert short(nested) == "<a list nested too deeply to show>"
+    assert len(short("y" * 10**6)) == ECHO_LIMIT and short([1, 2]) == "[1, 2]"
