@@ -17,6 +17,7 @@ import numpy as np
 __all__ = [
     "real_array",
     "real_number",
+    "scalar",
     "name",
     "vector",
     "short",
@@ -148,6 +149,57 @@ def real_number(
     if number < low or number > high or (low_open and number == low):
         bracket = "(" if low_open else "["
         raise error(f"{what} must be in {bracket}{low:g}, {high:g}], got {short(value)}", value)
+    return number
+
+
+def scalar(
+    value: Any,
+    what: str,
+    error: type[Exception],
+    low: float = 0.0,
+    closed: bool = False,
+    inf: bool = False,
+    type_error: type[Exception] | None = None,
+) -> float:
+    """``value`` as a float above ``low`` (or equal with ``closed``), finite unless ``inf``.
+
+    The check of every numeric setting of the tracker and the simulation: a number-like value
+    (an int, a float, a numpy scalar) passes, a string, None, a bool or complex does not.
+
+    Args:
+        value: the user's value.
+        what: how the message names it (the parameter's name).
+        error: raised for a number out of range.
+        low: the bound; ``closed`` lets ``value`` equal it.
+        closed: accept ``low`` itself.
+        inf: accept +inf (no bound).
+        type_error: raised for a value that is not a real number; default the
+            ``...TypeError`` twin of ``error`` (:func:`~.exceptions.type_error_of`).
+
+    Raises:
+        type_error: ``value`` is not a real number.
+        error: NaN, at or below ``low`` (below with ``closed``), or inf without ``inf``.
+    """
+    if low == 0:
+        need = "a non-negative number" if closed else "a positive number"
+    else:
+        need = f"a number {'>=' if closed else '>'} {low:g}"
+    number = None
+    if not isinstance(value, (bool, np.bool_, str, bytes)):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            pass
+        except OverflowError:  # an int beyond the floats
+            number = math.inf if value > 0 else -math.inf
+    if number is None:
+        from .exceptions import type_error_of
+
+        raise (type_error or type_error_of(error))(
+            f"{what} must be {need}, got {short(value)}", value
+        )
+    if not (number >= low if closed else number > low) or not (inf or math.isfinite(number)):
+        raise error(f"{what} must be {need}{'' if inf else ' (finite)'}, got {short(value)}", value)
     return number
 
 

@@ -135,3 +135,23 @@ class TimeDomainTypeError(TimeDomainError, TypeError):
 
 class RunFileTypeError(RunFileError, TypeError):
     """A run-file path that is not a str or a Path (``Run.load(None)``)."""
+
+
+class LimitsTypeError(LimitsError, TypeError):
+    """A limit, period or rate that is not a real number (``Limits(velocity=True)``)."""
+
+
+class SingularityTypeError(SingularityError, TypeError):
+    """A singularity setting that is not a real number (``singular_tolerance="x"``)."""
+
+
+def type_error_of(error: type[SpeedRatioError]) -> type[SpeedRatioError]:
+    """The ``...TypeError`` twin of a domain error (``TaskError`` → ``TaskTypeError``).
+
+    The twin is the subclass of ``error`` that is also a :class:`TypeError`; ``error`` itself
+    when it is one already or has none.
+    """
+    if issubclass(error, TypeError):
+        return error
+    twins = [c for c in error.__subclasses__() if issubclass(c, TypeError)]
+    return twins[0] if twins else error

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .checks import short
+from .checks import scalar, short
 from .exceptions import LeadDwellWarning, LeadJointError, LeadJointTypeError, SpeedRatioError
 from .geometry import PathGeometry
 from .robot import KinematicState, Robot
@@ -145,15 +145,11 @@ class LeadSelector:
         switch_ratio: switch when the largest first-order ratio |dθ_j/dλ| exceeds this (> 1).
 
     Raises:
-        LeadJointError: ``switch_ratio`` is not above 1.
+        LeadJointTypeError: ``switch_ratio`` is not a number. LeadJointError: not above 1.
     """
 
     def __init__(self, switch_ratio: float = 2.0):
-        if not switch_ratio > 1.0:
-            raise LeadJointError(
-                f"switch_ratio must be > 1, got {short(switch_ratio)}", switch_ratio
-            )
-        self.switch_ratio = float(switch_ratio)
+        self.switch_ratio = scalar(switch_ratio, "switch_ratio", LeadJointError, low=1.0, inf=True)
 
     def propose(self, coordination: Coordination) -> int | None:
         """The joint to switch to, or None to keep the current lead."""

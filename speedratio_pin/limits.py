@@ -25,7 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import JointRangeError, LimitsError
+from .checks import real_array, short
+from .exceptions import JointRangeError, LimitsError, LimitsTypeError
 from .tolerances import BINDING_ROOM, RANGE_TOLERANCE, STOPPED_FRACTION, TINY, ZERO_RATIO
 from .tolerances import LIMIT_SLACK as SLACK
 
@@ -68,15 +69,14 @@ class Limits:
                     raise LimitsError(f"{name} must be a vector of numbers, got {value}", value)
                 object.__setattr__(self, name, value)
         if not isinstance(self.count_jumps, (bool, np.bool_)):
-            raise LimitsError(f"count_jumps must be True or False, got {self.count_jumps!r}")
+            raise LimitsTypeError(f"count_jumps must be a bool, got {short(self.count_jumps)}")
 
 
 def _numbers(name: str, value) -> np.ndarray:
-    try:
-        out = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise LimitsError(f"{name} limit must be numbers, got {value!r}", value) from exc
-    return out
+    """A limit as floats; a bool (also in a list), a string or None is a LimitsTypeError."""
+    if isinstance(value, (list, tuple)) and any(isinstance(x, (bool, np.bool_)) for x in value):
+        raise LimitsTypeError(f"{name} limit must be real numbers, got {short(value)}", value)
+    return real_array(value, f"{name} limit", LimitsError, LimitsTypeError, finite=False)
 
 
 def _per_joint(value: np.ndarray | float, nv: int, name: str) -> np.ndarray:

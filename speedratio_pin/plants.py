@@ -24,7 +24,8 @@ from collections import deque
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ModelError, TaskError
+from .checks import short
+from .exceptions import ModelError, TaskError, TaskTypeError
 from .settings import positive
 
 __all__ = [
@@ -293,6 +294,10 @@ class Sensor:
         if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
             raise TaskError(f"delay must be a whole number of samples >= 0, got {delay!r}", delay)
         self.delay = int(delay)
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+            raise TaskTypeError(f"seed must be an integer >= 0, got {short(seed)}", seed)
+        if seed < 0:
+            raise TaskError(f"seed must be an integer >= 0, got {seed}", seed)
         self._rng = np.random.default_rng(seed)
         self._past: deque = deque(maxlen=self.delay + 1)
         self._neutral = pin.neutral(robot.model)

@@ -333,8 +333,20 @@ class Robot:
         return KinematicState(self, self.check_configuration(q))
 
     def integrate(self, q, v) -> np.ndarray:
-        """``q ⊕ v`` on the configuration manifold (continuous joints have nq = 2, nv = 1)."""
-        return pin.integrate(self.model, q, v)
+        """``q ⊕ v`` on the configuration manifold (continuous joints have nq = 2, nv = 1).
+
+        Float arrays of the right sizes go straight to Pinocchio (a hot path: not checked for
+        NaN); anything else Pinocchio refuses is checked, then converted (lists work too).
+
+        Raises:
+            StateTypeError: ``q`` or ``v`` is not numbers.
+            StateError: ``q`` not nq or ``v`` not nv finite numbers (naming the sizes).
+        """
+        try:
+            return pin.integrate(self.model, q, v)
+        except (ValueError, TypeError):  # Pinocchio's size or argument-type error
+            q, v = _state_vector(q, self.nq, "q"), _state_vector(v, self.nv, "v")
+            return pin.integrate(self.model, q, v)
 
     def with_points(self, points) -> Robot:
         """The same arm with other control points (tip frame) [m] and the same speed scales.

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import short, short_path
 from .exceptions import RunFileError, RunFileTypeError
 
 __all__ = ["RunFile", "plain_json"]
@@ -66,31 +67,54 @@ class RunFile:
         """Read a run written by :meth:`save`.
 
         Raises:
-            RunFileError: the path is not a file, or the file is not a run file.
+            RunFileTypeError: ``path`` is not a str or a Path.
+            RunFileError: the path is not a file, or the file is not a run file (missing or
+                unknown fields, a corrupt archive, a meta that is not a JSON table).
         """
         if not isinstance(path, (str, Path)):
-            raise RunFileTypeError(f"run file path must be a str or Path, got {path!r}", path)
+            raise RunFileTypeError(f"run file path must be a str or Path, got {short(path)}", path)
         path = Path(path)
         if not path.is_file():
-            raise RunFileError(f"run file not found: {str(path)!r}", str(path))
-        names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
-        required = [
-            f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING  # type: ignore[arg-type]
-        ]
+            raise RunFileError(f"run file not found: {short_path(path)}", str(path))
         try:
             with np.load(path, allow_pickle=False) as archive:
                 values = {k: archive[k] for k in archive.files}
-            missing = sorted(set(required) - set(values))
-            if missing:
-                raise KeyError(f"missing {', '.join(missing)}")
-            values = {k: values[k] for k in names if k in values}
-            values["joint_names"] = [str(n) for n in values["joint_names"]]
-            meta = json.loads(str(values["meta"]))
-            if not isinstance(meta, dict):
-                raise ValueError("meta is not a table")
-            values["meta"] = meta
-            return cls(**values)
+            return cls(**_checked_fields(cls, values, path))
+        except RunFileError:
+            raise
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             raise RunFileError(
-                f"{str(path)!r} is not a speedratio-pin run file ({exc})", str(path)
+                f"{short_path(path)} is not a speedratio-pin run file ({str(exc)[:200]})",
+                str(path),
             ) from exc
+        except RecursionError as exc:  # meta nested too deeply for the JSON reader
+            raise RunFileError(
+                f"{short_path(path)} is not a speedratio-pin run file (its meta nests too deeply)",
+                str(path),
+            ) from exc
+
+
+def _checked_fields(cls, values: dict, path: Path) -> dict:
+    """The arrays of a run file as the dataclass's fields: none missing, none unknown."""
+    names = [f.name for f in fields(cls)]
+    required = [
+        f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING
+    ]
+    missing = sorted(set(required) - set(values))
+    if missing:
+        raise KeyError(f"missing {', '.join(missing)}")
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise RunFileError(
+            f"run file {short_path(path)} has unknown fields "
+            f"{', '.join(short(k) for k in unknown[:5])} (from another program, or a newer "
+            "version?)",
+            unknown,
+            names,
+        )
+    values["joint_names"] = [str(n) for n in values["joint_names"]]
+    meta = json.loads(str(values["meta"]))
+    if not isinstance(meta, dict):
+        raise ValueError("meta is not a table")
+    values["meta"] = meta
+    return values

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from .checks import scalar, short
 from .exceptions import (
     ControlPointError,
     LeadJointError,
     LimitsError,
+    ModelTypeError,
     OrderError,
     SingularityError,
     TaskError,
@@ -19,20 +19,13 @@ __all__ = ["check_settings", "positive"]
 
 
 def positive(name: str, value, error, zero: bool = False, inf: bool = False) -> float:
-    """``value`` as a float > 0 (>= 0 with ``zero``; inf allowed with ``inf``), else ``error``."""
-    if isinstance(value, (bool, np.bool_, str)):
-        number = math.nan
-    else:
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            number = math.nan
-    if not ((number >= 0 if zero else number > 0) and (inf or math.isfinite(number))):
-        raise error(
-            f"{name} must be a {'non-negative' if zero else 'positive'} number, got {value!r}",
-            value,
-        )
-    return number
+    """``value`` as a float > 0 (>= 0 with ``zero``; inf allowed with ``inf``).
+
+    Raises:
+        The ``...TypeError`` twin of ``error``: not a real number (a string, None, a bool).
+        error: NaN, out of range, or inf without ``inf`` (:func:`.checks.scalar`).
+    """
+    return scalar(value, name, error, closed=zero, inf=inf)
 
 
 def _integer(value) -> bool:
@@ -43,11 +36,14 @@ def check_settings(robot, task, given: dict) -> dict:
     """Validate the :class:`~.tracker.Tracker` arguments in ``given``; the checked numbers.
 
     Raises:
+        ModelTypeError: ``robot`` is not a Robot (a name: make it with Robot.from_example).
         TaskError, OrderError, SingularityError, ControlPointError, LeadJointError,
-        LimitsError: a bad setting, naming the value and the valid choices.
+        LimitsError: a bad setting, naming the value and the valid choices (their
+            ``...TypeError`` twins for a value that is not a number).
     """
     from .task import Task
 
+    _check_robot(robot)
     if not isinstance(task, Task):
         raise TaskError(f"task must be a Task, got {type(task).__name__}", task)
     if task.num_points != robot.num_points:
@@ -76,6 +72,24 @@ def check_settings(robot, task, given: dict) -> dict:
             "max_joint_rate", given["max_joint_rate"], LimitsError, inf=True
         ),
     }
+
+
+def _check_robot(robot) -> None:
+    """A :class:`~.robot.Robot`, else a ModelTypeError saying how to make one."""
+    from . import named_robots
+    from .robot import Robot
+
+    if isinstance(robot, Robot):
+        return
+    if isinstance(robot, str):
+        how = f"srp.Robot.from_example({short(robot)})"
+    else:
+        how = "srp.Robot.from_example(name)"
+    raise ModelTypeError(
+        f"robot must be a Robot, got {short(robot)}: use {how} or srp.Robot.from_urdf(path)",
+        robot,
+        sorted(named_robots.names()),
+    )
 
 
 def _check_choices(robot, given: dict) -> None:

@@ -17,10 +17,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import SpeedRatioError, TaskError
+from .checks import short
+from .exceptions import SpeedRatioError, TaskError, TaskTypeError
 from .metrics import count_violations, path_errors
 from .plants import Plant, Sensor, make_plant
 from .run import TOLERANCE, Run
+from .settings import positive
 from .tolerances import TIME_SLACK
 from .tracker import Tracker
 
@@ -137,22 +139,17 @@ def _closed_loop(tracker, plant, sensor, log: _Log, steps, h, substeps) -> tuple
 
 
 def _check_run(task, duration, rate, hold, substeps, tolerance) -> tuple[int, float]:
-    if isinstance(hold, bool) or hold not in (2, 3):
+    for name, value, choices in (("hold", hold, (2, 3)), ("substeps", substeps, None)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise TaskTypeError(f"{name} must be an integer, got {short(value)}", value, choices)
+    if hold not in (2, 3):
         raise TaskError(f"hold {hold!r} is not supported", hold, [2, 3])
-    try:
-        rate, tolerance = float(rate), float(tolerance)
-    except (TypeError, ValueError) as exc:
-        raise TaskError(f"rate and tolerance must be numbers, got {rate!r}, {tolerance!r}") from exc
-    if not (np.isfinite(rate) and rate > 0):
-        raise TaskError(f"rate must be a positive number [Hz], got {rate!r}", rate)
-    if not (np.isfinite(tolerance) and tolerance > 0):
-        raise TaskError(f"tolerance must be a positive number [m], got {tolerance!r}", tolerance)
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+    if substeps < 1:
         raise TaskError(f"substeps must be an integer >= 1, got {substeps!r}", substeps)
-    try:
-        duration = task.timing.duration if duration is None else float(duration)
-    except (TypeError, ValueError) as exc:
-        raise TaskError(f"duration must be a number [s], got {duration!r}", duration) from exc
+    rate, tolerance = positive("rate", rate, TaskError), positive("tolerance", tolerance, TaskError)
+    if duration is None:
+        duration = task.timing.duration
+    duration = positive("duration", duration, TaskError)
     if not (1.0 / rate <= duration <= task.timing.duration * (1 + TIME_SLACK)):
         raise TaskError(
             f"duration must lie in [1/rate, {task.timing.duration:g}] s (the task's timing), "
