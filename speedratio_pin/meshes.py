@@ -1,33 +1,49 @@
 """Where a URDF's mesh files may come from: its package roots, and nowhere else.
 
-A ``package://PKG/rest`` URI is resolved against the folders of the package PKG:
+A URDF's *own package root* is the nearest folder holding a ``package.xml``, searching up
+from the URDF's folder (at most :data:`PACKAGE_SEARCH_DEPTH` folders), or the URDF's own
+folder when there is none. A filesystem root (``/``) is never a package root. The other roots
+are the ones the caller names: the folders given (``mesh_folders`` of the viewer) and those of
+``ROS_PACKAGE_PATH``, and example-robot-data's share folder for its own robots.
+
+A ``package://PKG/rest`` URI is resolved against, in this order:
 
 - example-robot-data's share folder for ``package://example-robot-data/...``;
-- the nearest folder above the URDF that is named PKG (a URDF inside its own package);
-- ``PKG`` in, or named by, a folder of ``ROS_PACKAGE_PATH`` or of the folders the caller gives.
+- the URDF's own package root, when PKG is its name (the folder's name or the ``<name>`` of
+  its ``package.xml``);
+- ``PKG`` in, or named by, a folder of ``ROS_PACKAGE_PATH`` or of the folders given.
 
-A plain or ``file://`` path is resolved relative to the URDF and accepted only inside the
-URDF's own package root (the nearest folder above it with a ``package.xml``, else the folder
-above the URDF's) or a given folder. A name that leaves its root (``..``) is refused. A mesh
-not found there is skipped, and the viewer says so.
+A folder above the URDF that merely happens to be named PKG is not a root. A plain or
+``file://`` path is resolved relative to the URDF and accepted only inside the URDF's own
+package root or a given (or ``ROS_PACKAGE_PATH``) folder.
+
+A mesh whose path leaves its root, by ``..`` or by a symbolic link that points outside, is
+refused like a missing one: :func:`resolve_mesh` returns None, and the viewer skips the mesh
+with a warning and draws a placeholder box (so a replay of a hostile URDF never embeds a file
+from elsewhere on the disk).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 from collections.abc import Iterable
 from pathlib import Path
 
 from .exceptions import ModelError
 
-__all__ = ["resolve_mesh", "package_folders"]
+__all__ = ["resolve_mesh", "package_folders", "package_root", "PACKAGE_SEARCH_DEPTH"]
+
+#: Folders searched for a ``package.xml``: the URDF's and this many minus one above it.
+PACKAGE_SEARCH_DEPTH = 4
 
 
 def _inside(path: Path, root: Path) -> bool:
+    """True when ``path``, symbolic links followed, lies inside ``root``."""
     try:
         path.resolve().relative_to(root.resolve())
-    except (ValueError, OSError):
+    except (ValueError, OSError, RuntimeError):  # (RuntimeError: a symlink loop)
         return False
     return True
 
@@ -35,6 +51,28 @@ def _inside(path: Path, root: Path) -> bool:
 def _search_folders(folders: Iterable) -> list[Path]:
     ros = [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
     return [Path(p) for p in [*ros, *folders]]
+
+
+def package_root(urdf_path: Path) -> Path | None:
+    """The URDF's own package root (module docstring); None if it would be a filesystem root."""
+    folder = Path(os.path.abspath(urdf_path)).parent
+    for above in [folder, *folder.parents][:PACKAGE_SEARCH_DEPTH]:
+        if (above / "package.xml").is_file():
+            folder = above
+            break
+    return None if folder == Path(folder.anchor) else folder
+
+
+def _package_names(root: Path) -> set[str]:
+    """The names a package root answers to: its folder's, and its package.xml's ``<name>``."""
+    names = {root.name}
+    with contextlib.suppress(OSError):
+        with (root / "package.xml").open("rb") as file:
+            text = file.read(65536).decode("utf-8", "replace")
+        found = re.search(r"<name>\s*([^<\s]+)\s*</name>", text)
+        if found:
+            names.add(found.group(1))
+    return names
 
 
 def package_folders(package: str, urdf_path: Path, folders: Iterable = ()) -> list[Path]:
@@ -45,7 +83,9 @@ def package_folders(package: str, urdf_path: Path, folders: Iterable = ()) -> li
 
         with contextlib.suppress(ModelError):
             out.append(example_robot_data_dir().parent)
-    out += [p for p in [urdf_path.parent, *urdf_path.parent.parents] if p.name == package][:1]
+    own = package_root(urdf_path)
+    if own is not None and package in _package_names(own):
+        out.append(own)
     for folder in _search_folders(folders):
         if folder.name == package:
             out.append(folder)
@@ -54,15 +94,11 @@ def package_folders(package: str, urdf_path: Path, folders: Iterable = ()) -> li
     return out
 
 
-def _package_root(urdf_path: Path) -> Path:
-    for folder in [urdf_path.parent, *urdf_path.parent.parents][:4]:
-        if (folder / "package.xml").is_file():
-            return folder
-    return urdf_path.parent.parent
-
-
 def resolve_mesh(filename: str, urdf_path: Path, folders: Iterable = ()) -> Path | None:
-    """The mesh file a URDF names, inside its package roots; None when there is none."""
+    """The mesh file a URDF names, inside its package roots; None when there is none there.
+
+    None also for a path that leaves its root (``..``, a symbolic link pointing outside).
+    """
     folders = list(folders)
     if filename.startswith("package://"):
         package, _, rest = filename[len("package://") :].partition("/")
@@ -73,7 +109,8 @@ def resolve_mesh(filename: str, urdf_path: Path, folders: Iterable = ()) -> Path
         return None
     path = Path(filename[len("file://") :] if filename.startswith("file://") else filename)
     path = path if path.is_absolute() else urdf_path.parent / path
-    roots = [_package_root(urdf_path), *_search_folders(folders)]
+    own = package_root(urdf_path)
+    roots = [*([own] if own is not None else []), *_search_folders(folders)]
     if any(_inside(path, root) for root in roots) and path.is_file():
         return path
     return None

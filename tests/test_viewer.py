@@ -416,8 +416,10 @@ def test_browser_camera_frames_the_whole_motion(which, short_run, ur5_run, tmp_p
 
 
 def _write_urdf(folder: Path, mesh_uri: str) -> Path:
+    """tiny/{package.xml, urdf/tiny.urdf, meshes/cube.stl}: a ROS package."""
     urdf = folder / "tiny" / "urdf" / "tiny.urdf"
     urdf.parent.mkdir(parents=True)
+    (folder / "tiny" / "package.xml").write_text("<package><name>tiny</name></package>")
     urdf.write_text(f"""<?xml version="1.0"?>
 <robot name="tiny">
   <material name="blue"><color rgba="0.1 0.2 0.9 1"/></material>
@@ -463,6 +465,29 @@ def test_resolved_mesh_gives_no_warning(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         viewer.export_html(_fake_run(urdf, ["j1"], "arm"), tmp_path / "tiny.html")
+
+
+def test_mesh_outside_the_package_is_skipped_and_not_embedded(tmp_path):
+    """A mesh by absolute path outside the URDF's package: a placeholder and a warning, not
+    the mesh in the page (the folder above a URDF without package.xml was once its package
+    root, so that a URDF in a top-level folder could embed any file of the disk)."""
+    urdf = _write_urdf(tmp_path, "")
+    secret = tmp_path / "tiny" / "elsewhere" / "secret.stl"
+    secret.parent.mkdir()
+    (tmp_path / "tiny" / "meshes" / "cube.stl").rename(secret)
+    text = urdf.read_text().replace('filename=""', f'filename="{secret}"')
+    urdf.write_text(text.replace("package://tiny/meshes/cube.stl", "package://tiny/../tiny/x"))
+    (tmp_path / "tiny" / "package.xml").unlink()  # the URDF's own folder is its package
+    with pytest.warns(UserWarning) as caught:
+        path = viewer.export_html(_fake_run(urdf, ["j1"], "arm"), tmp_path / "tiny.html")
+    skipped = [str(w.message) for w in caught if "placeholder" in str(w.message)]
+    assert any("secret.stl" in m for m in skipped)
+    assert any("package://tiny/../tiny/x" in m for m in skipped)
+    objects = {c["path"]: c["object"] for c in _commands(path.read_text(encoding="utf-8"))
+               if c["type"] == "set_object"}  # fmt: skip
+    arm = f"/meshcat/{viewer.ROOT}/robot/arm"
+    assert objects[f"{arm}/visual0_0"]["geometries"][0]["type"] == "BoxGeometry"
+    assert objects[f"{arm}/visual1_0"]["geometries"][0]["type"] == "BoxGeometry"
 
 
 def test_unreadable_mesh_draws_placeholder_and_warns(tmp_path):
