@@ -587,12 +587,19 @@ def test_serve_on_localhost_then_shuts_down(short_run, capsys):
         urllib.request.urlopen(url, timeout=5)
 
 
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.skipif(not Path("/proc").exists(), reason="needs /proc")
 @pytest.mark.parametrize("how", ["ctrl-c", "kill -9"])
 def test_server_dies_with_serve_process(short_run, tmp_path, how):
     run_file = short_run.save(tmp_path / "run.npz")
     code = f"from speedratio_pin.viewer import serve; serve({str(run_file)!r})"
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    # a shell's background job (`cmd &`, nohup) inherits SIGINT ignored, and Python then keeps
+    # it ignored: give the child the default disposition, as a terminal's Ctrl-C finds it
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
     try:
         assert "replay at http://127.0.0.1:" in proc.stdout.readline()  # blocks until served
         (server,) = _server_pids(proc.pid)
