@@ -8,8 +8,9 @@ Each subclass is also the built-in exception a Python user would expect: a bad v
 :class:`ValueError` (a :class:`SingularityError` too, like numpy's ``LinAlgError``), a value of
 the wrong type is a :class:`TypeError` (the ``...TypeError`` classes below, which are also their
 domain class: ``StateTypeError`` is a ``StateError``), and a viewer that cannot start is a
-:class:`RuntimeError`. ``except ValueError`` around a call therefore still catches a
-``ModelError``, and ``except StateError`` catches both a NaN and a string given for ``q``.
+:class:`RuntimeError` (a missing optional dependency an :class:`ImportError`).
+``except ValueError`` around a call therefore still catches a ``ModelError``, and
+``except StateError`` catches both a NaN and a string given for ``q``.
 """
 
 from __future__ import annotations
@@ -91,6 +92,14 @@ class GainsError(SpeedRatioError, ValueError):
 
 class JointRangeError(LimitsError):
     """The path leaves a joint's position range: the robot is stopped on the path before it."""
+
+
+class OptionError(SpeedRatioError, ValueError):
+    """A command-line option with a bad value or an output path that cannot be written."""
+
+
+class DependencyError(SpeedRatioError, ImportError):
+    """An optional dependency (an extra such as ``[sweep]``) that is not installed."""
 
 
 # A value of the wrong type (a string, a dict or None where numbers or a name are expected):

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..exceptions import TaskError
+from ..optional import require
+from .progress import progress_bar
 from .runner import TIMING_FIELDS, run_many, run_one
 from .specs import spec_key
 
@@ -60,14 +60,11 @@ def local_client(workers: int | None = None, address: str | None = None):
     """A Dask client: on ``address``, or on a new loopback LocalCluster of ``workers`` processes.
 
     Raises:
-        TaskError: dask.distributed is not installed (``pip install speedratio-pin[sweep]``).
+        DependencyError: dask.distributed is not installed (``pip install speedratio-pin[sweep]``;
+            ``scheduler="serial"`` runs without it).
     """
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError as exc:  # pragma: no cover - the [sweep] extra
-        raise TaskError(
-            "the distributed engine needs dask.distributed: pip install 'speedratio-pin[sweep]'"
-        ) from exc
+    distributed = require("distributed", "--scheduler serial runs without it")
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
     if address:
         with Client(address) as client:
             yield client
@@ -102,11 +99,7 @@ def _chunks(specs: list[dict], size: int) -> list[list[dict]]:
 
 
 def _bar(total: int, done: int, progress: bool):
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=done, unit="run", file=sys.stderr, smoothing=0.05)
+    return progress_bar(total, done) if progress else None
 
 
 def _serial(todo, write, bar) -> None:
@@ -154,7 +147,7 @@ def run(
         scheduler: "local", "serial", an address, or None (module docstring).
         workers: worker processes of the local cluster (default: one per core).
         chunk: specs per Dask task (raise it for very short runs or millions of them).
-        progress: show a tqdm progress bar on stderr.
+        progress: show progress on stderr (a tqdm bar when tqdm is installed).
         client: an existing ``distributed.Client`` to use instead of ``scheduler``.
     """
     keys = [spec_key(s) for s in specs]
