@@ -10,12 +10,13 @@ import contextlib
 import importlib.metadata
 import os
 import sys
-import textwrap
 import warnings
 from pathlib import Path
 
 from . import cli_commands as commands_
-from . import named_robots, scenarios
+from . import example_tasks, named_robots, scenarios
+from .cli_checks import check_options
+from .cli_help import Formatter, fill
 from .cli_text import (
     DESCRIPTION,
     LAMINA_DESCRIPTION,
@@ -26,29 +27,10 @@ from .cli_text import (
 )
 from .exceptions import LeadDwellWarning, SpeedRatioError
 from .feedback import FEEDBACK_LAWS
+from .optional import install_hint
 from .tolerances import TRACKING_TOLERANCE
 
 __all__ = ["main"]
-
-def _fill(text: str, width: int = 79) -> str:
-    """Wrap each paragraph of ``text``; indented lines (command examples) stay as they are."""
-    out = []
-    for paragraph in text.split("\n\n"):
-        if paragraph.startswith(" ") or "\n " in paragraph:
-            out.append(paragraph)
-        else:
-            out.append(textwrap.fill(" ".join(paragraph.split()), width))
-    return "\n\n".join(out)
-
-
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Defaults in every option's help (none shown when there is no default); raw epilogs."""
-
-    def _get_help_string(self, action):
-        if action.default is None or action.default is False:
-            return action.help
-        return super()._get_help_string(action)
-
 
 def _version() -> str:
     try:
@@ -198,8 +180,8 @@ def _add_command(commands, name: str, summary: str, description: str, **kwargs):
     return commands.add_parser(
         name,
         help=summary,
-        description=_fill(description),
-        formatter_class=_Formatter,
+        description=fill(description),
+        formatter_class=Formatter,
         **kwargs,
     )
 
@@ -228,13 +210,14 @@ def _add_track_command(commands) -> None:
         TRACK_DESCRIPTION,
         epilog=TRACK_EPILOG,
     )
+    examples = ", ".join(example_tasks.names())
     track.add_argument(
         "--task",
-        type=Path,
-        metavar="FILE",
+        metavar="FILE|example:NAME",
         required=True,
         help="TOML task file: robot, q0, lead, rate, gains, [timing], [limits] and a [path] "
-        "of type line, circle, screw or waypoints (format below)",
+        "of type line, circle, screw or waypoints (format below); or example:NAME, a task "
+        f"file shipped with the package: NAME one of {examples}",
     )
     track.add_argument(
         "--robot",
@@ -274,7 +257,7 @@ def _add_view_command(commands) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="speedratio-pin", description=_fill(DESCRIPTION), formatter_class=_Formatter
+        prog="speedratio-pin", description=fill(DESCRIPTION), formatter_class=Formatter
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -294,11 +277,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():  # the summary reports dwells itself
             warnings.simplefilter("ignore", LeadDwellWarning)
+            check_options(args)
             run = getattr(args, "handler", None) or args.func
             code = run(args) or 0
         sys.stdout.flush()
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # an optional dependency a command did not check for
+        if install_hint(exc.name) is None:
+            raise
+        print(f"speedratio-pin: error: {exc.name} is not installed: {install_hint(exc.name)}",
+              file=sys.stderr)  # fmt: skip
         return 2
     except BrokenPipeError:  # the reader left (| head): the work is done, stop printing
         with contextlib.suppress(AttributeError, OSError, ValueError):

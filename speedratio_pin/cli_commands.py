@@ -61,15 +61,18 @@ def lamina(args) -> int:
 def track(args) -> int:
     """``speedratio-pin track --task FILE``: a task file, on its robot or ``--robot``.
 
+    ``--task example:NAME`` is a task file shipped with the package (:mod:`.example_tasks`).
+
     Raises:
         ModelError: a ``--robot`` that is neither a URDF file nor a known name (listing the names).
+        TaskError: an ``example:NAME`` that is not a shipped example (listing them).
         SpeedRatioError: the task file's own errors (:func:`.taskfile.load_task_file`).
     """
-    from . import named_robots
+    from . import example_tasks, named_robots
     from .taskfile import load_task_file
 
     try:
-        scenario = load_task_file(args.task, robot=args.robot)
+        scenario = load_task_file(example_tasks.resolve(args.task), robot=args.robot)
     except ModelError as exc:  # a robot that is neither a file nor a known name
         name = exc.value
         if exc.choices is None and isinstance(name, str) and not is_file(name):

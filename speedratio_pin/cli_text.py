@@ -54,7 +54,10 @@ axes, from the tool pose at q0, so that the motion starts where the robot is:
   direction = [0.0, 0.0, 1.0]
   length = 0.1
 
-Examples: examples/*.toml in the repository."""
+Examples shipped with the package (the repository's examples/*.toml):
+
+  speedratio-pin track --task example:ur5_waypoints
+  speedratio-pin track --task example:panda_circle --out out/panda"""
 
 SCENARIO_DESCRIPTION = (
     "Run a registered scenario (speedratio_pin.scenarios) with its own settings. The "

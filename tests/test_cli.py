@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -11,8 +12,9 @@ from pathlib import Path
 import pytest
 
 import speedratio_pin as srp
-from speedratio_pin import Run, named_robots
+from speedratio_pin import Run, example_tasks, named_robots
 from speedratio_pin.cli import main
+from speedratio_pin.sweep.cli import main as sweep_main
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
@@ -163,3 +165,80 @@ def test_closed_pipe_before_any_output_exits_cleanly():
         ["bash", "-o", "pipefail", "-c", shell], env=ENV, capture_output=True, timeout=300
     )
     assert result.returncode == 0 and b"Traceback" not in result.stderr, result.stderr.decode()
+
+
+@pytest.mark.parametrize("command", ["sweep", "campaign", "track", "lamina", "view"])
+def test_no_sphinx_markup_in_any_help(command, capsys):
+    text = _help(capsys, command)
+    assert not re.search(r":[a-z]+:`|``", text), text
+    assert "in the repository" not in text
+    with pytest.raises(SystemExit):
+        sweep_main(["--help"])
+    assert not re.search(r":[a-z]+:`|``", capsys.readouterr().out)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["lamina", "--rate", "-5"], "--rate must be a positive number of Hz, got -5"),
+        (["lamina", "--rate", "inf"], "--rate must be a positive number of Hz, got inf"),
+        (["lamina", "--kp", "-1"], "--kp must be a non-negative number of 1/s^2, got -1"),
+        (["lamina", "--kv", "nan"], "--kv must be a non-negative number of 1/s, got nan"),
+        (["lamina", "--tolerance", "0"], "--tolerance must be a positive number of metres"),
+        (["lamina", "--noise", "-1"], "--noise must be a non-negative number of radians"),
+        (["lamina", "--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+        (["sweep", "--kp", "100,-5"], "--kp must be a non-negative number of 1/s^2, got -5"),
+        (["sweep", "--kv", "abc"], "--kv must be a non-negative number of 1/s, got 'abc'"),
+        (["sweep", "--rate", "0:90:3"], "--rate must be a positive number of Hz, got 0"),
+        (["sweep", "--hold", "2,4"], "--hold must be one of 2, 3, got 4"),
+        (["sweep", "--feedback", "pd"], "--feedback must be one of reference, paper, got 'pd'"),
+        (["sweep", "--kp", "1:3:4:x"], "--kp: axis '1:3:4:x'"),
+        (["sweep", "--chunk", "0"], "--chunk must be a positive integer, got 0"),
+        (["campaign", "--tasks", "0"], "--tasks must be a positive integer, got 0"),
+        (["campaign", "--acceleration", "-1"], "--acceleration must be a positive number"),
+    ],
+)
+def test_bad_numbers_name_the_option(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"OptionError: {message}" in err and len(err.splitlines()) == 1, err
+
+
+def test_order_outside_its_choices_names_the_option(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["lamina", "--order", "5"])
+    assert exit_.value.code == 2 and "argument --order" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["lamina"], ["sweep"], ["campaign"], ["view", "run.npz"]])
+def test_output_paths_are_checked_before_running(command, tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    options = {"lamina": ["--out", "--html"], "sweep": ["--out", "--report"],
+               "campaign": ["--out", "--report"], "view": ["--html"]}[command[0]]
+    for option in options:
+        assert main([*command, option, str(blocker / "sub" / "x.jsonl")]) == 2
+        err = capsys.readouterr().err
+        assert f"OptionError: {option} {blocker / 'sub'}" in err, err
+        assert len(err.splitlines()) == 1 and "records" not in err
+    if "--html" in options:
+        assert main([*command, "--html", str(tmp_path)]) == 2
+        assert f"--html {tmp_path} is a folder" in capsys.readouterr().err
+
+
+def test_out_folder_is_created_before_the_run(tmp_path, capsys):
+    out = tmp_path / "new" / "deeper"
+    assert main(["lamina", *FAST, "--out", str(out), "--html", str(tmp_path / "h" / "r.html")]) == 0
+    capsys.readouterr()
+    assert (out / "summary.json").is_file() and (tmp_path / "h" / "r.html").is_file()
+
+
+def test_example_task_files_ship_and_run_by_name(capsys):
+    assert example_tasks.names() == sorted(p.stem for p in (ROOT / "examples").glob("*.toml"))
+    track = " ".join(_help(capsys, "track").split())
+    assert "example:NAME" in track and all(name in track for name in example_tasks.names())
+    assert main(["track", "--task", "example:ur5_no_such", "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "no example task 'example:ur5_no_such'" in err and "example:ur5_waypoints" in err
+    assert main(["track", "--task", "example:ur5_elbow_singular", "--json", "--rate", "30"]) == 0
+    assert json.loads(capsys.readouterr().out)["robot"] == "ur5"

@@ -9,6 +9,7 @@ virtual environment and runs ``speedratio-pin lamina --out`` there.
 from __future__ import annotations
 
 import importlib.resources
+import os
 import shutil
 import subprocess
 import sys
@@ -23,6 +24,7 @@ from speedratio_pin.robot import ROBOTS_DIR, Robot
 
 ROOT = Path(__file__).resolve().parent.parent
 URDFS = sorted(p.name for p in (ROOT / "robots").glob("*.urdf"))
+TASKS = sorted(p.name for p in (ROOT / "examples").glob("*.toml"))
 
 
 def _run(*command, cwd=None) -> str:
@@ -42,7 +44,7 @@ def tree(tmp_path_factory) -> Path:
     """A copy of the files a build reads (a fresh clone has nothing more that matters)."""
     tree = tmp_path_factory.mktemp("project")
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info")
-    for name in ("speedratio_pin", "robots"):
+    for name in ("speedratio_pin", "robots", "examples"):
         shutil.copytree(ROOT / name, tree / name, ignore=ignore)
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(ROOT / name, tree / name)
@@ -82,9 +84,11 @@ def test_robots_dir_is_the_package_data_when_installed():
 
 
 def test_wheel_ships_the_urdfs(tree):
-    names = zipfile.ZipFile(_wheel(tree, tree / "wheel")).namelist()
+    wheel = _wheel(tree, tree / "wheel")
+    names = zipfile.ZipFile(wheel).namelist()
     for urdf in URDFS:
         assert f"speedratio_pin/robots/{urdf}" in names
+    assert TASKS and all(f"speedratio_pin/examples/{task}" in names for task in TASKS)
     assert not any(n.startswith("robots/") for n in names), "robots/ must live in the package"
     assert "speedratio_pin/py.typed" in names  # the type information (PEP 561)
     package = ROOT / "speedratio_pin"
@@ -98,8 +102,29 @@ def test_sdist_ships_the_urdfs_and_builds_a_wheel_with_them(sdist, tmp_path):
     top = names[0].split("/")[0]
     for urdf in URDFS:
         assert f"{top}/robots/{urdf}" in names
+    assert all(f"{top}/examples/{task}" in names for task in TASKS)
     names = zipfile.ZipFile(_wheel(sdist, tmp_path)).namelist()
     assert all(f"speedratio_pin/robots/{urdf}" in names for urdf in URDFS)
+    assert all(f"speedratio_pin/examples/{task}" in names for task in TASKS)
+
+
+def test_the_wheels_example_tasks_run_by_name(tree, tmp_path):
+    """``--task example:NAME`` finds the task files inside the installed wheel."""
+    built = sorted((tree / "wheel").glob("speedratio_pin-*.whl"))  # the test above built it
+    wheel = built[0] if built else _wheel(tree, tree / "wheel")
+    zipfile.ZipFile(wheel).extractall(tmp_path / "site")
+    code = ("from speedratio_pin import example_tasks as e; "
+            "print(e.path('example:ur5_waypoints')); print(e.names())")  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}  # before the editable install
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    path, names = result.stdout.splitlines()
+    site = tmp_path / "site" / "speedratio_pin" / "examples"
+    assert Path(path) == site / "ur5_waypoints.toml"
+    assert names == str([Path(t).stem for t in TASKS])
 
 
 def test_editable_install_finds_the_urdfs(tree, tmp_path):

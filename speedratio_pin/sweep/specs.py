@@ -89,11 +89,15 @@ def spec_key(spec: dict) -> str:
 def task_spec(name: str) -> dict:
     """The task spec of a registered scenario's name (:mod:`..scenarios`) or a task-file path.
 
-    Raises:
-        TaskError: ``name`` is neither (listing the scenario names).
-    """
-    from .. import scenarios
+    ``example:NAME`` is a task file shipped with the package (:mod:`..example_tasks`).
 
+    Raises:
+        TaskError: ``name`` is neither (listing the scenario names), or an unknown example.
+    """
+    from .. import example_tasks, scenarios
+
+    if name.startswith(example_tasks.PREFIX):
+        name = str(example_tasks.path(name))
     if name == "lamina":
         return {"kind": "lamina"}  # the spec (and spec key) sweeps have always written
     if name in scenarios.SCENARIOS:
@@ -103,7 +107,7 @@ def task_spec(name: str) -> dict:
         raise TaskError(
             f"task {name!r} is neither a scenario nor a task file",
             name,
-            [*scenarios.names(), "PATH.toml"],
+            [*scenarios.names(), "PATH.toml", "example:NAME"],
         )
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return {"kind": "file", "path": str(path.resolve()), "sha256": digest}
