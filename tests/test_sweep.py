@@ -1,12 +1,18 @@
 """Sweeps and campaigns: serial equals a 2-worker LocalCluster, resume, records, task files."""
 
+import argparse
 import json
 import os
+import sys
 
+import numpy as np
 import pytest
 
 import speedratio_pin as srp
+from speedratio_pin import cli_commands
+from speedratio_pin.cli import main
 from speedratio_pin.sweep import campaign, cli, engine, generate, report, runner
+from speedratio_pin.sweep.cli import main as sweep_cli_main
 from speedratio_pin.sweep.specs import grid, make_spec, parse_axis, sample, spec_key, task_spec
 
 LAMINA = {"kind": "lamina"}
@@ -158,3 +164,138 @@ def test_unchecked_unstable_gains_set_the_period_as_the_tracker_does():
     assert tracker.stability.radius > 1 and tracker.period == tracker.limiter.period == 0.1
     assert tracker.clock.catch_up == min(max(tracker.feedback.decay_rate, CATCH_UP), 10.0)
     assert tracker.limiter.jump_share == 0.5  # the velocity servo's bounds were set
+
+
+@pytest.fixture
+def without_sweep_extra(monkeypatch):
+    """tqdm, dask and distributed missing: importing them raises ImportError."""
+    for name in ("tqdm", "dask", "distributed"):
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+
+
+def test_serial_sweep_runs_without_the_sweep_extra(without_sweep_extra, tmp_path, capsys):
+    out = tmp_path / "s.jsonl"
+    argv = ["sweep", "--rate", "10", "--kp", "20", "--kv", "8", "--scheduler", "serial",
+            "--out", str(out)]
+    assert main(argv) == 0
+    assert len(engine.read_records(out)) == 1 and "1 / 1 runs" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["sweep", "--rate", "10", "--kp", "20", "--kv", "8"],
+                                  ["sweep", "--compare-serial"], ["campaign", "--tasks", "1"],
+                                  ["sweep", "--scheduler", "tcp://127.0.0.1:1"]])
+def test_missing_sweep_extra_gives_an_install_hint(without_sweep_extra, argv, tmp_path, capsys):
+    out = tmp_path / "s.jsonl"
+    assert main([*argv, "--no-progress", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and 'pip install "speedratio-pin[sweep]"' in err, err
+    assert "DependencyError: distributed is not installed" in err
+    assert sweep_cli_main([*argv, "--no-progress", "--out", str(out)]) == 2
+
+
+def test_any_missing_optional_module_gives_the_hint(monkeypatch, capsys):
+    def needs_tqdm(args):
+        import tqdm  # noqa: F401
+
+    monkeypatch.setitem(sys.modules, "tqdm", None)
+    monkeypatch.setattr(cli_commands, "lamina", needs_tqdm)
+    assert main(["lamina"]) == 2
+    assert capsys.readouterr().err == (
+        'speedratio-pin: error: tqdm is not installed: pip install "speedratio-pin[sweep]"\n')
+    monkeypatch.setitem(sys.modules, "no_such_dependency", None)
+    monkeypatch.setattr(cli_commands, "lamina", lambda args: __import__("no_such_dependency"))
+    with pytest.raises(ModuleNotFoundError):  # not an optional dependency: a bug, not a hint
+        main(["lamina"])
+
+
+def _sweep_args(*argv):
+    parser = argparse.ArgumentParser()
+    cli.add_commands(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["sweep", *argv])
+
+
+def test_the_grid_is_exactly_the_values_named(capsys):
+    args = _sweep_args("--kp", "100,250", "--kv", "30,70", "--rate", "90")
+    specs = cli.sweep_specs(args)
+    assert len(specs) == 4 and {s["settings"]["hold"] for s in specs} == {2}
+    assert {s["settings"]["rate"] for s in specs} == {90}
+    defaults = cli.sweep_specs(_sweep_args())
+    assert [d["settings"] for d in defaults] == [{"gain_check": False, "hold": 2, "kp": 250,
+                                                  "kv": 70, "rate": 90}]
+    header = cli.sweep_header(args, len(specs))
+    assert "4 runs (grid) of lamina: --kp 100,250, --kv 30,70, --rate 90 (default), " in header
+    assert "--hold 2 (default); not swept: order: the hold" in header
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for default in ("[1/s^2]: a,b,c", "(default: 250)", "(default: 70)", "(default: 90)",
+                    "(default: 2)", "(default: the hold)", "(default: reference)"):
+        assert default in text, default
+
+
+def test_cli_sweep_report_names_its_settings(tmp_path):
+    argv = ["sweep", "--rate", "10", "--kp", "20,400", "--kv", "8", "--feedback", "paper",
+            "--scheduler", "serial", "--no-progress", "--out", str(tmp_path / "s.jsonl"),
+            "--report", str(tmp_path / "rep")]
+    assert cli.main(argv) == 0 and len(engine.read_records(tmp_path / "s.jsonl")) == 2
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "2 runs (grid) of lamina: --kp 20,400, --kv 8, --rate 10, --hold 2 (default)" in text
+    assert "- hold: 2\n- kp: 20, 400\n- kv: 8\n- rate: 10\n" in text
+
+
+def _figure_of(monkeypatch, draw):
+    """The figure ``draw()`` saves (kept for inspection after pyplot closes it)."""
+    import matplotlib.figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    saved = []
+    original = matplotlib.figure.Figure.savefig
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda self, *a, **k: saved.append(self) or original(self, *a, **k))
+    draw()
+    (figure,) = saved
+    canvas = FigureCanvasAgg(figure)  # pyplot's was closed: draw it again, as it was saved
+    canvas.draw()
+    return figure, canvas.get_renderer()
+
+
+def _record(kp, kv, rate=90.0, error=1e-5):
+    return {"task": LAMINA, "settings": {"kp": kp, "kv": kv, "rate": rate, "hold": 2},
+            "status": "succeeded", "max_position_error": error, "predicted_stable": True}
+
+
+def test_heat_map_title_fits_and_ticks_are_the_swept_values(monkeypatch, tmp_path):
+    runs = [_record(kp, kv) for kp in (100.0, 250.0) for kv in (30.0, 70.0)]
+    key = next(iter(report.group_records(runs)))
+    figure, renderer = _figure_of(monkeypatch, lambda: report.heat_map(runs, key,
+                                                                       tmp_path / "h.png"))
+    title = figure._suptitle.get_window_extent(renderer)
+    assert 0 <= title.x0 and title.x1 <= figure.bbox.width and title.y1 <= figure.bbox.height
+    ax = figure.axes[0]
+    assert list(ax.get_xticks()) == [30.0, 70.0] and list(ax.get_yticks()) == [100.0, 250.0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["30", "70"]
+    assert not len(ax.xaxis.get_minorticklocs()) and not len(ax.yaxis.get_minorticklocs())
+    many = [_record(kp, kv) for kp in (1.0, 3000.0) for kv in np.geomspace(0.5, 300, 12)]
+    figure, renderer = _figure_of(monkeypatch, lambda: report.heat_map(many, key,
+                                                                       tmp_path / "m.png"))
+    labels = [t for t in figure.axes[0].get_xticklabels() if t.get_text()]
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    assert len(labels) == 12 and all(a.x1 <= b.x0 for a, b in zip(boxes, boxes[1:]))
+    assert [t.get_text() for t in figure.axes[0].get_yticklabels()] == ["1", "3000"]
+
+
+def test_campaign_legend_counts_what_the_table_counts(monkeypatch, tmp_path):
+    task = {"kind": "random", "robot": "ur5", "shape": "line", "start": "singular"}
+    ran = [{"key": f"r{i}", "task": task, "settings": {}, "status": status, "steps": 10,
+            "max_position_error": error} for i, (status, error) in
+           enumerate([("succeeded", 1e-6), ("typed-error", 1e-2), ("typed-error", 1e-4),
+                      ("typed-error", 1e-3)])]  # fmt: skip
+    before = [{"key": f"b{i}", "task": task, "settings": {}, "status": "typed-error",
+               "reason": "GainsError"} for i in range(2)]  # raised before the run: no error
+    records = ran + before
+    assert "| ur5 | 6 | 1 | 0 | 5 | 0 | 0 |" in campaign.counts_table(records)
+    figure, _ = _figure_of(monkeypatch, lambda: campaign.histograms(records, tmp_path / "e.png"))
+    labels = figure.axes[0].get_legend_handles_labels()[1]
+    assert labels == ["succeeded (1)", "typed-error (5; 2 before the run, not drawn)",
+                      "tolerance 0.001 m"]

@@ -127,27 +127,50 @@ def _error(record: dict) -> float:
     return value if isinstance(value, float) and math.isfinite(value) else math.nan
 
 
+_COLORS = {"succeeded": "tab:green", "failed": "tab:red", "typed-error": "tab:orange",
+           "untyped-error": "tab:purple", "nan": "tab:gray"}  # fmt: skip
+
+
+def _legend_label(status: str, runs: list[dict], drawn: int) -> str:
+    """``status (runs)``, and how many are not drawn and why (an error before the run...)."""
+    left = len(runs) - drawn
+    if not left:
+        return f"{status} ({len(runs)})"
+    before = sum("steps" not in r for r in runs)  # raised before the run: no error measured
+    why = [f"{before} before the run"] if before else []
+    why += [f"{left - before} non-finite"] if left - before else []
+    return f"{status} ({len(runs)}; {', '.join(why)}, not drawn)"
+
+
+def _tolerances(records: list[dict]) -> list[float]:
+    return sorted({r["settings"].get("tolerance", TRACKING_TOLERANCE) for r in records})
+
+
 def histograms(records: list[dict], path: Path) -> Path:
-    """One histogram of log10 max position error per robot (runs that produced an error)."""
+    """One histogram of log10 max position error per robot; the legend counts every run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     summary = sorted(summarize(records))
-    fig, axes = plt.subplots(1, len(summary), figsize=(4.2 * len(summary), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(summary), figsize=(4.2 * len(summary), 4.0), squeeze=False,
+                             layout="constrained")  # fmt: skip
     bins = np.linspace(-9, 1, 41)
     for ax, robot in zip(axes[0], summary):
-        for status, color in (("succeeded", "tab:green"), ("failed", "tab:red"),
-                              ("typed-error", "tab:orange")):  # fmt: skip
-            errors = [_error(r) for r in records
-                      if _robot_label(r) == robot and r["status"] == status]  # fmt: skip
-            errors = np.log10(np.clip([e for e in errors if math.isfinite(e)], 1e-9, 10))
-            ax.hist(errors, bins=bins, color=color, alpha=0.7, label=f"{status} ({len(errors)})")
-        ax.axvline(-3, color="k", lw=0.8, ls="--")
+        for status, color in _COLORS.items():
+            runs = [r for r in records if _robot_label(r) == robot and r["status"] == status]
+            errors = [e for e in map(_error, runs) if math.isfinite(e)]
+            if runs:
+                ax.hist(np.log10(np.clip(errors, 1e-9, 10)), bins=bins, color=color, alpha=0.7,
+                        label=_legend_label(status, runs, len(errors)))  # fmt: skip
+        for tolerance in _tolerances(records):
+            ax.axvline(math.log10(tolerance), color="k", lw=0.8, ls="--",
+                       label=f"tolerance {tolerance:g} m")  # fmt: skip
         ax.set(title=robot, xlabel="log10 max position error [m]", ylabel="runs")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), frameon=False)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -14,7 +14,11 @@ import sys
 import time
 from pathlib import Path
 
-from ..exceptions import SpeedRatioError, TaskError
+from ..cli_checks import NUMBERS, check_number, check_options, writable_folder
+from ..cli_help import Formatter, fill
+from ..exceptions import OptionError, SpeedRatioError, TaskError
+from ..feedback import FEEDBACK_LAWS
+from ..optional import install_hint, require
 from . import campaign as campaigns
 from . import engine, report
 from .runner import run_one
@@ -23,6 +27,33 @@ from .specs import grid, make_spec, parse_axis, sample, task_spec
 __all__ = ["add_commands", "main"]
 
 _SWEEP_AXES = ("kp", "kv", "rate", "hold", "order", "lead", "feedback", "noise")
+#: One value per swept option, the paper's (Sec. 4): the grid is exactly the options given.
+SWEEP_DEFAULTS = {"kp": "250", "kv": "70", "rate": "90", "hold": "2"}
+_UNITS = {"kp": " [1/s^2]", "kv": " [1/s]", "rate": " [Hz]", "noise": " [rad]"}
+_OWN = {"order": "the hold", "lead": "the task's", "feedback": "reference", "noise": "0"}
+_CHOICES = {"hold": (2, 3), "order": (2, 3), "feedback": FEEDBACK_LAWS}
+
+SWEEP_DESCRIPTION = """\
+Run every combination of the values given (or, with --sample, random settings) over a task or a
+family of tasks, and report it: a records file (JSON lines; rerun the same command to resume),
+a table of the runs per rate, and with --report heat maps of the error over (kp, kv).
+
+Each swept option takes one value by default (the paper's: 90 Hz, kp 250, kv 70, hold 2), so
+the grid is exactly the values named. --scheduler serial runs in this process and needs neither
+dask nor tqdm; the other schedulers need the [sweep] extra (pip install "speedratio-pin[sweep]").
+
+  speedratio-pin sweep --kp 100,250 --kv 30,70 --rate 90 --scheduler serial --report rep/
+  speedratio-pin sweep --kp 1:3000:12:log --kv 0.5:300:12:log --rate 10,30,90 --report rep/"""
+
+CAMPAIGN_DESCRIPTION = """\
+Robustness campaign: random tasks (line, screw, waypoints; regular or singular starts) on
+registry robots or URDFs, each run through the task-file loader with its own servo settings and
+the tracker's gain check, as speedratio-pin track --task FILE --order O --hold H runs it.
+
+Prints the runs per robot and status (succeeded, failed by reason, typed errors by type,
+untyped errors and NaN apart) and writes counts.md, errors.png (histograms of the max position
+error) and the worst cases as task files that reproduce them (--replay FILE reruns one).
+Needs the [sweep] extra unless --scheduler serial."""
 
 
 def _add_engine_options(parser: argparse.ArgumentParser, out: str) -> None:
@@ -38,11 +69,13 @@ def _add_engine_options(parser: argparse.ArgumentParser, out: str) -> None:
 
 def _sweep_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", action="append", help="'lamina' (default), a scenario "
-                        "(ur5-singular-start, ...) or a TOML task file; repeat for a family")
-    defaults = {"kp": "1:3000:12:log", "kv": "0.5:300:12:log", "rate": "10,30,90", "hold": "2,3"}
+                        "(ur5-singular-start, ...), a TOML task file or example:NAME; repeat "
+                        "for a family")  # fmt: skip
     for name in _SWEEP_AXES:
-        parser.add_argument(f"--{name}", default=defaults.get(name), help=f"{name} values: a,b,c"
-                            " or lo:hi:n[:log] (with --sample: lo:hi[:log] ranges)")
+        own = f" (default: {_OWN[name]})" if name in _OWN else ""
+        parser.add_argument(f"--{name}", default=SWEEP_DEFAULTS.get(name),
+                            help=f"{name} values{_UNITS.get(name, '')}: a,b,c or lo:hi:n[:log] "
+                            f"(with --sample: lo:hi[:log] ranges){own}")  # fmt: skip
     parser.add_argument("--seeds", type=int, default=1, help="noise seeds per setting")
     parser.add_argument("--sample", type=int, help="N random settings per task, not a grid")
     parser.add_argument("--seed", type=int, default=0, help="seed of --sample")
@@ -66,19 +99,65 @@ def _range(text: str):
     return parse_axis(text)
 
 
+def _values(name: str, text: str, ranges: bool) -> list:
+    """The values of the option ``--name`` (a --sample range with ``ranges``), each checked.
+
+    Raises:
+        OptionError: no value, or a value the option does not take, naming the option.
+    """
+    try:
+        values = _range(text) if ranges else parse_axis(text)
+    except TaskError as exc:
+        raise OptionError(f"--{name}: {exc}", text) from None
+    if not values:
+        raise OptionError(f"--{name} has no values: give a,b,c or lo:hi:n[:log]", text)
+    for value in values[:2] if ranges and values[-1:] == ["log"] else values:
+        if name in NUMBERS:
+            check_number(name, value)
+        elif name in _CHOICES and value not in _CHOICES[name]:
+            raise OptionError(f"--{name} must be one of {', '.join(map(str, _CHOICES[name]))}, "
+                              f"got {value!r}", value, _CHOICES[name])  # fmt: skip
+    return values
+
+
 def sweep_specs(args) -> list[dict]:
-    """The specs of a ``sweep`` command line."""
+    """The specs of a ``sweep`` command line.
+
+    Raises:
+        OptionError: a swept value the option does not take, naming the option.
+        TaskError: a task that is neither a scenario, an example nor a task file.
+    """
     tasks = [task_spec(t) for t in (args.task or ["lamina"])]
     fixed = {"gain_check": bool(args.gain_check)}
     if args.tolerance is not None:
         fixed["tolerance"] = args.tolerance
     given = {n: getattr(args, n) for n in _SWEEP_AXES if getattr(args, n) is not None}
+    axes = {n: _values(n, v, bool(args.sample)) for n, v in given.items()}
     if args.sample:
-        ranges = {n: _range(v) for n, v in given.items()}
-        return sample(tasks, ranges, args.sample, args.seed, fixed)
-    axes = {n: parse_axis(v) for n, v in given.items()}
+        return sample(tasks, axes, args.sample, args.seed, fixed)
     axes.update({k: [v] for k, v in fixed.items()})
     return grid(tasks, axes, seeds=args.seeds)
+
+
+def sweep_header(args, runs: int) -> str:
+    """What the sweep runs: its tasks, each swept option's values (defaults marked), the rest."""
+    values = [f"--{n} {getattr(args, n)}" + (" (default)" if SWEEP_DEFAULTS.get(n) ==
+              getattr(args, n) else "") for n in _SWEEP_AXES if getattr(args, n) is not None]
+    own = [f"{n}: {_OWN[n]}" for n in _SWEEP_AXES if getattr(args, n) is None]
+    kind = f"{args.sample} random settings per task" if args.sample else "grid"
+    return (f"{runs} runs ({kind}) of {', '.join(args.task or ['lamina'])}: "
+            f"{', '.join(values)}; not swept: {', '.join(own) or 'none'}")  # fmt: skip
+
+
+def _check_engine(args) -> None:
+    """Before planning: a scheduler other than serial needs dask.distributed (``[sweep]``).
+
+    Raises:
+        DependencyError: it is not installed (the install command).
+    """
+    if getattr(args, "compare_serial", False) or engine.resolve_scheduler(args.scheduler) != \
+            "serial":  # fmt: skip
+        require("distributed", "--scheduler serial runs without it")
 
 
 def _run(specs, args, out=None, scheduler=None):
@@ -111,8 +190,10 @@ def _compare(specs, args) -> tuple[list[dict], bool]:
 
 def _sweep(args) -> int:
     """Run a grid (or a random sample) of settings over the tasks; report it."""
+    _check_engine(args)
     specs = sweep_specs(args)
-    print(f"{len(specs)} runs -> {args.out}", file=sys.stderr)
+    header = sweep_header(args, len(specs))
+    print(f"{header} -> {args.out}", file=sys.stderr)
     identical = True
     if args.compare_serial:
         records, identical = _compare(specs, args)
@@ -121,7 +202,7 @@ def _sweep(args) -> int:
         print(f"{len(records)} records in {args.out} ({seconds:.1f} s)")
     print(report.table(records))
     if args.report:
-        written = report.write_report(records, args.report)
+        written = report.write_report(records, args.report, header=header)
         for path in [written["report"], *written["figures"]]:
             print(f"wrote {path}")
     return 0 if identical else 1
@@ -161,6 +242,8 @@ def _replay(path: Path) -> int:
 def _campaign(args) -> int:
     if args.replay:
         return _replay(args.replay)
+    folder = writable_folder("--report", args.report or args.out.with_suffix(""))
+    _check_engine(args)
     servo = {"rate": args.rate, "hold": args.hold, "order": args.order, "kp": args.kp,
              "kv": args.kv, "acceleration": args.acceleration}
     if args.velocity is not None:
@@ -171,7 +254,6 @@ def _campaign(args) -> int:
     records, seconds = _run(specs, args)
     print(f"{len(records)} records in {args.out} ({seconds:.1f} s)\n")
     print(campaigns.counts_table(records))
-    folder = args.report or args.out.with_suffix("")
     written = campaigns.write_report(records, folder, args.worst)
     print(f"\nwrote {written['counts']}, {written['histograms']} and "
           f"{len(written['worst'])} worst cases in {folder / 'worst'}")
@@ -183,21 +265,30 @@ def add_commands(subparsers) -> None:
     """Register the ``sweep`` and ``campaign`` subcommands (``set_defaults(func=...)``)."""
     _sweep_parser(subparsers.add_parser(
         "sweep", help="gain / rate / servo / noise sweeps over a task or a task family",
-        description=_sweep.__doc__))
+        description=fill(SWEEP_DESCRIPTION), formatter_class=Formatter))
     _campaign_parser(subparsers.add_parser(
         "campaign", help="robustness over random tasks on registry robots or URDFs",
-        description=campaigns.__doc__))
+        description=fill(CAMPAIGN_DESCRIPTION), formatter_class=Formatter))
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m speedratio_pin.sweep {sweep,campaign} ...``; the command's exit code."""
-    parser = argparse.ArgumentParser(prog="python -m speedratio_pin.sweep", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m speedratio_pin.sweep", description=fill(
+        "The sweep and campaign commands of speedratio-pin (also speedratio-pin sweep and "
+        "speedratio-pin campaign)."))  # fmt: skip
     add_commands(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     try:
+        check_options(args)
         return args.func(args)
     except SpeedRatioError as exc:
         print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # an optional dependency a command did not check for
+        if install_hint(exc.name) is None:
+            raise
+        print(f"speedratio-pin: error: {exc.name} is not installed: {install_hint(exc.name)}",
+              file=sys.stderr)  # fmt: skip
         return 2
     except KeyboardInterrupt:
         print(f"interrupted: the finished records are in {args.out}; rerun the same command "

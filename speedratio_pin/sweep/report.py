@@ -12,6 +12,7 @@ measured one, the edge of the region where runs succeeded.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections import defaultdict
 from pathlib import Path
 
@@ -154,7 +155,29 @@ def _panel(ax, runs: list[dict], rate: float, law: str, hold: int, norm):
         ax.text(0.03, 0.97, f"predicted {where} everywhere", transform=ax.transAxes,
                 va="top", fontsize=8, color="w")  # fmt: skip
     ax.set(xscale="log", yscale="log", xlabel="kv [1/s]", ylabel="kp [1/s²]")
+    _ticks(ax.xaxis, kvs, rotate=len(kvs) > 4)
+    _ticks(ax.yaxis, kps)
     return mesh
+
+
+def _tick(value: float) -> str:
+    """A swept value as a plain tick label: 3 significant digits, no exponent (3000, 0.894)."""
+    text = f"{value:.3g}"
+    return f"{value:.0f}" if "e+" in text else text
+
+
+def _ticks(axis, values: np.ndarray, rotate: bool = False, most: int = 12) -> None:
+    """Plain labels at the swept values (every k-th of many), no minor ticks or labels."""
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullFormatter, NullLocator
+
+    every = -(-len(values) // most)
+    labels = [_tick(v) if k % every == 0 else "" for k, v in enumerate(values)]
+    axis.set_major_locator(FixedLocator([float(v) for v in values]))
+    axis.set_major_formatter(FixedFormatter(labels))
+    axis.set_minor_locator(NullLocator())
+    axis.set_minor_formatter(NullFormatter())
+    if rotate:
+        axis.set_tick_params(labelrotation=90)
 
 
 def heat_map(runs: list[dict], key: tuple, path: Path) -> Path:
@@ -182,16 +205,34 @@ def heat_map(runs: list[dict], key: tuple, path: Path) -> Path:
         )
         ax.set_title(title, fontsize=9)
     fig.colorbar(mesh, ax=axes[0].tolist(), label="log10 max position error [m]")
-    fig.suptitle(f"{key[0]}: {law} feedback, hold {hold}, order {settings.get('order', hold)}."
-                 " White dashed: predicted stability boundary; black: measured one"
-                 " (x failed, · error)", fontsize=9)  # fmt: skip
+    title = (f"{key[0]}: {law} feedback, hold {hold}, order {settings.get('order', hold)}. "
+             "White dashed: predicted stability boundary; black: measured one (x failed, "
+             "· error)")  # fmt: skip
+    width = fig.get_figwidth() * 72 / (9 * 0.6)  # characters of 9 pt text across the figure
+    fig.suptitle(textwrap.fill(title, int(width)), fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def write_report(records: list[dict], folder: str | Path, prefix: str = "sweep") -> dict:
-    """report.md (best gains, table) and one heat map PNG per group in ``folder``."""
+def settings_lines(records: list[dict]) -> list[str]:
+    """One markdown line per setting of the records: its values (one value: fixed)."""
+    values: dict[str, set] = defaultdict(set)
+    for record in records:
+        for name, value in record["settings"].items():
+            values[name].add(value)
+    tasks = sorted({_task_label(r["task"]) for r in records})
+    lines = [f"- task: {', '.join(tasks)}"]
+    for name in sorted(values):
+        shown = sorted(values[name], key=lambda v: (isinstance(v, str), v))
+        text = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in shown)
+        lines.append(f"- {name}: {text}")
+    return lines
+
+
+def write_report(records: list[dict], folder: str | Path, prefix: str = "sweep",
+                 header: str = "") -> dict:  # fmt: skip
+    """report.md (``header``, the settings, best gains, table) and a heat map PNG per group."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     figures = []
@@ -199,7 +240,10 @@ def write_report(records: list[dict], folder: str | Path, prefix: str = "sweep")
         have = all(k in r["settings"] for r in runs for k in _AXES)
         if have and len({r["settings"]["kp"] for r in runs}) > 1:
             figures.append(heat_map(runs, key, folder / f"{prefix}_{group_label(key)}.png"))
-    text = "# Sweep report\n\n" + table(records) + "\n\n" + "\n".join(
+    intro = [header, ""] if header else []
+    intro += ["The runs' settings (those not listed are the task's own):", ""]
+    text = "# Sweep report\n\n" + "\n".join(intro + settings_lines(records)) + "\n\n"
+    text += table(records) + "\n\n" + "\n".join(
         f"![{p.stem}]({p.name})" for p in figures
     )
     (folder / "report.md").write_text(text + "\n", encoding="utf-8")
