@@ -18,7 +18,7 @@ ex = srp.paper_example()  # sixr, lamina, start at theta0, lead theta2, kp 250, 
 with warnings.catch_warnings():  # the dwell is explained above and recorded in run.dwell
     warnings.simplefilter("ignore", srp.LeadDwellWarning)
     run = srp.simulate(ex.tracker(), ex.q0, rate=ex.rate)
-print(f"max position error {run.max_position_error:.3g}")  # the CLI's figure: 3.55e-06
+print(f"max position error {run.max_position_error:.3g}")  # as `speedratio-pin lamina` prints
 print(f"singular start: {bool(run.singular[0])}; theta2 dwells at t =", run.times[:-1][run.dwell])
 write_plots(run, out, robot="sixr", task=ex.name, limits=ex.limits)
 print("wrote", export_html(run, out / "replay.html", robot="sixr", task=ex.name))

@@ -82,6 +82,9 @@ def test_example_runs(name, bound, files, tmp_path, capsys):
     assert stated and float(stated[1]) == pytest.approx(error, rel=5e-3), "README's table"
     if name == "paper_lamina":  # the CLI's figure, and the dwell explained in the README
         assert "theta2 dwells at t = [1.7555" in out and "singular start: True" in out
+        text = (ROOT / "examples" / "paper_lamina.py").read_text(encoding="utf-8")
+        assert not re.search(r"\d\.\d+e-\d+", text), "a figure in the text drifts from the run"
+        assert "as `speedratio-pin lamina` prints" in text
         assert main(["lamina", "--json"]) == 0
         summary = json.loads(capsys.readouterr().out)
         assert f"{summary['max_position_error']:.3g}" == f"{error:.3g}"
