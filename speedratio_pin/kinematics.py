@@ -103,9 +103,10 @@ class KinematicState:
         jerk = bool(jet[2].any())
         out = np.empty((robot.num_points, 3))
         for i, placement in enumerate(robot.point_frame_placements):
-            _, a_dq, a_dv, a_da = pin.getPointClassicAccelerationDerivatives(
+            derivatives = pin.getPointClassicAccelerationDerivatives(
                 model, data, robot.tip_joint, placement, _LWA
-            )
+            )[1:]  # (3, nv) each; Pinocchio gives a 1-DOF model's as (3,)
+            a_dq, a_dv, a_da = (np.reshape(a, (3, robot.nv)) for a in derivatives)
             out[i] = a_dq @ jet[0] + a_dv @ jet[1]
             if jerk:
                 out[i] += a_da @ jet[2]

@@ -68,6 +68,15 @@ def _pose_view(pose) -> np.ndarray | None:
     return view if np.array_equal(view, pose.homogeneous[:3]) else None
 
 
+def _jacobian_view(data, nv: int) -> np.ndarray:
+    """``data.J`` as a (6, nv) view: Pinocchio gives a 1-DOF model's (6, 1) Jacobian as (6,).
+
+    A reshape of the array Pinocchio exposes, sharing its memory: ``computeJointJacobians``
+    still fills it in place. (The kernels take S.shape[1] as nv.)
+    """
+    return data.J.reshape(6, nv)
+
+
 class FastStep:
     """The compiled common-path step of one :class:`Tracker` (see the module docstring).
 
@@ -97,7 +106,7 @@ class FastStep:
         self._q_shape, self._v_shape = (robot.nq,), (robot.nv,)
         self._names = list(tracker.joints.names)
         self._compute = pin.computeJointJacobians
-        self._jacobian = self._data.J  # a view: computeJointJacobians fills it in place
+        self._jacobian = _jacobian_view(self._data, robot.nv)  # filled in place by Pinocchio
         self._pose = self._data.oMi[robot.tip_joint]  # likewise a reference
         self._compute(self._model, self._data, pin.neutral(self._model))
         self._H = _pose_view(self._pose)
