@@ -53,6 +53,10 @@ class LeadDwellWarning(UserWarning):
     """A fixed leading joint passed through a dwell (its velocity reversed, Sec. 2.6)."""
 
 
+class KernelCacheWarning(RuntimeWarning):
+    """numba's cache of the compiled kernels was corrupt: the bad entries were rebuilt."""
+
+
 class OrderError(SpeedRatioError, ValueError):
     """A coordination order below 1 or above the highest supported order."""
 

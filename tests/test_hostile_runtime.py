@@ -4,13 +4,32 @@ and copies of a compiled tracker."""
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
+from numba.core import config
+from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, UserWideCacheLocator
 
-from speedratio_pin import Circle, Line, PolynomialTiming, Robot, Task, Tracker, simulate
-from speedratio_pin.compiled import CompiledTracker
+from speedratio_pin import (
+    Circle,
+    Line,
+    PolynomialTiming,
+    Robot,
+    Task,
+    Tracker,
+    paper_example,
+    simulate,
+)
+from speedratio_pin.compiled import CompiledTracker, cache, kernels
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TIGHT = 1e-10  # relative agreement of compiled and general commands (as in test_compiled.py)
 
@@ -87,3 +106,154 @@ def test_one_dof_arm_takes_the_compiled_path_with_the_general_commands(tmp_path,
         assert plain.clock._last == fast.clock._last and plain.lead == fast.lead
     assert fast._fast.reason is None
     assert fast._fast.counts[0] == len(run.lead) - 1  # all but the first (start check)
+
+
+# -- items 1, 2: the kernels' on-disk cache -------------------------------------------------
+
+
+def _run_python(code: str, env: dict, cwd) -> subprocess.CompletedProcess:
+    """``code`` in a fresh interpreter that imports this worktree's package."""
+    full = {**os.environ, **env, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-c", code], env=full, cwd=cwd, capture_output=True, text=True,
+        timeout=600,
+    )  # fmt: skip
+
+
+CORRUPT_RUN = """
+import json
+import warnings
+warnings.simplefilter("always")
+from speedratio_pin import Tracker, paper_example, simulate
+scenario = paper_example()
+with warnings.catch_warnings(record=True) as caught:
+    tracker = Tracker(scenario.robot, scenario.task, period=1 / 90)
+run = simulate(tracker, scenario.q0, duration=0.2)
+steps = len(run.lead)
+print(json.dumps([[type(w.message).__name__ for w in caught], run.status, steps,
+                  int(tracker._fast.counts[0])]))
+"""
+
+
+@pytest.mark.parametrize("part", ["index", "data"])
+def test_a_corrupt_kernel_cache_is_rebuilt_with_one_warning(tmp_path, part):
+    """Garbage in a kernel's cache files raised UnpicklingError (or ValueError, EOFError, ...)
+    at every Tracker() until the cache was deleted; now the bad entries are rebuilt, once.
+
+    A copy of this process's cache in a private NUMBA_CACHE_DIR, so only ``clock_at`` (small)
+    compiles again and the real cache is not touched.
+    """
+    scenario = paper_example()
+    Tracker(scenario.robot, scenario.task, period=1 / 90)  # this process's cache is complete
+    numba_dir = tmp_path / "numba"
+    location = numba_dir / UserProvidedCacheLocator.get_suitable_cache_subpath(
+        str(cache.HERE / "layout.py")
+    )
+    shutil.copytree(kernels.clock_at._cache.cache_path, location)
+    name = "task_terms.clock_at-*.py*." + ("nbi" if part == "index" else "1.nbc")
+    (bad,) = location.glob(name)
+    bad.write_bytes(np.random.default_rng(3).bytes(300))
+    env = {"NUMBA_CACHE_DIR": str(numba_dir), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    for warned in (["KernelCacheWarning"], []):  # then rebuilt: it loads, without a warning
+        done = _run_python(CORRUPT_RUN, env, tmp_path)
+        assert done.returncode == 0, done.stderr[-2000:]
+        caught, status, steps, compiled = json.loads(done.stdout)
+        assert caught == warned and status == "succeeded" and compiled == steps - 1
+
+
+def _stale_sources(folder):
+    folder.mkdir(parents=True)
+    (folder / "step.py").write_text("x = 1\n")
+    (folder / "solves.py").write_text("y = 2\n")
+
+
+def _numba_locations(folder) -> list:
+    """Where numba's own locators (numba.core.caching) cache a function of ``folder``."""
+
+    def function():
+        pass
+
+    source = str(folder / "step.py")
+    return [
+        Path(locator(function, source).get_cache_path())
+        for locator in (UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator)
+    ]
+
+
+def test_stale_kernels_are_dropped_in_every_cache_location(tmp_path, monkeypatch):
+    """NUMBA_CACHE_DIR's subfolder, the __pycache__ and numba's user-wide directory: each is
+    checked (the old check cleaned the __pycache__ only, and numba used NUMBA_CACHE_DIR)."""
+    folder = tmp_path / "src" / "compiled"
+    _stale_sources(folder)
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "numba"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    locations = _numba_locations(folder)
+    assert cache.cache_locations(folder) == locations  # numba's order, too
+    assert len(set(locations)) == 3 and all(str(tmp_path) in str(p) for p in locations)
+    assert not cache.drop_stale(folder)  # nothing cached yet: the location in use is stamped
+    assert (locations[0] / cache.STAMP).exists() and not locations[1].exists()
+    stale = []
+    for location in locations:
+        location.mkdir(parents=True, exist_ok=True)
+        stale += [
+            location / "step.step_kernel-1.py311.nbi",
+            location / "step.step_kernel-1.py311.1.nbc",
+        ]
+    for path in stale:
+        path.write_bytes(b"old")
+    assert cache.drop_stale(folder)  # two locations without a record of their sources
+    assert [p.exists() for p in stale] == [True, True] + [False] * 4
+    for path in stale:
+        path.write_bytes(b"new")
+    assert not cache.drop_stale(folder) and all(p.exists() for p in stale)  # same sources
+    (folder / "solves.py").write_text("y = 3\n")  # a callee's file only
+    assert cache.drop_stale(folder) and not any(p.exists() for p in stale)
+
+
+KERNEL_A = """import numba
+from kernel_b import g
+
+@numba.njit(cache=True)
+def f():
+    return g() + 1
+"""
+KERNEL_B = """import numba
+
+@numba.njit(cache=True)
+def g():
+    return {value}
+"""
+EDITED_RUN = """import sys
+from pathlib import Path
+sys.path.insert(0, {folder!r})
+if sys.argv[-1] == "checked":
+    from speedratio_pin.compiled.cache import drop_stale
+    drop_stale(Path({folder!r}))
+import kernel_a
+print(kernel_a.f())
+"""
+
+
+def test_an_edited_callee_is_compiled_again_with_numba_cache_dir(tmp_path):
+    """End to end: numba caches f with g compiled in, keyed on f's file only; with
+    NUMBA_CACHE_DIR set an edit of g's file ran the old g until drop_stale looked there."""
+    folder = tmp_path / "kernels"
+    folder.mkdir()
+    (folder / "kernel_a.py").write_text(KERNEL_A)
+    (folder / "kernel_b.py").write_text(KERNEL_B.format(value=1))
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "numba"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+
+    def run(mode: str) -> str:
+        code = EDITED_RUN.format(folder=str(folder)) + f"# {mode}\n"
+        done = subprocess.run(
+            [sys.executable, "-c", code, mode], env={**os.environ, **env,
+            "PYTHONPATH": str(ROOT)}, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr[-2000:]
+        return done.stdout.strip()
+
+    assert run("checked") == "2"
+    (folder / "kernel_b.py").write_text(KERNEL_B.format(value=5))
+    assert run("unchecked") == "2"  # numba alone: the stale g inside the cached f
+    assert run("checked") == "6"
+    assert not (folder / "__pycache__").exists() or not list((folder / "__pycache__").glob("*.nb?"))

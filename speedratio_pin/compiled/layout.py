@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-import numba
+from .cache import cached_jit
 
 __all__ = ["IP", "SC", "ST", "STATUS", "MARGIN", "WORK_BLOCKS", "work_layout", "work_size"]
 
@@ -113,13 +113,12 @@ S_T0, S_T1, S_CATCH, S_MAXCLOCK, S_SLACK, S_PITCH = 7, 8, 9, 10, 11, 12
 T_HAS, T_T, T_TAU, T_NU, T_ALPHA, T_HASRATE, T_RATE, T_LEAD = range(8)
 T_OTAU, T_ONU, T_OALPHA, T_ODELAY, T_OPOINT = 8, 9, 10, 11, 12
 
-jit = numba.njit(cache=True, boundscheck=False, nogil=True, error_model="numpy")
+#: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`).
+jit = cached_jit(boundscheck=False, nogil=True, error_model="numpy")
 #: The pipeline functions (a few calls of stages each): inlined into their caller at numba's
 #: IR level, which saves the calls' argument passing (measured: 8 % of the kernel); the stages
 #: themselves stay separate functions (inlining them too made the kernel slower).
-pipeline = numba.njit(
-    cache=True, boundscheck=False, nogil=True, error_model="numpy", inline="always"
-)
+pipeline = cached_jit(boundscheck=False, nogil=True, error_model="numpy", inline="always")
 
 
 def work_layout(nv: int, k_points: int, order: int) -> tuple[dict[str, int], int, int]:
