@@ -51,10 +51,13 @@ class Plant:
         counts_own_acceleration: False where the plant's own acceleration is the servo's (a
             lag's -q̇/T), not the command's: the acceleration limit is then checked on the
             sequence of landing positions instead.
+        takes_setpoint: True where the servo is sent ``q_next`` as a set-point: a position the
+            robot is commanded to, checked against the joint range like its motion.
     """
 
     name = ""
     counts_own_acceleration = True
+    takes_setpoint = False
 
     def __init__(self, robot):
         self.robot = robot
@@ -119,6 +122,7 @@ class PositionLag(Plant):
 
     name = "position"
     counts_own_acceleration = False
+    takes_setpoint = True
 
     def __init__(self, robot, time_constant: float):
         super().__init__(robot)

@@ -42,9 +42,34 @@ from .exceptions import TaskError
 from .plants import lag_setpoint, lag_speed_factor
 from .settings import positive
 
-__all__ = ["SERVOS", "Servo", "UnseenCommands", "end_velocity"]
+__all__ = ["MAX_LAG_PERIODS", "SERVOS", "Servo", "UnseenCommands", "check_lag", "end_velocity"]
 
 SERVOS = ("acceleration", "velocity", "position")
+#: The slowest first-order lag a position servo may have, in feedback periods: the set-point
+#: lies 1/(1 - exp(-h/T)) ≈ T/h + 1/2 steps ahead of where the lag lands, so at this bound a
+#: thousand steps ahead (1 mm of motion per period puts it 1 m away).
+MAX_LAG_PERIODS = 1000
+
+
+def check_lag(time_constant: float, period: float | None = None, duration: float | None = None,
+              name: str = "servo_time_constant") -> None:  # fmt: skip
+    """A :class:`TaskError` for a lag T slower than :data:`MAX_LAG_PERIODS` periods or ``duration``.
+
+    A lag longer than the task has not covered 63 % of a step when the task ends; one longer
+    than a thousand periods asks for set-points a thousand steps ahead (see above).
+    """
+    if period is not None and time_constant > MAX_LAG_PERIODS * period:
+        raise TaskError(
+            f"{name} must be at most {MAX_LAG_PERIODS} feedback periods "
+            f"({MAX_LAG_PERIODS * period:g} s at {period:g} s), got {time_constant!r}: the set-"
+            f"point would lie about T/h = {time_constant / period:.3g} steps ahead",
+            time_constant,
+        )
+    if duration is not None and time_constant > duration:
+        raise TaskError(
+            f"{name} must be at most the task's duration ({duration:g} s), got {time_constant!r}",
+            time_constant,
+        )
 
 
 class Servo:
@@ -53,22 +78,27 @@ class Servo:
     Args:
         kind: "acceleration", "velocity" or "position".
         time_constant: first-order lag of a position servo [s]; None: not known (0 in your own
-            loop; ``simulate`` fills it from its plant), 0: an ideal position servo.
+            loop; ``simulate`` fills it from its plant), 0: an ideal position servo. At most
+            the task's ``duration`` and :data:`MAX_LAG_PERIODS` periods (:func:`check_lag`;
+            the second is checked when the period is known, :meth:`check_period`).
         balance: aim the samples so that the error inside the period is balanced (see the
             module docstring); only where the servo's motion inside the period is known.
+        duration: the task's duration [s], the longest lag accepted (None: not checked).
 
     Raises:
-        TaskError: an unknown kind, a bad time constant, or a time constant for a servo that
-            is not a position servo.
+        TaskError: an unknown kind, a bad time constant (negative, not finite, longer than
+            ``duration``), or a time constant for a servo that is not a position servo.
     """
 
     def __init__(
-        self, kind: str = "acceleration", time_constant: float | None = None, balance: bool = True
-    ):
+        self, kind: str = "acceleration", time_constant: float | None = None, balance: bool = True,
+        duration: float | None = None,
+    ):  # fmt: skip
         if kind not in SERVOS:
             raise TaskError(f"servo {kind!r} is not known", kind, list(SERVOS))
         if time_constant is not None:
             time_constant = positive("servo_time_constant", time_constant, TaskError, zero=True)
+            check_lag(time_constant, duration=duration)
             if kind != "position":
                 raise TaskError(
                     f"servo_time_constant is for servo='position', not servo={kind!r}",
@@ -77,6 +107,11 @@ class Servo:
         if not isinstance(balance, (bool, np.bool_)):
             raise TaskError(f"servo_balance must be True or False, got {balance!r}", balance)
         self.kind, self.time_constant, self.balance = kind, time_constant, bool(balance)
+
+    def check_period(self, period: float) -> None:
+        """A :class:`TaskError` if the lag is slower than :data:`MAX_LAG_PERIODS` ``period``."""
+        if self.kind == "position" and self.time_constant:
+            check_lag(self.time_constant, period)
 
     @property
     def holds_velocity(self) -> bool:

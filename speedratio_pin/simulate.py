@@ -19,8 +19,9 @@ import numpy as np
 
 from .exceptions import SpeedRatioError, TaskError
 from .metrics import count_violations, path_errors
-from .plants import Plant, Sensor, make_plant
+from .plants import Plant, PositionLag, Sensor, make_plant
 from .run import TOLERANCE, Run
+from .servo import check_lag
 from .tolerances import TIME_SLACK
 from .tracker import Tracker
 
@@ -53,9 +54,11 @@ def simulate(
         noise: standard deviation of Gaussian noise on the measured q [rad or m].
         seed: the noise's seed.
         plant: "acceleration", "velocity", "position", "dynamic" or a Plant (default the servo).
-        delay: measurement delay [samples]; a tracker that knows none is told it for the run.
+        delay: measurement delay [samples], shorter than the run; a tracker that knows none is
+            told it for the run.
         quantization: encoder resolution [rad or m], e.g. 2π/2¹⁹ (0: none).
-        time_constant: position servo lag [s]; default the tracker's, else two periods.
+        time_constant: position servo lag [s]; default the tracker's, else two periods. At most
+            the task's duration and 1000 periods (:func:`.servo.check_lag`).
 
     Raises:
         TaskError: a bad argument, or a start off the path. SpeedRatioError: a typed error of
@@ -89,7 +92,15 @@ def _setup(tracker, given: dict) -> tuple:
     lag = servo.time_constant if lag is None else lag
     plant = given["plant"]
     model = make_plant(servo.kind if plant is None else plant, robot, h, hold, lag)
+    if isinstance(model, PositionLag):  # the lag the tracker is told (as servo_time_constant)
+        check_lag(model.time_constant, h, tracker.task.timing.duration, "time_constant")
     sensor = Sensor(robot, given["noise"], given["seed"], given["delay"], given["quantization"])
+    if sensor.delay >= steps:
+        raise TaskError(
+            f"delay must be shorter than the run ({steps} samples: at most {steps - 1}), got "
+            f"{given['delay']!r}: the tracker would never see a measurement but the start",
+            given["delay"],
+        )
     return steps, h, q, dq, model, sensor
 
 
@@ -178,6 +189,7 @@ class _Log:
         self.step_time: list[float] = []
         self.delay: list[float] = []
         self.starts: list[np.ndarray] = []  # the velocity each servo command starts from
+        self.setpoints: list[np.ndarray] = []  # q_next: a position servo's set-points
         self.samples = [(0.0, q, dq, np.zeros(nv))]
 
     def step(self, t, command, seconds, taus, motion, start_velocity) -> None:
@@ -188,6 +200,7 @@ class _Log:
         self.times.append(t)
         self.commands.append((command.dq, command.ddq, jerk))
         self.starts.append(start_velocity)
+        self.setpoints.append(command.q_next)
         self.info.append(command.info)
         self.delay.append(command.info.delay)
         self.step_time.append(seconds)
@@ -243,7 +256,9 @@ def _violations(tracker, plant, run: Run, log: _Log, h: float) -> dict:
 
     The jumps are the changes of the servo's start velocity: from the velocity the plant
     reached (acceleration servo) or from the last one held (velocity and position servos); the
-    dynamic plant's velocity is continuous. A lag's own acceleration is not counted.
+    dynamic plant's velocity is continuous. A lag's own acceleration is not counted. A position
+    servo's set-points are commanded positions: each one outside the joint range counts as a
+    "position" sample (a lag of T places them about T/h steps ahead of where it lands).
     """
     scaler = tracker.limiter
     starts = np.array(log.starts).reshape(len(log.starts), -1)
@@ -254,7 +269,8 @@ def _violations(tracker, plant, run: Run, log: _Log, h: float) -> dict:
     counted = scaler.count_jumps and plant.name != "dynamic"
     jumps = (starts - before) / h if counted else 0.0 * starts
     accel = run.sample_ddq if plant.counts_own_acceleration else 0.0 * run.sample_ddq
-    joints = np.array([tracker.joints.positions(s[1]) for s in log.samples])
+    positions = [s[1] for s in log.samples] + (log.setpoints if plant.takes_setpoint else [])
+    joints = np.array([tracker.joints.positions(q) for q in positions])
     given = _Given(scaler.velocity_limit, scaler.acceleration, scaler.lower, scaler.upper)
     return count_violations(run.sample_dq, accel, jumps, joints, given)
 

@@ -89,7 +89,8 @@ class Tracker:
             q̇, q̈ [, q⃛]), "velocity" (``cmd.dq_hold``) or "position" (``cmd.q_next``). It
             sets what the limits bound; every step gives all the fields.
         servo_time_constant: a position servo's first-order lag [s], so that ``q_next`` makes
-            it land on the path; None: ``simulate`` takes its plant's, your loop 0 (ideal).
+            it land on the path; None: ``simulate`` takes its plant's, your loop 0 (ideal). At
+            most the task's duration and 1000 periods (:func:`.servo.check_lag`).
         measurement_delay: the measurement is this many periods old; the tracker predicts the
             present state from its own last commands (exact on a servo that lands where it is
             sent, the first-order part of the error on a dynamic plant). None: ``simulate``
@@ -157,7 +158,8 @@ class Tracker:
         self.singular_tolerance = settings["singular_tolerance"]
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = given["temporal_point"]
-        self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"])
+        self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"],
+                           task.timing.duration)  # fmt: skip
         self.measurement_delay = settings["measurement_delay"]
         self.lead_policy: LeadPolicy = lead_policy(robot, given["lead"], given["switch_ratio"])
         self.auto_lead = isinstance(self.lead_policy, AutoLead)
@@ -195,13 +197,15 @@ class Tracker:
         """Set the feedback period [s] (and the servo's hold order); check the gains.
 
         Raises:
-            LimitsError: a period that is not a positive number.
+            LimitsError: a period that is not a positive number (TaskError: too short for the
+                position servo's lag, :func:`.servo.check_lag`).
             GainsError: gains that make the error loop unstable at this period.
         """
         if value is None:
             self._period = self.limiter.period = None
             return
         period = positive("period", value, LimitsError)
+        self.servo.check_period(period)
         self._hold = hold or self._hold
         if self._gains[0] is None or self._gains[1] is None:
             kp, kv = default_gains(period)

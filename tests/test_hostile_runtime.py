@@ -19,15 +19,18 @@ from numba.core.caching import InTreeCacheLocator, UserProvidedCacheLocator, Use
 
 from speedratio_pin import (
     Circle,
+    Limits,
     Line,
     PolynomialTiming,
     Robot,
     Task,
+    TaskError,
     Tracker,
     paper_example,
     simulate,
 )
 from speedratio_pin.compiled import CompiledTracker, cache, kernels
+from speedratio_pin.servo import MAX_LAG_PERIODS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -257,3 +260,67 @@ def test_an_edited_callee_is_compiled_again_with_numba_cache_dir(tmp_path):
     assert run("unchecked") == "2"  # numba alone: the stale g inside the cached f
     assert run("checked") == "6"
     assert not (folder / "__pycache__").exists() or not list((folder / "__pycache__").glob("*.nb?"))
+
+
+# -- item 4: a position servo's set-points, absurd lags and delays --------------------------
+
+
+def _position_run(lag: float, upper_first: float):
+    """The paper's lamina on a position servo of lag ``lag``, joint 1 ranged to ``upper_first``."""
+    scenario = paper_example()
+    upper = np.full(6, np.pi)
+    upper[0] = upper_first
+    limits = Limits(velocity=15.0, acceleration=15.0, lower=-np.full(6, np.pi), upper=upper)
+    tracker = Tracker(
+        scenario.robot, scenario.task, servo="position", servo_time_constant=lag,
+        lead=scenario.lead, kp=scenario.kp, kv=scenario.kv, limits=limits,
+    )  # fmt: skip
+    return tracker, simulate(tracker, scenario.q0, rate=scenario.rate)
+
+
+def test_setpoints_outside_the_joint_range_are_violations():
+    """A lag of 0.3 s (27 periods) puts q_next about T q̇ ahead: joint 1 stops at 0.348 rad, its
+    set-points pass 0.35; they were not checked, and the run said succeeded."""
+    tracker, run = _position_run(0.3, 0.35)
+    motion = np.array([tracker.joints.positions(q) for q in run.q])
+    assert motion[:, 0].max() < 0.35  # the motion itself stays in the range
+    assert run.meta["violations"]["position"] > 0 and run.status == "failed"
+    assert "left the limits" in run.failure
+    _, roomy = _position_run(0.3, 0.4)  # set-points inside the range: nothing counted
+    assert roomy.meta["violations"]["position"] == 0 and roomy.status == "succeeded"
+
+
+def test_absurd_servo_lags_are_refused():
+    """servo_time_constant=1e9 made q_next 1e8 rad and the run succeeded; now T must be finite,
+    at most the task's duration and at most MAX_LAG_PERIODS feedback periods."""
+    scenario = paper_example()
+    robot, task = scenario.robot, scenario.task
+    for lag in (1e9, np.inf, np.nan, -0.1, task.timing.duration * 1.01):
+        with pytest.raises(TaskError, match="servo_time_constant must be"):
+            Tracker(robot, task, servo="position", servo_time_constant=lag)
+    lag = 2.0  # within the task's duration (3.5 s): too slow for a 1 ms period only
+    with pytest.raises(TaskError, match="at most 1000 feedback periods"):
+        Tracker(robot, task, servo="position", servo_time_constant=lag, period=1e-3)
+    tracker = Tracker(robot, task, servo="position", servo_time_constant=lag, period=0.01)
+    with pytest.raises(TaskError, match="at most 1000 feedback periods"):
+        tracker.set_period(1e-3)
+    assert tracker.period == 0.01  # refused: nothing changed
+    assert MAX_LAG_PERIODS * 0.01 >= lag  # the bound the accepted one is within
+
+
+def test_simulate_refuses_absurd_plant_lags_and_delays():
+    scenario = paper_example()
+    tracker = Tracker(scenario.robot, scenario.task, servo="position", lead=scenario.lead)
+    for lag in (1e9, 20.0):  # 1e9: > the task's 3.5 s; 20 s also > 1000 periods of 1/90 s
+        with pytest.raises(TaskError, match="time_constant must be at most"):
+            simulate(tracker, scenario.q0, rate=scenario.rate, time_constant=lag)
+    assert tracker.servo.time_constant is None  # not told anything
+    steps = round(scenario.task.timing.duration * scenario.rate)
+    for delay in (10**9, steps):
+        with pytest.raises(TaskError, match="delay must be shorter than the run"):
+            simulate(tracker, scenario.q0, rate=scenario.rate, delay=delay)
+    assert tracker.measurement_delay is None
+    run = simulate(tracker, scenario.q0, rate=scenario.rate, delay=89, duration=1.0)  # 90 steps
+    assert run.meta["delay_samples"] == 89 and run.failure == ""
+    with pytest.raises(TaskError, match=r"delay must be shorter than the run \(90 samples"):
+        simulate(tracker, scenario.q0, rate=scenario.rate, delay=90, duration=1.0)
