@@ -4,8 +4,10 @@ and copies of a compiled tracker."""
 
 from __future__ import annotations
 
+import copy
 import json
 import os
+import pickle
 import shutil
 import subprocess
 import sys
@@ -324,3 +326,35 @@ def test_simulate_refuses_absurd_plant_lags_and_delays():
     assert run.meta["delay_samples"] == 89 and run.failure == ""
     with pytest.raises(TaskError, match=r"delay must be shorter than the run \(90 samples"):
         simulate(tracker, scenario.q0, rate=scenario.rate, delay=90, duration=1.0)
+
+
+# -- item 5: copies of a compiled tracker ---------------------------------------------------
+
+
+def _pickled(tracker):
+    return pickle.loads(pickle.dumps(tracker))
+
+
+@pytest.mark.parametrize("make_copy", [copy.deepcopy, _pickled], ids=["deepcopy", "pickle"])
+def test_a_copied_compiled_tracker_is_independent_and_steps_alike(make_copy):
+    """copy.deepcopy and pickle raised TypeError (a Boost.Python function in the compiled
+    step). The copy, made mid-run, steps to the very same commands, and stepping it through
+    the rest of the run first leaves the original where it was."""
+    scenario = paper_example()
+    settings = dict(lead=scenario.lead, kp=scenario.kp, kv=scenario.kv, limits=scenario.limits)
+    run = simulate(Tracker(scenario.robot, scenario.task, **settings), scenario.q0)
+    original = Tracker(scenario.robot, scenario.task, period=1 / 90, **settings)
+    states = list(zip(run.times, run.q, run.dq))
+    for state in states[:20]:
+        original.step(*state)
+    twin = make_copy(original)
+    assert twin._fast is not original._fast and twin._fast.tracker is twin
+    assert np.array_equal(twin._fast.counts, original._fast.counts)
+    ahead = [twin.step(*state) for state in states[20:]]
+    behind = [original.step(*state) for state in states[20:]]
+    for a, b in zip(ahead, behind):
+        for name in ("dq", "ddq", "q_next", "dq_hold"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.info.task_time == b.info.task_time and a.info.lead == b.info.lead
+    assert np.array_equal(twin._fast.counts, original._fast.counts)
+    assert original._fast.counts[0] >= 0.9 * len(states)  # both on the compiled path

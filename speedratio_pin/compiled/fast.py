@@ -120,6 +120,29 @@ class FastStep:
         self._compiled = 0
         self._warm_up()
 
+    # -- copies (copy.deepcopy, pickle) -----------------------------------------------------
+    def __getstate__(self) -> dict:
+        """What a copy keeps: the tracker, the laziness and the counts.
+
+        The rest (Pinocchio's ``Data`` and the views into it, the bound Pinocchio function, the
+        kernels' memory) is built again from the copied tracker at the copy's first use (it is
+        not complete while the copy is made); its state comes from the tracker, so the copy is
+        independent and steps to the same commands.
+        """
+        return {"tracker": self.tracker, "lazy": self.lazy, "_restore": self.counts}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+    def __getattr__(self, name: str):
+        """The first attribute a copy is asked for builds it (see :meth:`__getstate__`)."""
+        restore = None if name.startswith("__") else self.__dict__.pop("_restore", None)
+        if restore is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        FastStep.__init__(self, self.tracker, self.lazy)
+        self.counts = restore
+        return getattr(self, name)
+
     @property
     def reason(self) -> str | None:
         """Why this tracker never takes the compiled path, or None (setting it is noticed)."""
