@@ -58,6 +58,10 @@ class RecordsWarning(UserWarning):
     """A sweep's records file had unreadable lines, moved into ``OUT.rejected`` on resume."""
 
 
+class KernelCacheWarning(RuntimeWarning):
+    """numba's cache of the compiled kernels was corrupt: the bad entries were rebuilt."""
+
+
 class OrderError(SpeedRatioError, ValueError):
     """A coordination order below 1 or above the highest supported order."""
 

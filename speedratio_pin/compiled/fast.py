@@ -68,6 +68,15 @@ def _pose_view(pose) -> np.ndarray | None:
     return view if np.array_equal(view, pose.homogeneous[:3]) else None
 
 
+def _jacobian_view(data, nv: int) -> np.ndarray:
+    """``data.J`` as a (6, nv) view: Pinocchio gives a 1-DOF model's (6, 1) Jacobian as (6,).
+
+    A reshape of the array Pinocchio exposes, sharing its memory: ``computeJointJacobians``
+    still fills it in place. (The kernels take S.shape[1] as nv.)
+    """
+    return data.J.reshape(6, nv)
+
+
 class FastStep:
     """The compiled common-path step of one :class:`Tracker` (see the module docstring).
 
@@ -97,7 +106,7 @@ class FastStep:
         self._q_shape, self._v_shape = (robot.nq,), (robot.nv,)
         self._names = list(tracker.joints.names)
         self._compute = pin.computeJointJacobians
-        self._jacobian = self._data.J  # a view: computeJointJacobians fills it in place
+        self._jacobian = _jacobian_view(self._data, robot.nv)  # filled in place by Pinocchio
         self._pose = self._data.oMi[robot.tip_joint]  # likewise a reference
         self._compute(self._model, self._data, pin.neutral(self._model))
         self._H = _pose_view(self._pose)
@@ -110,6 +119,29 @@ class FastStep:
         self._kernel = kernels.step_entry
         self._compiled = 0
         self._warm_up()
+
+    # -- copies (copy.deepcopy, pickle) -----------------------------------------------------
+    def __getstate__(self) -> dict:
+        """What a copy keeps: the tracker, the laziness and the counts.
+
+        The rest (Pinocchio's ``Data`` and the views into it, the bound Pinocchio function, the
+        kernels' memory) is built again from the copied tracker at the copy's first use (it is
+        not complete while the copy is made); its state comes from the tracker, so the copy is
+        independent and steps to the same commands.
+        """
+        return {"tracker": self.tracker, "lazy": self.lazy, "_restore": self.counts}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+    def __getattr__(self, name: str):
+        """The first attribute a copy is asked for builds it (see :meth:`__getstate__`)."""
+        restore = None if name.startswith("__") else self.__dict__.pop("_restore", None)
+        if restore is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        FastStep.__init__(self, self.tracker, self.lazy)
+        self.counts = restore
+        return getattr(self, name)
 
     @property
     def reason(self) -> str | None:
