@@ -15,9 +15,10 @@ import pytest
 #: The test modules whose tests run closed loops (by module name, without ``.py``).
 CLOSED_LOOP_MODULES = frozenset({
     "test_any_urdf", "test_benchmarks", "test_cli", "test_compiled", "test_examples",
-    "test_extension_path", "test_extension_strategy", "test_guarantees", "test_joint_kinds",
-    "test_lead", "test_random_tasks", "test_scenarios", "test_servos", "test_singular",
-    "test_stages", "test_tracker", "test_urdf_classes",
+    "test_extension_path", "test_extension_strategy", "test_guarantees", "test_hostile_runtime",
+    "test_joint_kinds", "test_lead", "test_random_tasks", "test_scenarios", "test_servos",
+    "test_singular", "test_stages", "test_sweep", "test_taskfile", "test_tracker",
+    "test_urdf_classes",
 })  # fmt: skip
 
 

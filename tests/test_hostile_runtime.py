@@ -36,6 +36,9 @@ from speedratio_pin.servo import MAX_LAG_PERIODS
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: numba caches only what it compiles: with NUMBA_DISABLE_JIT=1 there is no kernel cache
+needs_jit = pytest.mark.skipif(config.DISABLE_JIT, reason="no kernel cache without numba's JIT")
+
 TIGHT = 1e-10  # relative agreement of compiled and general commands (as in test_compiled.py)
 
 ONE_DOF_URDF = """<?xml version="1.0"?>
@@ -140,6 +143,7 @@ print(json.dumps([[type(w.message).__name__ for w in caught], run.status, steps,
 """
 
 
+@needs_jit
 @pytest.mark.parametrize("part", ["index", "data"])
 def test_a_corrupt_kernel_cache_is_rebuilt_with_one_warning(tmp_path, part):
     """Garbage in a kernel's cache files raised UnpicklingError (or ValueError, EOFError, ...)
@@ -185,6 +189,7 @@ def _numba_locations(folder) -> list:
     ]
 
 
+@needs_jit
 def test_stale_kernels_are_dropped_in_every_cache_location(tmp_path, monkeypatch):
     """NUMBA_CACHE_DIR's subfolder, the __pycache__ and numba's user-wide directory: each is
     checked (the old check cleaned the __pycache__ only, and numba used NUMBA_CACHE_DIR)."""
@@ -239,6 +244,7 @@ print(kernel_a.f())
 """
 
 
+@needs_jit
 def test_an_edited_callee_is_compiled_again_with_numba_cache_dir(tmp_path):
     """End to end: numba caches f with g compiled in, keyed on f's file only; with
     NUMBA_CACHE_DIR set an edit of g's file ran the old g until drop_stale looked there."""

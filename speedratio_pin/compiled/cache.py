@@ -135,6 +135,8 @@ def cached_jit(**options):
 
     def jit(function):
         dispatcher = decorator(function)
+        if numba.config.DISABLE_JIT:  # NUMBA_DISABLE_JIT=1: the plain function, no cache
+            return dispatcher
         dispatcher._cache = RebuildingCache(dispatcher.py_func)
         return dispatcher
 
