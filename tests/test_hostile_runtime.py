@@ -159,9 +159,12 @@ def test_a_corrupt_kernel_cache_is_rebuilt_with_one_warning(tmp_path, part):
         str(cache.HERE / "layout.py")
     )
     shutil.copytree(kernels.clock_at._cache.cache_path, location)
-    name = "task_terms.clock_at-*.py*." + ("nbi" if part == "index" else "1.nbc")
-    (bad,) = location.glob(name)
-    bad.write_bytes(np.random.default_rng(3).bytes(300))
+    # every data file: which one this process loads depends on its CPU (NUMBA_CPU_NAME)
+    name = "task_terms.clock_at-*.py*." + ("nbi" if part == "index" else "*.nbc")
+    bad = sorted(location.glob(name))
+    assert bad, name
+    for path in bad:
+        path.write_bytes(np.random.default_rng(3).bytes(300))
     env = {"NUMBA_CACHE_DIR": str(numba_dir), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
     for warned in (["KernelCacheWarning"], []):  # then rebuilt: it loads, without a warning
         done = _run_python(CORRUPT_RUN, env, tmp_path)
