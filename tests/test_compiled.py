@@ -249,7 +249,8 @@ SCENARIOS = {
 def test_compiled_commands_equal_general(name, order):
     report, fast = _lockstep(SCENARIOS[name](), order)
     assert report["compiled"] >= 0.9 * report["steps"], fast.summary
-    if order == 2:  # second order is well conditioned on these runs: all within 1e-10
+    if order == 2:  # most steps agree within 1e-10 (0.95-1.0 of them here); the others are
+        # ill-conditioned steps, each held to its own sensitivity in _lockstep
         assert report["tight"] >= 0.9 * report["steps"], report
 
 

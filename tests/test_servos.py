@@ -240,6 +240,10 @@ def test_the_task_clock_never_runs_ahead_of_time():
     run = srp.simulate(scenario.tracker(order=3), scenario.q0, rate=scenario.rate,
                        plant="dynamic", tolerance=5e-3)  # fmt: skip
     assert np.all(run.task_time <= run.times[:-1] + 1e-12)
+    # a regression separator: the clock that ran ahead left the tool 9e-3 m off; the run itself
+    # is well-conditioned since the start where r_λλ vanishes takes the cubic step (4e-5 from
+    # q0, q0 + 1e-12 and q0 + 1e-6 alike), and it ends "failed" on the plant's own overshoot of
+    # the limits, which this test does not judge
     assert run.max_position_error < 1e-4
     clock = srp.clock.TaskClock(0.0, 2.0)
     state = clock.at(0.0)
