@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .exceptions import SpeedRatioError, type_error_of
+
 __all__ = [
     "real_array",
     "real_number",
@@ -155,7 +157,7 @@ def real_number(
 def scalar(
     value: Any,
     what: str,
-    error: type[Exception],
+    error: type[SpeedRatioError],
     low: float = 0.0,
     closed: bool = False,
     inf: bool = False,
@@ -193,8 +195,6 @@ def scalar(
         except OverflowError:  # an int beyond the floats
             number = math.inf if value > 0 else -math.inf
     if number is None:
-        from .exceptions import type_error_of
-
         raise (type_error or type_error_of(error))(
             f"{what} must be {need}, got {short(value)}", value
         )

@@ -56,7 +56,8 @@ def cache_locations(folder: Path = HERE) -> list[Path]:
     """
     subpath = UserProvidedCacheLocator.get_suitable_cache_subpath(str(folder / "layout.py"))
     user_wide = Path(AppDirs(appname="numba", appauthor=False).user_cache_dir) / subpath
-    given = [Path(config.CACHE_DIR) / subpath] if config.CACHE_DIR else []
+    cache_dir = getattr(config, "CACHE_DIR", "")  # NUMBA_CACHE_DIR (set by numba's config)
+    given = [Path(cache_dir) / subpath] if cache_dir else []
     return [*given, folder / "__pycache__", user_wide]
 
 

@@ -46,7 +46,8 @@ def _parse(line: bytes) -> dict | None:
 
 def _split(path: Path) -> tuple[list[dict], list[bytes]]:
     """The records of ``path`` and its unreadable lines (as bytes), in file order."""
-    records, rejected = [], []
+    records: list[dict] = []
+    rejected: list[bytes] = []
     if not path.is_file():
         return records, rejected
     with path.open("rb") as file:
