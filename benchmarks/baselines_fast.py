@@ -18,7 +18,7 @@ from methods import Command
 from scenes import Scene
 
 from speedratio_pin.paths import Circle, Helix, Line
-from speedratio_pin.task import ConstantOrientation, PolynomialTiming
+from speedratio_pin.paths.task import ConstantOrientation, PolynomialTiming
 
 __all__ = ["NumpyDLS", "CompiledDLS"]
 

@@ -20,7 +20,7 @@ import scenes
 
 from speedratio_pin import simulate
 from speedratio_pin.compiled import CompiledTracker
-from speedratio_pin.tracker import Tracker
+from speedratio_pin.control.tracker import Tracker
 
 
 def _rel(a, b) -> float:

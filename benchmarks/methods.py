@@ -9,7 +9,7 @@ acceleration (ours at order 2, resolved acceleration), 3 = constant jerk (ours a
 
 Built for a :class:`plant.Servo`, a method knows the servo it commands, as an engineer would:
 the baselines land their velocity command's step, q ⊕ q̇ h (+ q̈ h²/2), and on a lagging
-position servo send the set-point that makes the lag land there (``plants.lag_setpoint``), the
+position servo send the set-point that makes the lag land there (``servo.lag_setpoint``), the
 same compensation ours makes.
 
 Baselines work on the stacked 3K × nv point Jacobian of the same K control points as ours.
@@ -25,8 +25,7 @@ import pinocchio as pin
 from plant import ACCELERATION, Servo
 from scenes import Scene
 
-from speedratio_pin.plants import lag_setpoint
-from speedratio_pin.servo import UnseenCommands, end_velocity
+from speedratio_pin.control.servo import UnseenCommands, end_velocity, lag_setpoint
 
 __all__ = [
     "Command",
@@ -59,7 +58,7 @@ class Command(NamedTuple):
 class SpeedRatio:
     """Ours: :class:`speedratio_pin.Tracker` (order 2 with hold 2, or order 3 with hold 3).
 
-    The tracker knows the feedback period, as ``speedratio_pin.simulate`` tells it, so its
+    The tracker knows the feedback period, as ``speedratio_pin.sim.simulate`` tells it, so its
     limits also bound the velocity reached at the end of each interval.
     """
 

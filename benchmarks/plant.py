@@ -1,6 +1,6 @@
 """The servos every method runs on, and the closed loop (docs/design.md §5).
 
-The plants are the package's own (``speedratio_pin.plants``), the same ``simulate`` uses, so a
+The plants are the package's own (``speedratio_pin.sim.plants``), the same ``simulate`` uses, so a
 benchmark's physics is written once. A :class:`Servo` names one benchmark table: its plant, the
 command field the plant takes, the position servo's lag and the measurement delay. Every method
 runs on every servo with the command that servo takes (``methods.Command`` has them all). A
@@ -16,8 +16,8 @@ import numpy as np
 from scenes import Scene
 
 from speedratio_pin.exceptions import SpeedRatioError
-from speedratio_pin.metrics import path_errors
-from speedratio_pin.plants import Sensor, make_plant
+from speedratio_pin.sim.metrics import path_errors
+from speedratio_pin.sim.plants import Sensor, make_plant
 
 __all__ = ["Result", "Servo", "SERVOS", "ACCELERATION", "run", "path_errors"]
 
@@ -30,7 +30,7 @@ class Servo:
     """One servo table: the plant, the tracker's servo setting, the lag and the delay.
 
     Attributes:
-        name: the table's name; plant: ``speedratio_pin.plants`` kind; command: the servo
+        name: the table's name; plant: ``speedratio_pin.sim.plants`` kind; command: the servo
             kind ours is built for ("acceleration", "velocity", "position").
         lag_periods: the position servo's time constant in feedback periods.
         delay: measurement delay [samples].

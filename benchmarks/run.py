@@ -79,8 +79,8 @@ def headline(acc: dict, tim: dict) -> dict:
     """The flat figures asked for first: step cost (lamina, Panda), accuracy per scene.
 
     ``step_us_order{2,3}`` and the ratios are the compiled tracker's (the same commands as
-    ``Tracker.step``, tests/test_compiled.py); ``*_general`` the general path's. ``floor`` is
-    exactly the Pinocchio calls of a general step, ``floor_core`` the 3K + 3 calls of
+    ``Tracker.step``, tests/compiled/test_compiled.py); ``*_general`` the general path's.
+    ``floor`` is exactly the Pinocchio calls of a general step, ``floor_core`` the 3K + 3 calls of
     orders 2-3 alone; ``ratio_order3_to_dls`` is against the efficient numpy DLS.
     """
     out: dict = {}

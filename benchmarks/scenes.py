@@ -1,8 +1,8 @@
-"""Registry of benchmark scenes: a :class:`speedratio_pin.scenarios.Scenario` plus report fields.
+"""Registry of benchmark scenes: a :class:`speedratio_pin.sim.scenario.Scenario` and report fields.
 
 Every method in :mod:`methods` runs on the same :class:`Scene` with the same plant
 (:mod:`plant`), rate and limits, so their numbers compare. The accuracy scenes are first the
-package's own registry (``speedratio_pin.scenarios.names()``: the paper's lamina and the UR5 and
+package's own registry (``speedratio_pin.sim.scenarios.names()``: the paper's lamina and the UR5 and
 Panda singular start and end tasks), under the same names, then the benchmark's own. Add a
 scene by decorating a builder::
 
@@ -27,10 +27,10 @@ from speedratio_pin import (
     Robot,
     Task,
     paper_example,
-    scenarios,
 )
-from speedratio_pin.feedback import default_gains
-from speedratio_pin.scenarios import Scenario
+from speedratio_pin.control.feedback import default_gains
+from speedratio_pin.sim import scenarios
+from speedratio_pin.sim.scenarios import Scenario
 
 __all__ = ["Scene", "SCENES", "scene", "build", "names"]
 
@@ -94,7 +94,7 @@ def _register_package(name: str) -> None:
     def build_scene() -> Scene:
         return Scene.from_scenario(entry.build(), name=name, description=entry.summary)
 
-    build_scene.__doc__ = f"{entry.summary} (speedratio_pin.scenarios)"
+    build_scene.__doc__ = f"{entry.summary} (speedratio_pin.sim.scenarios)"
     scene(name, accuracy=True, timing=name == "lamina")(build_scene)
 
 

@@ -338,7 +338,7 @@ def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
     every input are computed beforehand, so only the solve is timed.
     """
     robot, task = scene.robot, scene.task
-    lead = srp.coordination.resolve_lead(robot, scene.lead)
+    lead = srp.method.coordination.resolve_lead(robot, scene.lead)
     top = srp.MAX_ORDER  # orders above 3 come from the Taylor-mode jets
     prepared = {t: (task.path_geometries(t, top), robot.state(q)) for t, q, _ in inputs}
 

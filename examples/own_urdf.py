@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 import speedratio_pin as srp
-from speedratio_pin.robot import ROBOTS_DIR
-from speedratio_pin.viewer import export_html
+from speedratio_pin.model.robot import ROBOTS_DIR
+from speedratio_pin.viz.viewer import export_html
 
 urdf, tip = (sys.argv[1:] + [None, None])[:2]
 robot = srp.Robot.from_urdf(urdf or ROBOTS_DIR / "sixr.urdf", tip=tip)

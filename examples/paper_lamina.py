@@ -9,8 +9,8 @@ import warnings
 from pathlib import Path
 
 import speedratio_pin as srp
-from speedratio_pin.plots import write_plots
-from speedratio_pin.viewer import export_html
+from speedratio_pin.viz.plots import write_plots
+from speedratio_pin.viz.viewer import export_html
 
 out = Path("out/paper_lamina")
 out.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 import speedratio_pin as srp
-from speedratio_pin.viewer import export_html
+from speedratio_pin.viz.viewer import export_html
 
 out = Path("out/ur5_line")
 robot = srp.Robot.from_example("ur5")  # tip tool0; 3 control points on the tool

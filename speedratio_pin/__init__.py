@@ -1,6 +1,9 @@
 """speedratio-pin: speed-ratio trajectory tracking (Ambike et al. 2011) on Pinocchio."""
 
-from .coordination import MAX_ORDER, Coordination, coordinate
+from .control.limits import Limits, Scaling, TimeScaler
+from .control.stages import LeadPolicy, Limiter, SingularityStrategy
+from .control.strategies import DEFAULT_STRATEGIES, NearSingular, NonOrdinary, Ordinary, Regular
+from .control.tracker import Command, StepInfo, StepPlan, Tracker, register_fast_step
 from .exceptions import (
     ControlPointError,
     ControlPointTypeError,
@@ -31,10 +34,11 @@ from .exceptions import (
     UnknownFrameError,
     ViewerError,
 )
-from .geometry import PathGeometry
-from .lead import AutoLead, FixedLead
-from .limits import Limits, Scaling, TimeScaler
-from .paper import paper_example
+from .maths.geometry import PathGeometry
+from .method.coordination import MAX_ORDER, Coordination, coordinate
+from .method.lead import AutoLead, FixedLead
+from .method.singular import Singularity
+from .model.robot import KinematicState, Robot
 from .paths import (
     AxisRotation,
     Circle,
@@ -46,13 +50,9 @@ from .paths import (
     ScrewMotion,
     WaypointPath,
 )
-from .robot import KinematicState, Robot
-from .simulate import Run, simulate
-from .singular import Singularity
-from .stages import LeadPolicy, Limiter, SingularityStrategy
-from .strategies import DEFAULT_STRATEGIES, NearSingular, NonOrdinary, Ordinary, Regular
-from .task import PolynomialTiming, Task
-from .tracker import Command, StepInfo, StepPlan, Tracker
+from .paths.task import PolynomialTiming, Task
+from .sim.paper import paper_example
+from .sim.simulate import Run, simulate
 
 __all__ = [
     "AutoLead",
@@ -122,3 +122,13 @@ __all__ = [
     "ViewerError",
     "coordinate",
 ]
+
+
+def _compiled_step(tracker: Tracker):
+    """The compiled common step (:mod:`.compiled`); numba loads on the first Tracker built."""
+    from .compiled import FastStep
+
+    return FastStep(tracker)
+
+
+register_fast_step(_compiled_step)

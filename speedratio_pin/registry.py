@@ -1,8 +1,8 @@
 """A small name → entry registry: the named robots, the scenarios, the task-file path types.
 
 Each is one :class:`Registry` instance in the module that owns the kind
-(:data:`speedratio_pin.named_robots.ROBOTS`, :data:`speedratio_pin.scenarios.SCENARIOS`,
-:data:`speedratio_pin.taskfile_paths.PATH_TYPES`), used by the package, the command line and the
+(:data:`speedratio_pin.model.named_robots.ROBOTS`, :data:`speedratio_pin.sim.scenarios.SCENARIOS`,
+:data:`speedratio_pin.taskfiles.paths.PATH_TYPES`), used by the package, the command line and the
 benchmarks alike, so that a name is spelled in one place. An unknown name raises the kind's
 error with the registered names as its choices.
 """

@@ -4,7 +4,7 @@ A relative tolerance is a fraction of the scale its line names; an absolute one 
 unit. Modules import them from here (a few re-export one under the name they documented, e.g.
 ``coordination.SINGULAR_TOLERANCE``), so that a change is made, and reviewed, in one place.
 Settings a user chooses (the tracking tolerance of a run, the start and near-singular
-tolerances of a :class:`~speedratio_pin.tracker.Tracker`) have their defaults here too.
+tolerances of a :class:`~speedratio_pin.control.tracker.Tracker`) have their defaults here too.
 """
 
 from __future__ import annotations

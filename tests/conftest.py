@@ -1,4 +1,4 @@
-"""Suite-wide test configuration: the ``closed_loop`` marker.
+"""Suite-wide test configuration: the ``closed_loop`` marker and the fixtures every folder shares.
 
 A closed-loop test runs a tracker in a loop with its state fed back (``simulate``, a loop of
 ``tracker.step``, the benchmarks' ``plant.run``, a CLI run). Its figures accumulate floating
@@ -11,6 +11,8 @@ paths (numba's JIT off, one BLAS thread on another kernel, numpy's SIMD dispatch
 from __future__ import annotations
 
 import pytest
+
+import speedratio_pin as srp
 
 #: The test modules whose tests run closed loops (by module name, without ``.py``).
 CLOSED_LOOP_MODULES = frozenset({
@@ -33,3 +35,15 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         module = getattr(item, "module", None)
         if module is not None and module.__name__ in CLOSED_LOOP_MODULES:
             item.add_marker(pytest.mark.closed_loop)
+
+
+@pytest.fixture(scope="module")
+def example():
+    """The paper's run (``srp.paper_example()``): the 6R, the lamina, θ0, gains, limits."""
+    return srp.paper_example()
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    """The UR5 of example-robot-data."""
+    return srp.Robot.from_example("ur5")

@@ -274,7 +274,7 @@ def convert_lead(n, new_lead: int) -> np.ndarray:
     this gives 1/n, k/n, -n^(2)/n³ and (n k^(2) - k n^(2))/n³, the paper's formulas. The
     tracker re-solves with the new lead instead; this oracle checks that both agree.
     """
-    from speedratio_pin import series
+    from speedratio_pin.maths import series
 
     order = len(n)
     g = n[:, new_lead]  # derivatives of θ_new w.r.t. λ

@@ -9,12 +9,7 @@ import pytest
 
 from speedratio_pin import Robot, SpeedRatioError
 from speedratio_pin.paths import AxisRotation, Circle, Helix, Line, ScrewMotion, WaypointPath
-from speedratio_pin.taskfile import load_task_file
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return Robot.from_example("ur5")
+from speedratio_pin.taskfiles.taskfile import load_task_file
 
 
 @pytest.fixture(scope="module")

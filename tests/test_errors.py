@@ -21,7 +21,7 @@ from speedratio_pin import (
     UnknownFrameError,
     coordinate,
 )
-from speedratio_pin.named_robots import urdf_path
+from speedratio_pin.model.named_robots import urdf_path
 
 
 @pytest.fixture(scope="module")

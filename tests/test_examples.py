@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 import speedratio_pin as srp
-from speedratio_pin.cli import main
-from speedratio_pin.named_robots import example_robot_data_dir, urdf_path
+from speedratio_pin.cli.main import main
+from speedratio_pin.model.named_robots import example_robot_data_dir, urdf_path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPTS = sorted((ROOT / "examples").glob("*.py"))

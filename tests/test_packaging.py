@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from speedratio_pin import named_robots
-from speedratio_pin.robot import ROBOTS_DIR, Robot
+from speedratio_pin.model import named_robots
+from speedratio_pin.model.robot import ROBOTS_DIR, Robot
 
 ROOT = Path(__file__).resolve().parent.parent
 URDFS = sorted(p.name for p in (ROOT / "robots").glob("*.urdf"))

@@ -5,7 +5,7 @@
 Contact order: for random screw motions (sixr, ur5: three points) and random helices
 (spatial3r: the wrist), the generated path θ(λ) = q + Σ n_k λ^k/k! and the desired path at
 s(λ) = Σ s_k λ^k/k! agree to order p+1, so e(h)/e(h/2) → 2^(p+1), p = 1..5 (4 and 5 through
-the Taylor-mode jets of speedratio_pin.jets). Forward kinematics of the
+the Taylor-mode jets of speedratio_pin.maths.jets). Forward kinematics of the
 generated path is computed with yourdfpy, not Pinocchio.
 """
 

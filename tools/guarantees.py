@@ -17,7 +17,7 @@ import numpy as np
 
 import speedratio_pin as srp
 from speedratio_pin.paths import ScrewMotion
-from speedratio_pin.scenarios import _tool_pose_and_lost_twist, singular_start
+from speedratio_pin.sim.scenarios import _tool_pose_and_lost_twist, singular_start
 
 warnings.simplefilter("ignore", srp.LeadDwellWarning)
 LIMITS = dict(velocity=3.14, acceleration=15.0)

@@ -4,7 +4,7 @@
 
 Every run: a 2 s rest-to-rest line of the tool at 100 Hz, the URDF velocity limits and
 15 rad/s², Δq̇/h counted, ``lead="auto"``, default gains for the period. The cases and helpers
-are those of ``tests/test_joint_kinds.py`` and ``tests/test_urdf_classes.py``.
+are those of ``tests/model/test_joint_kinds.py`` and ``tests/model/test_urdf_classes.py``.
 """
 
 from __future__ import annotations

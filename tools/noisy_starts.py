@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 
 import speedratio_pin as srp
-from speedratio_pin import scenarios
+from speedratio_pin.sim import scenarios
 
 
 def run(scenario, q0, rate, servo, noise, **settings) -> str:

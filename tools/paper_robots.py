@@ -8,7 +8,7 @@ frame just after joint i rotates (origin of DH frame i-1), joint i+1 sits at A_i
 fixed tip link (``wrist``) sits at A_n, the origin of DH frame n.
 
 Regenerate the shipped files with ``python tools/paper_robots.py robots/``
-(``tests/test_paper_robots.py`` checks that they match byte for byte).
+(``tests/model/test_paper_robots.py`` checks that they match byte for byte).
 """
 
 from __future__ import annotations

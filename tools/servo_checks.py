@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 
 import speedratio_pin as srp
-from speedratio_pin import scenarios
+from speedratio_pin.sim import scenarios
 
 QUANTUM = 2 * np.pi / 2**19
 

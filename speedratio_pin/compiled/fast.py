@@ -1,6 +1,7 @@
 """The compiled hot path as a hook: :class:`FastStep` and :class:`CompiledTracker` (issue 14).
 
-``FastStep(tracker).step(t, q, dq)`` returns the same :class:`~speedratio_pin.commands.Command`
+``FastStep(tracker).step(t, q, dq)`` returns the same
+:class:`~speedratio_pin.control.commands.Command`
 as ``tracker.step`` on the common path, with the same side effects (the task clock's commit,
 ``_last_rate``, ``_point``), or None when the step needs the general path: the first step (start
 check), a singular or near-singular configuration, a lead switch, a dwell, a limit within a
@@ -23,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..commands import Command, StepInfo
-from ..feedback import Feedback
-from ..tracker import Tracker
+from ..control.commands import Command, StepInfo
+from ..control.feedback import Feedback
+from ..control.tracker import Tracker
 from . import kernels
 from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO

@@ -6,7 +6,7 @@ V = Σ S_j θ'_j of the tip body and its λ-derivatives follow in one pass over 
 r' = v + ω × r, r'' = v' + ω' × r + ω × r', r''' = v'' + ω'' × r + 2ω' × r' + ω × r''. They are
 checked against Pinocchio (``getFrameClassicalAcceleration``,
 ``getPointClassicAccelerationDerivatives``, ``getFrameJacobianTimeVariation``) and finite
-differences in tests/test_compiled.py.
+differences in tests/compiled/test_compiled.py.
 """
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ step), the last slot a one-element list that caches the materialized plain tuple
 
 from __future__ import annotations
 
-from ..commands import StepInfo
-from ..coordination import Coordination
-from ..singular import Singularity
+from ..control.commands import StepInfo
+from ..method.coordination import Coordination
+from ..method.singular import Singularity
 
 _NONSINGULAR = Singularity.NONSINGULAR  # the only class a compiled step has
 

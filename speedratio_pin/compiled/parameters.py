@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..paths import Circle, Helix, Line
-from ..task import ConstantOrientation, PolynomialTiming
+from ..paths.task import ConstantOrientation, PolynomialTiming
 from .layout import IP, SC
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""Path types: what a :class:`~speedratio_pin.task.Task` follows (paper Sec. 3).
+"""Path types: what a :class:`~speedratio_pin.paths.task.Task` follows (paper Sec. 3).
 
 A task's rigid-body path is a position curve and an orientation curve, each an object with
 ``derivatives(σ, m)`` (the :class:`Curve` and :class:`Orientation` protocols):
@@ -10,9 +10,12 @@ A task's rigid-body path is a position curve and an orientation curve, each an o
 
 A new path type is one class with that method, in a file of its own; a Task takes it as it
 is. To name it in task files as well, register a builder with
-:func:`speedratio_pin.taskfile_paths.path_type` (``tests/test_extension_path.py`` shows both).
+:func:`speedratio_pin.taskfiles.paths.path_type` (``tests/paths/test_extension_path.py``
+shows both).
 The local geometry of a path (Frenet-Serret frame, arc-length derivatives) is
-:mod:`speedratio_pin.geometry`, which works on any path's derivatives.
+:mod:`speedratio_pin.maths.geometry`, which works on any path's derivatives.
+
+May import: the base modules and :mod:`..maths` (a path knows no robot).
 """
 
 from .curves import Circle, Helix, Line

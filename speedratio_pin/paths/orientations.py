@@ -12,9 +12,9 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .. import series
 from ..checks import real_array
 from ..exceptions import TaskError, TaskTypeError
+from ..maths import series
 from ..tolerances import ROTATION_TOLERANCE
 
 __all__ = [

@@ -1,10 +1,10 @@
 """The two protocols every path type implements: a position curve and an orientation curve.
 
-A :class:`~speedratio_pin.task.Task` needs nothing else from a path: its σ-derivatives, to any
+A :class:`~speedratio_pin.paths.task.Task` needs nothing else from a path: its σ-derivatives, to any
 order the tracker asks for (3 per step, more for higher coordination orders). Any class with
 the method below is a path type; nothing has to be subclassed or registered for a
-:class:`~speedratio_pin.task.Task` (task files name their path types in
-:mod:`speedratio_pin.taskfile_paths`).
+:class:`~speedratio_pin.paths.task.Task` (task files name their path types in
+:mod:`speedratio_pin.taskfiles.paths`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Rigid-body (SE(3)) paths: a screw motion and waypoint interpolation (paper Sec. 3).
 
 A rigid-body path is a position curve p(σ) plus an orientation R(σ), each with analytic
-σ-derivatives up to any order; :class:`~speedratio_pin.task.Task` turns it into the control
+σ-derivatives up to any order; :class:`~speedratio_pin.paths.task.Task` turns it into the control
 points' paths P_i(σ) = p(σ) + R(σ) b_i. The classes here hand their two curves out as
 ``.position`` (a :class:`~.protocols.Curve`) and ``.orientation`` (an
 :class:`~.protocols.Orientation`).

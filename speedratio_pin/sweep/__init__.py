@@ -6,6 +6,9 @@ registry robots or URDFs. Runs are pure functions of small specs (:mod:`.specs`)
 :func:`.runner.run_one` on every worker; :func:`.engine.run` runs them serially, on a loopback
 LocalCluster, or on an existing Dask cluster, appending JSON-lines records as they finish.
 :mod:`.report` and :mod:`.campaign` turn records into heat maps, tables and task files.
+
+May import: every layer up to :mod:`..taskfiles` (its command line lives in
+:mod:`..cli.sweep`).
 """
 
 from .engine import comparable, read_records, run

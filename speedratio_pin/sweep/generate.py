@@ -1,4 +1,4 @@
-"""Random tasks for campaigns, written as task files (:mod:`speedratio_pin.taskfile`).
+"""Random tasks for campaigns, written as task files (:mod:`speedratio_pin.taskfiles.taskfile`).
 
 A random task is a pure function of (robot, seed, index, shape, start, servo): its generator
 draws from ``numpy.random.default_rng([seed, crc32(robot), index])`` and returns the text of
@@ -12,7 +12,7 @@ Shapes and starts (sizes relative to the arm's reach, ten times its control-poin
   a ``screw`` (translation up to 10 %, rotation 0.1-0.6 rad about a random axis) or
   ``waypoints`` (1-3 poses, offsets of 6 %, rotations of 0.15 rad), quintic timing, 1-4 s.
 - singular starts (6-DOF arms; a redundant arm has its third joint locked at 0, as
-  :mod:`speedratio_pin.scenarios` does for the Panda): one joint of a random configuration is
+  :mod:`speedratio_pin.sim.scenarios` does for the Panda): one joint of a random configuration is
   moved, by bisection on det J, to where the 6×6 tool Jacobian loses rank; the path leaves
   along the lost twist u (the left singular vector of J): a ``line`` along its translation
   part, or a ``screw`` along u itself, 2-8 % of the reach, cubic timing (Eq. 32 needs the
@@ -29,9 +29,9 @@ import zlib
 import numpy as np
 import pinocchio as pin
 
-from .. import named_robots
 from ..exceptions import SpeedRatioError, TaskError
-from ..robot import Robot
+from ..model import named_robots
+from ..model.robot import Robot
 
 __all__ = ["SHAPES", "STARTS", "REGULAR", "random_task_text", "combinations", "robot_for"]
 
@@ -231,10 +231,10 @@ def _limits(robot: Robot, servo: dict) -> dict:
 
 
 def _first_step_ok(text: str) -> bool:
-    from .runner import _from_text
+    from ..taskfiles.taskfile import load_task_text
 
     try:
-        case = _from_text(text, "probe")
+        case = load_task_text(text, "probe")
         case.tracker(period=1.0 / case.rate).step(0.0, case.q0, np.zeros(case.robot.nv))
     except SpeedRatioError:
         return False

@@ -5,7 +5,7 @@ hold, order, lead, noise, ...). Each group gets one figure with a panel per rate
 log10 of the run's max position error, a cross marks a run that failed and a dot one that
 ended in an error (both keep their colour when they measured an error). The white dashed line is
 the stability boundary the tracker's own check predicts (spectral radius 1 of
-:meth:`~speedratio_pin.feedback.Feedback.stability`, on a fine grid); the black line is the
+:meth:`~speedratio_pin.control.feedback.Feedback.stability`, on a fine grid); the black line is the
 measured one, the edge of the region where runs succeeded.
 """
 

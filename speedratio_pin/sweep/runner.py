@@ -2,7 +2,7 @@
 
 :func:`run_one` is a pure function of the spec (task, settings, seed): it builds the task's
 scenario once per process (:func:`functools.lru_cache` keyed by the task spec), a fresh tracker,
-and runs :func:`~speedratio_pin.simulate` on it. Its record is plain JSON values. Every outcome
+and runs :func:`~speedratio_pin.sim.simulate` on it. Its record is plain JSON values. Every outcome
 is a record, never an exception:
 
 - ``"succeeded"`` / ``"failed"``: the run's own status; ``reason`` says why it failed;
@@ -21,7 +21,6 @@ import json
 import math
 import os
 import re
-import tempfile
 import time
 import traceback
 import warnings
@@ -30,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from ..control.feedback import Feedback, Stability
+from ..control.tracker import Tracker
 from ..exceptions import GainsError, SpeedRatioError, TaskError
-from ..feedback import Feedback, Stability
-from ..simulate import simulate
+from ..sim.simulate import simulate
 from ..tolerances import TRACKING_TOLERANCE
-from ..tracker import Tracker
 from .specs import spec_key
 
 __all__ = ["run_one", "run_many", "scenario", "SweepTracker", "TIMING_FIELDS"]
@@ -94,19 +93,19 @@ def _cached(task_json: str):
 
 
 def scenario(task: dict):
-    """The :class:`~speedratio_pin.scenarios.Scenario` of a task spec, built once per process."""
+    """The :class:`~speedratio_pin.sim.scenario.Scenario` of a task spec, built once a process."""
     return _cached(json.dumps(task, sort_keys=True))
 
 
 def _build(task: dict):
+    from ..taskfiles.taskfile import load_task_file, load_task_text
+
     kind = task.get("kind")
     if kind in ("lamina", "scenario"):  # {"kind": "lamina"}: the spec of older sweeps
-        from .. import scenarios
+        from ..sim import scenarios
 
         return scenarios.get(task.get("name", "lamina"))
     if kind == "file":
-        from ..taskfile import load_task_file
-
         path = Path(task["path"])
         digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
         if task.get("sha256") and digest != task["sha256"]:
@@ -114,9 +113,9 @@ def _build(task: dict):
                             "planned (its SHA-256 differs)", str(path))  # fmt: skip
         return load_task_file(path)
     if kind == "toml":
-        return _from_text(task["text"], task.get("name", "task"))
+        return load_task_text(task["text"], task.get("name", "task"))
     if kind == "random":
-        return _from_text(task_text(task), f"task{task['index']}")
+        return load_task_text(task_text(task), f"task{task['index']}")
     raise TaskError(
         f"unknown task kind {kind!r}", kind, ["lamina", "scenario", "file", "toml", "random"]
     )
@@ -130,16 +129,6 @@ def task_text(task: dict) -> str:
     return random_task_text(
         task["robot"], task["seed"], task["index"], task["shape"], task["start"], servo
     )
-
-
-def _from_text(text: str, name: str):
-    """A task file's text, read by the task-file loader itself (so a written file reproduces)."""
-    from ..taskfile import load_task_file
-
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / f"{re.sub(r'[^A-Za-z0-9_.-]', '_', name)}.toml"
-        path.write_text(text, encoding="utf-8")
-        return load_task_file(path)
 
 
 def _tracker(case, settings: dict, seed: int) -> SweepTracker:

@@ -9,7 +9,7 @@ Task specs (``"kind"``):
 - ``{"kind": "lamina"}``: the paper's 6R lamina example (Sec. 4,
   :func:`~speedratio_pin.paper_example`);
 - ``{"kind": "scenario", "name": "ur5-singular-start"}``: any other registered scenario
-  (:func:`speedratio_pin.scenarios.names`);
+  (:func:`speedratio_pin.sim.scenarios.names`);
 - ``{"kind": "file", "path": "/abs/task.toml", "sha256": "..."}``: a TOML task file, read
   where the run executes (a cluster needs a shared file system), checked against its hash;
 - ``{"kind": "toml", "text": "...", "name": "..."}``: a task file's text (campaign tasks).
@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import TaskError
-from ..runfile import plain_json
+from ..sim.runfile import plain_json
 
 __all__ = [
     "SETTINGS",
@@ -94,7 +94,8 @@ def task_spec(name: str) -> dict:
     Raises:
         TaskError: ``name`` is neither (listing the scenario names), or an unknown example.
     """
-    from .. import example_tasks, scenarios
+    from ..sim import scenarios
+    from ..taskfiles import examples as example_tasks
 
     if name.startswith(example_tasks.PREFIX):
         name = str(example_tasks.path(name))

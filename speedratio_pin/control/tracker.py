@@ -1,0 +1,417 @@
+"""The tracker: one feedback step from measured (q, q̇) to a joint command (paper Sec. 4).
+
+:meth:`Tracker.plan` runs the stages, top to bottom, and commits nothing:
+
+1. task clock τ(t) (:mod:`.clock`): the task time followed, behind t while limits slow it;
+2. kinematics at q → errors e_i, ė_i against the desired motion timed by the clock;
+3. feedback (:mod:`.feedback`): corrected Ṗ*, P̈*, P⃛*, the motion the command aims at;
+4. local geometry of each point's corrected motion → speed ratios (Eq. 39) with the lead of
+   the :class:`~.stages.LeadPolicy`;
+5. the first :class:`~.stages.SingularityStrategy` that claims the step classifies and
+   coordinates it (Sec. 2.5, App. C; :mod:`.strategies`);
+6. its temporal branch: the leading joint's rates (Eqs. 20-22, or 32-33 at a singularity);
+7. the :class:`~.stages.Limiter` (:mod:`.limits`): the clock slows, the path is kept.
+
+:meth:`Tracker.command` then makes the joint command (Eqs. 23-25) and the servo's fields, and
+commits the clock, the lead and the servo's memory; :meth:`Tracker.step` is both.
+
+At a singularity Eqs. 32-33 give two branches, λ̇ = ±sqrt(...). Eq. 34 cannot choose between
+them when λ̈ comes from Eq. 33 (both give the same arc length to third order), so the branch
+is a documented rule instead: ``branch="auto"`` keeps the sign of the measured lead velocity,
++1 from rest; ``branch=+1`` or ``-1`` picks one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..exceptions import LimitsError, SingularityError, TaskError
+from ..maths import series
+from ..maths.geometry import PathGeometry, corrected_arcs
+from ..method.coordination import Coordination, solve
+from ..method.lead import AutoLead, FixedLead, LeadSelector, check_dwell, lead_policy
+from ..method.singular import Singularity, check_leavable
+from ..method.temporal import checked_joint_derivatives, temporal_point
+from ..model.joints import JointMap
+from ..model.robot import Robot
+from ..paths.task import Task
+from ..tolerances import NEAR_SINGULAR_TOLERANCE, START_TOLERANCE
+from .clock import CATCH_UP, TaskClock
+from .commands import Command, StepInfo, StepPlan
+from .feedback import Feedback, Stability, default_gains
+from .limits import Limits, TimeScaler
+from .servo import Servo, UnseenCommands, end_velocity
+from .settings import check_settings, positive
+from .stages import LeadPolicy, Limiter, SingularityStrategy
+from .strategies import DEFAULT_STRATEGIES, Situation, select
+
+__all__ = ["StepInfo", "Command", "StepPlan", "Tracker", "register_fast_step"]
+
+#: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
+#: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
+#: import it: the layer built on it registers itself (:func:`register_fast_step`), so that this
+#: module never imports a higher one. None: every step takes :meth:`Tracker.general_step`.
+_FAST_STEP: list = [None]
+
+
+def register_fast_step(factory) -> None:
+    """Make ``factory(tracker)`` the compiled common step of every Tracker built from now on.
+
+    :mod:`speedratio_pin` registers :mod:`speedratio_pin.compiled`'s ``FastStep`` (imported
+    when the first Tracker takes it); ``register_fast_step(None)`` turns it off.
+    """
+    _FAST_STEP[0] = factory
+
+
+class Tracker:
+    """Speed-ratio trajectory tracker with feedback, limits and time scaling (Sec. 4).
+
+    Args:
+        robot: the robot; its control points must match the task's.
+        task: the timed rigid-body task.
+        lead: leading joint, by index or name, "auto" (Sec. 2.6, :mod:`.lead`), or a
+            :class:`~.stages.LeadPolicy`. A fixed lead that dwells warns or raises, as
+            ``on_dwell`` says.
+        order: 2 (second-order command, third-order coordination only at singular
+            configurations: the paper's scheme) or 3 (third-order commands with jerk).
+        kp, kv: feedback gains [1/s²], [1/s]; None (default) picks them from the period
+            (:func:`.feedback.default_gains`: critically damped at rate/4).
+        feedback: "reference" (default: the command aims at a reference that converges to
+            the task at the gains' rate) or "paper" (Sec. 4's P̈* only); :mod:`.feedback`.
+        limits: joint velocity, acceleration and position limits (:class:`Limits`; the URDF
+            position range by default). They hold over every period: the task clock slows
+            where the task is faster than they allow (``info.delay``).
+        limiter: the :class:`~.stages.Limiter` stage; None: a :class:`TimeScaler` of
+            ``limits`` (give one or the other).
+        singularity_strategies: the :class:`~.stages.SingularityStrategy` chain, asked in
+            order (:data:`~.strategies.DEFAULT_STRATEGIES` by default).
+        branch: sign of λ̇ at a singularity (Eqs. 32-33): +1, -1, or "auto" (keep the sign of
+            the measured lead velocity, +1 from rest).
+        start_tolerance: largest position error accepted at the first step [m] (1 mm: encoder
+            noise of 1e-5 rad on a 1 m arm gives about 1e-5 m).
+        singular_tolerance: a configuration within about this many radians of a singular one
+            takes the singular branch (Sec. 2.5), so encoder noise does not flip the class.
+        temporal_point: the control point whose trajectory times the lead (Eqs. 20-22), or
+            "auto": the fastest one along its path (a point on the screw axis never leads).
+        switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
+        on_dwell: a dwell of a fixed lead: "warn" (a :class:`LeadDwellWarning`) or "raise".
+        period: feedback period [s]; ``simulate`` sets it. Needed for the default gains, the
+            gain check and the limits over the period.
+        max_joint_rate: without velocity limits, a commanded |q̇| above this [rad/s] raises a
+            :class:`SingularityError` (the path passes a singularity at speed).
+        servo: the servo the command goes to (:mod:`.servo`): "acceleration" (the polynomial
+            q̇, q̈ [, q⃛]), "velocity" (``cmd.dq_hold``) or "position" (``cmd.q_next``). It
+            sets what the limits bound; every step gives all the fields.
+        servo_time_constant: a position servo's first-order lag [s], so that ``q_next`` makes
+            it land on the path; None: ``simulate`` takes its plant's, your loop 0 (ideal). At
+            most the task's duration and 1000 periods (:func:`.servo.check_lag`).
+        measurement_delay: the measurement is this many periods old; the tracker predicts the
+            present state from its own last commands (exact on a servo that lands where it is
+            sent, the first-order part of the error on a dynamic plant). None: ``simulate``
+            takes its sensor's, your loop 0.
+        compiled: take the compiled common step (:mod:`.compiled`, the same commands to
+            1e-10) where it applies; False: always :meth:`general_step`.
+        servo_balance: on a velocity servo or a lagging position servo, aim the samples so that
+            the error inside each period is balanced, ±E/2 instead of 0 at the instants and E
+            between them (:mod:`.servo`); False lands on the path at the instants.
+
+    Raises:
+        TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
+            bad settings, each naming the value and the valid choices.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        task: Task,
+        *,
+        lead: int | str = "auto",
+        order: int = 2,
+        kp: float | None = None,
+        kv: float | None = None,
+        feedback: str = "reference",
+        limits: Limits | None = None,
+        limiter: Limiter | None = None,
+        singularity_strategies: Sequence[SingularityStrategy] | None = None,
+        branch: int | str = "auto",
+        start_tolerance: float = START_TOLERANCE,
+        singular_tolerance: float = NEAR_SINGULAR_TOLERANCE,
+        temporal_point: int | str = "auto",
+        switch_ratio: float = 2.0,
+        on_dwell: str = "warn",
+        period: float | None = None,
+        max_joint_rate: float = 100.0,
+        servo: str = "acceleration",
+        servo_time_constant: float | None = None,
+        servo_balance: bool = True,
+        measurement_delay: int | None = None,
+        compiled: bool = True,
+    ):
+        settings = check_settings(robot, task, locals())
+        self._configure(robot, task, locals(), settings)
+        self._hold = order
+        self._period: float | None = None
+        self.stability: Stability | None = None
+        if period is not None:
+            self.period = period
+        self.reset()
+        own = type(self.lead_policy) in (FixedLead, AutoLead) and type(self.limiter) is TimeScaler
+        own = own and self.singularity_strategies == DEFAULT_STRATEGIES  # the compiled step's
+        fast = compiled and own and _FAST_STEP[0] is not None
+        self._fast = _FAST_STEP[0](self) if fast else None
+
+    def _configure(self, robot: Robot, task: Task, given: dict, settings: dict) -> None:
+        """The stages from the checked settings: joints, servo, lead, feedback, limits, clock."""
+        self.robot, self.task = robot, task
+        robot.task_rank  # noqa: B018 (computed once, before the first step)
+        self.joints = joints = JointMap(robot)
+        self._names = joints.names
+        self.order, self.branch, self.on_dwell = given["order"], given["branch"], given["on_dwell"]
+        self.start_tolerance = settings["start_tolerance"]
+        self.singular_tolerance = settings["singular_tolerance"]
+        self.max_joint_rate = settings["max_joint_rate"]
+        self.temporal_point = given["temporal_point"]
+        self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"],
+                           task.timing.duration)  # fmt: skip
+        self.measurement_delay = settings["measurement_delay"]
+        self.lead_policy: LeadPolicy = lead_policy(robot, given["lead"], given["switch_ratio"])
+        self.auto_lead = isinstance(self.lead_policy, AutoLead)
+        self.selector = getattr(self.lead_policy, "selector", LeadSelector(given["switch_ratio"]))
+        strategies = given["singularity_strategies"]
+        self.singularity_strategies = tuple(strategies or DEFAULT_STRATEGIES)
+        self._gains = (settings["kp"], settings["kv"])
+        self.feedback = Feedback(given["feedback"], *(g or 0.0 for g in self._gains))
+        self.limits = given["limits"] or Limits()
+        self.clock = TaskClock(task.t_start, task.t_end)
+        self.limiter: Limiter = given["limiter"] or TimeScaler(
+            self.limits, joints.names, joints.lower, joints.upper, max_rate=self.clock.max_rate
+        )
+
+    @property
+    def kp(self) -> float:
+        """Position gain [1/s²]."""
+        return self.feedback.kp
+
+    @property
+    def kv(self) -> float:
+        """Velocity gain [1/s]."""
+        return self.feedback.kv
+
+    @property
+    def period(self) -> float | None:
+        """Feedback period [s]; setting it picks default gains and checks the loop."""
+        return self._period
+
+    @period.setter
+    def period(self, value: float | None) -> None:
+        self.set_period(value)
+
+    def set_period(self, value: float | None, hold: int | None = None) -> None:
+        """Set the feedback period [s] (and the servo's hold order); check the gains.
+
+        Raises:
+            LimitsError: a period that is not a positive number (TaskError: too short for the
+                position servo's lag, :func:`.servo.check_lag`).
+            GainsError: gains that make the error loop unstable at this period.
+        """
+        if value is None:
+            self._period = self.limiter.period = None
+            return
+        period = positive("period", value, LimitsError)
+        self.servo.check_period(period)
+        self._hold = hold or self._hold
+        if self._gains[0] is None or self._gains[1] is None:
+            kp, kv = default_gains(period)
+            law = self.feedback.law
+            kp = kp if self._gains[0] is None else self._gains[0]
+            self.feedback = Feedback(law, kp, kv if self._gains[1] is None else self._gains[1])
+        self.stability = self._loop_stability(period)
+        self.clock.catch_up = min(max(self.feedback.decay_rate, CATCH_UP), 1.0 / period)
+        self._period = self.limiter.period = period
+        self.limiter.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
+
+    def _loop_stability(self, period: float) -> Stability:
+        """The error loop at ``period`` (docs/design.md §7); a GainsError when unstable."""
+        return self.feedback.for_period(period, self._hold)
+
+    def reset(self) -> None:
+        """Forget the run: the next step checks the start pose again (and picks the lead)."""
+        self._started = False
+        self._last_rate: float | None = None
+        self.lead = self.lead_policy.fixed
+        self._last_hold: np.ndarray | None = None
+        self._aim = np.zeros((self.robot.num_points, 3))  # the samples aim at P + this
+        self._unseen = UnseenCommands(self.robot, self.measurement_delay or 0)
+        self.clock.reset()
+
+    def step(self, t: float, q, dq) -> Command:
+        """Joint command at time t from the measured configuration q and velocity dq.
+
+        Raises:
+            StateError: q or dq of the wrong shape or not finite.
+            TaskError: the first step is off the path by more than ``start_tolerance``; no
+                period is known for the default gains.
+            TimeDomainError: t before the task's start, or before the last step.
+            LimitsError: no command follows the path within the limits, even with the task
+                clock stopped (:class:`JointRangeError`: the path leaves a joint's range).
+            SingularityError: a singularity the method cannot pass (App. C for three points),
+                or a non-finite command.
+            LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
+        """
+        if self._fast is not None:
+            fast = self._fast.step(t, q, dq)  # the common step, compiled; None: general path
+            if fast is not None:
+                return fast
+        return self.general_step(t, q, dq)
+
+    def general_step(self, t: float, q, dq) -> Command:
+        """:meth:`step` by the general path only (the compiled one gives the same commands)."""
+        return self.command(self.plan(t, q, dq))
+
+    def plan(self, t: float, q, dq) -> StepPlan:
+        """The stage results of the step at time t (see the module docstring); commits nothing.
+
+        Raises:
+            As :meth:`step`, but for the joint command's own check (:meth:`command`).
+        """
+        robot = self.robot
+        q, dq = self._unseen.predict(robot.check_configuration(q), robot.check_velocity(dq))
+        if self._period is None and (None in self._gains or self.servo.holds_velocity):
+            raise TaskError(
+                "set the feedback period (period=...): the default gains and a velocity or "
+                "position servo's command need it"
+            )
+        clock = self.clock.at(t)  # 1. the task clock
+        base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
+        desired = series.timed(base, clock.rate, clock.acceleration)
+        state = robot.state(q)  # 2. kinematics and errors
+        errors = state.positions - desired[:, 0]
+        if not self._started:
+            self._check_start(t, errors, state, clock.time)
+        error_rates = state.jacobians @ dq - desired[:, 1]
+        aimed = errors - self._aim
+        corrected = self.feedback.correct(desired, aimed, error_rates)  # 3. feedback
+        arcs = corrected_arcs(self.task, clock.time, corrected, desired)  # 4. geometry, ratios
+        settings = (self.order, self._period, self.singular_tolerance, self.branch)
+        situation = Situation(robot, state, arcs, corrected, desired, dq,
+                              self._solve(state, arcs, corrected), settings)  # fmt: skip
+        strategy = select(self.singularity_strategies, situation)  # 5. class, coordination
+        coordination = strategy.coordinate(situation)
+        point = temporal_point(coordination, self.temporal_point)  # 6. the temporal branch
+        rates_at = self._rates_function(
+            strategy, situation, coordination.curve[:, point], base[point], aimed[point],
+            state.jacobians[point] @ dq, clock.rate,
+        )  # fmt: skip
+        rates = rates_at(clock.rate, clock.acceleration)
+        dwell = self._check_dwell(t, coordination, strategy, rates)
+        servo_dq = self._last_hold if self._last_hold is not None else dq
+        scaling = self.limiter.apply(  # 7. the limits
+            coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
+        )
+        return StepPlan(t, q, dq, clock, base, errors, error_rates, coordination, strategy,
+                        point, rates, scaling, dwell)  # fmt: skip
+
+    def command(self, plan: StepPlan) -> Command:
+        """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.
+
+        Raises:
+            SingularityError: a non-finite command, or |q̇| above ``max_joint_rate`` without
+                velocity limits (the path passes a singularity at speed).
+        """
+        coordination, scaling, t = plan.coordination, plan.scaling, plan.t
+        joint = self._joint_command(t, coordination, scaling.rates)  # 8. the joint command
+        self._started, self.lead, self._point = True, coordination.lead, plan.point
+        self._last_rate = float(plan.nominal_rates[0])
+        self._advance_clock(t, plan.clock, scaling, coordination, plan.base[plan.point])
+        singularity = plan.strategy.singularity
+        info = StepInfo(
+            coordination.lead, singularity,
+            singularity != Singularity.NONSINGULAR, plan.errors, plan.error_rates, coordination,
+            scaling.rates, scaling.saturated, plan.point, plan.dwell, plan.clock.time,
+            plan.clock.delay, scaling.clock_rate, scaling.binding,
+        )  # fmt: skip
+        return self._servo_command(plan.q, joint, info, plan.clock.time, scaling.clock_rate)
+
+    def _servo_command(self, q, joint, info: StepInfo, time: float, rate: float) -> Command:
+        """The command with the servo's fields; remember it for the delay and the aim."""
+        jerk = joint[2] if self.order == 3 else None
+        h, servo = self._period, self.servo
+        q_next, dq_hold = servo.targets(self.robot, q, (joint[0], joint[1], jerk), h)
+        if h is not None and dq_hold is not None:
+            self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else
+                                  end_velocity(joint, h, self.order))  # fmt: skip
+        if servo.holds_velocity:
+            self._last_hold = dq_hold
+            self._aim = servo.aim(self.robot, self.task, q, dq_hold, info.errors, self._aim, h,
+                                  time, rate)  # fmt: skip
+        return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
+
+    def _rates_function(self, strategy, situation, curve, base, error, velocity, nominal_rate):
+        """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.
+
+        ``curve``: (order, 3) d^k r/dλ^k of the point; ``base``: (4, 3) its P and τ-derivatives
+        in task time; ``error``, ``velocity``: its e and measured ṙ. The strategy's temporal
+        branch gives the rates.
+        """
+        base, error, dq = base[None], error[None], situation.dq
+
+        def rates_at(rate: float, acceleration: float) -> np.ndarray:
+            timed = series.timed(base, rate, acceleration)
+            own = self.feedback.correct(timed, error, velocity - timed[:, 1])
+            try:
+                return strategy.lead_rates(curve, own[0, 1:], dq, situation)
+            except SingularityError:
+                if rate < nominal_rate:  # a slowed clock at a singular rest pose: hold still
+                    return np.zeros(self.order)
+                raise
+
+        return rates_at
+
+    def _advance_clock(self, t, clock, scaling, coordination, base) -> None:
+        """Commit the clock: nominal, or, when a limit bound, by the progress commanded."""
+        if not scaling.saturated or not self._period:
+            self.clock.commit(t, clock, scaling.clock_rate, scaling.clock_acceleration)
+            return
+        curve = coordination.curve[: len(scaling.rates), self._point]  # d^k r / dλ^k
+        self.clock.commit_progress(t, clock, scaling.rates, curve, base, self._period)
+
+    def _joint_command(self, t: float, coordination: Coordination, rates) -> np.ndarray:
+        """q̇, q̈ (, q⃛) from the ratios and the limited lead rates (Eqs. 23-25)."""
+        ratios = coordination.n[: self.order]
+        if len(ratios) < self.order:  # App. C gives two orders; the third is left at zero
+            ratios = np.vstack([ratios, np.zeros((self.order - len(ratios), self.robot.nv))])
+        return checked_joint_derivatives(ratios, rates, t, self.max_joint_rate)
+
+    def _check_dwell(self, t, coordination, strategy, rates) -> bool:
+        """A fixed lead's dwell on a regular step (Sec. 2.6): warn or raise (``on_dwell``)."""
+        if not self.lead_policy.checks_dwell or strategy.singularity != Singularity.NONSINGULAR:
+            return False
+        return check_dwell(
+            coordination, self._names, t, rates[0], self._last_rate, self.on_dwell
+        )
+
+    def _check_start(self, t: float, errors: np.ndarray, state, tau: float) -> None:
+        """The start pose is on the path, and not at a singularity the method cannot leave."""
+        worst = float(np.max(np.linalg.norm(errors, axis=1)))
+        if not worst <= self.start_tolerance:  # NaN fails too
+            raise TaskError(
+                f"start pose is {worst:.3g} m off the desired path at t = {t} (tolerance "
+                f"{self.start_tolerance:g} m): move the robot onto the path first",
+                worst,
+            )
+        check_leavable(self.robot, state, self.task.path_geometries(tau, 3), t)
+        self._started = True
+
+    def _solve(self, state, arcs, corrected) -> Coordination:
+        """Speed ratios with the policy's lead, switched when it proposes another (Sec. 2.6)."""
+        lead = self.lead
+        if lead is None:
+            geometries = [PathGeometry(p[0], a) for p, a in zip(corrected, arcs)]
+            lead = self.lead_policy.initial(state, geometries)
+        coordination = solve(state, arcs, lead, self.order)
+        better = self.lead_policy.switch(coordination)
+        if better is not None and better != lead:
+            coordination = solve(state, arcs, better, self.order)
+        return coordination
