@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 
-from ..exceptions import OptionError
+from ..exceptions import OptionError, SpeedRatioError
+from ..optional import install_hint
 
 __all__ = ["NUMBERS", "OUTPUTS", "check_number", "check_options", "writable_file",
            "writable_folder"]  # fmt: skip
@@ -115,3 +117,20 @@ def check_options(args) -> None:
         if value is not None:
             check = writable_folder if kind == "folder" else writable_file
             check(f"--{name}", value)
+
+
+def error_exit(exc: Exception) -> int:
+    """Print a typed error, or a missing optional module's install hint, on one line: exit 2.
+
+    Raises:
+        ModuleNotFoundError: ``exc`` itself, for a module that is no optional extra of ours.
+    """
+    if isinstance(exc, SpeedRatioError):
+        print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    name = getattr(exc, "name", None)
+    if install_hint(name) is None:
+        raise exc
+    print(f"speedratio-pin: error: {name} is not installed: {install_hint(name)}",
+          file=sys.stderr)  # fmt: skip
+    return 2

@@ -16,12 +16,11 @@ from pathlib import Path
 from ..control.feedback import FEEDBACK_LAWS
 from ..exceptions import LeadDwellWarning, SpeedRatioError
 from ..model import named_robots
-from ..optional import install_hint
 from ..sim import scenarios
 from ..taskfiles import examples as example_tasks
 from ..tolerances import TRACKING_TOLERANCE
 from . import commands as commands_
-from .checks import check_options
+from .checks import check_options, error_exit
 from .help import Formatter, fill
 from .text import (
     DESCRIPTION,
@@ -283,15 +282,8 @@ def main(argv: list[str] | None = None) -> int:
             run = getattr(args, "handler", None) or args.func
             code = run(args) or 0
         sys.stdout.flush()
-    except SpeedRatioError as exc:
-        print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    except ModuleNotFoundError as exc:  # an optional dependency a command did not check for
-        if install_hint(exc.name) is None:
-            raise
-        print(f"speedratio-pin: error: {exc.name} is not installed: {install_hint(exc.name)}",
-              file=sys.stderr)  # fmt: skip
-        return 2
+    except (SpeedRatioError, ModuleNotFoundError) as exc:  # a typed error, a missing extra
+        return error_exit(exc)
     except BrokenPipeError:  # the reader left (| head): the work is done, stop printing
         with contextlib.suppress(AttributeError, OSError, ValueError):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # exit flush is safe

@@ -16,13 +16,13 @@ from pathlib import Path
 
 from ..control.feedback import FEEDBACK_LAWS
 from ..exceptions import OptionError, SpeedRatioError, TaskError
-from ..optional import install_hint, require
+from ..optional import require
 from ..sweep import campaign as campaigns
 from ..sweep import engine, report
 from ..sweep.records import moved_note, repair_records
 from ..sweep.runner import run_one
 from ..sweep.specs import grid, make_spec, parse_axis, sample, task_spec
-from .checks import NUMBERS, check_number, check_options, writable_folder
+from .checks import NUMBERS, check_number, check_options, error_exit, writable_folder
 from .help import Formatter, fill
 
 __all__ = ["add_commands", "main"]
@@ -286,15 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_options(args)
         return args.func(args)
-    except SpeedRatioError as exc:
-        print(f"speedratio-pin: error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    except ModuleNotFoundError as exc:  # an optional dependency a command did not check for
-        if install_hint(exc.name) is None:
-            raise
-        print(f"speedratio-pin: error: {exc.name} is not installed: {install_hint(exc.name)}",
-              file=sys.stderr)  # fmt: skip
-        return 2
+    except (SpeedRatioError, ModuleNotFoundError) as exc:  # a typed error, a missing extra
+        return error_exit(exc)
     except KeyboardInterrupt:
         print(f"interrupted: the finished records are in {args.out}; rerun the same command "
               "to resume", file=sys.stderr)
