@@ -113,7 +113,7 @@ def test_the_wheels_example_tasks_run_by_name(tree, tmp_path):
     built = sorted((tree / "wheel").glob("speedratio_pin-*.whl"))  # the test above built it
     wheel = built[0] if built else _wheel(tree, tree / "wheel")
     zipfile.ZipFile(wheel).extractall(tmp_path / "site")
-    code = ("from speedratio_pin import example_tasks as e; "
+    code = ("from speedratio_pin.taskfiles import examples as e; "
             "print(e.path('example:ur5_waypoints')); print(e.names())")  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}  # before the editable install
     result = subprocess.run(
