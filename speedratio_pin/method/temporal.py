@@ -67,13 +67,8 @@ def singular_lead_rates(
     λ̈ = (R⃛ - λ̇³ r_λλλ)·r_λλ / (3 λ̇ r_λλ·r_λλ) the tangential jerk (Eq. 33). Both signs are
     valid solutions; ``branch`` (+1 or -1) picks one.
 
-    Where r_λλ vanishes too (|r_λλ| <= ``vanishing`` · |r_λλλ|: the configuration is within
-    ``vanishing`` rad of a point where r_λλ = 0), Eq. 32 would divide by rounding noise and
-    its sign would decide by the last bits. The generated path is then r_λλλ λ³/6 to leading
-    order, which passes through the point (both sides are reachable, no branch), and λ̇ → ∞
-    as t → 0 (λ ∝ t^(2/3) from rest), so no series in t exists: the step instead matches the
-    desired displacement over one ``period`` h, ΔR = Ṙh + R̈h²/2 + R⃛h³/6, along r_λλλ:
-    λ(h)³ = 6 ΔR·r_λλλ / |r_λλλ|², λ̇ = λ(h)/h, λ̈ = λ⃛ = 0 (:func:`cubic_lead_rates`).
+    Where r_λλ vanishes too (|r_λλ| <= ``vanishing`` · |r_λλλ|), Eq. 32 would divide by
+    rounding noise: the step is :func:`cubic_lead_rates`'s instead.
 
     Args:
         curve: (3, 3) r_λ (≈ 0), r_λλ, r_λλλ of the point, from third-order coordination.
@@ -111,8 +106,12 @@ def singular_lead_rates(
 def cubic_lead_rates(curve: np.ndarray, desired: np.ndarray, period: float | None) -> np.ndarray:
     """λ̇ over one period where r_λ and r_λλ vanish: λ(h)³ = 6 ΔR·r_λλλ / |r_λλλ|².
 
-    See :func:`singular_lead_rates`; the step's generated displacement r_λλλ λ(h)³/6 then has
-    the tangential component of the desired one, ΔR = Ṙh + R̈h²/2 + R⃛h³/6.
+    Near such a point (within ``vanishing`` rad of it, :func:`singular_lead_rates`) the sign of
+    r_λλ is rounding noise. The generated path is r_λλλ λ³/6 to leading order, which passes
+    through the point (both sides are reachable, no branch), and λ̇ → ∞ as t → 0 (λ ∝ t^(2/3)
+    from rest), so no series in t exists: the step instead matches the desired displacement
+    over one period h, ΔR = Ṙh + R̈h²/2 + R⃛h³/6, along r_λλλ, with λ̇ = λ(h)/h and
+    λ̈ = λ⃛ = 0. Its generated displacement r_λλλ λ(h)³/6 has ΔR's tangential component.
 
     Raises:
         SingularityError: r_λλλ vanishes too, or ``period`` is None.
