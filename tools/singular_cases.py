@@ -241,8 +241,8 @@ def _lost_line(name: str) -> Case:
     start = robot.tip_pose(robot.configuration(angles))
     task = Task.line(start, path["length"] * path["direction"], DURATION, robot.points, 3)
     description = f"{spec.what}: {LENGTH * 100:g} cm along the lost direction in {DURATION:g} s"
-    return _case(name, robot, angles, task, description, joint=spec.joint,
-                 singular_angles=singular, offset=spec.offset, direction=path["direction"])  # fmt: skip
+    fields = {"joint": spec.joint, "singular_angles": singular, "offset": spec.offset}
+    return _case(name, robot, angles, task, description, direction=path["direction"], **fields)
 
 
 def _ur5_wrist(motion: str) -> Case:
@@ -260,8 +260,9 @@ def _ur5_wrist(motion: str) -> Case:
         task = Task.line(start, LENGTH * direction, DURATION, robot.points, 3)
         what = f"{LENGTH * 100:g} cm line along {motion} (world)"
     name = f"ur5_wrist_{motion}"
-    return _case(name, robot, singular, task, f"UR5 wrist straight (q5 = 0): {what}",
-                 joint=4, singular_angles=singular, direction=direction, along_lost=False)  # fmt: skip
+    fields = {"joint": 4, "singular_angles": singular, "along_lost": False}
+    description = f"UR5 wrist straight (q5 = 0): {what}"
+    return _case(name, robot, singular, task, description, direction=direction, **fields)
 
 
 def names() -> list[str]:
@@ -278,11 +279,126 @@ def build(name: str) -> Case:
     """
     if name in LOST_LINES:
         return _lost_line(name)
-    if name.startswith("ur5_wrist_") and name[len("ur5_wrist_"):] in UR5_WRIST:
-        return _ur5_wrist(name[len("ur5_wrist_"):])
+    if name.startswith("ur5_wrist_") and name[len("ur5_wrist_") :] in UR5_WRIST:
+        return _ur5_wrist(name[len("ur5_wrist_") :])
     raise KeyError(f"unknown case {name!r}; known: {names()}")
 
 
 def cases() -> list[Case]:
     """Every case (:func:`names`)."""
     return [build(name) for name in names()]
+
+
+# --- the runs -------------------------------------------------------------------------------
+
+#: Slack on the limits in :func:`judge` (round-off of the held polynomials).
+LIMIT_SLACK = 1e-3
+
+
+def judge(result, case: Case) -> tuple[bool, str]:
+    """(succeeded, why not): max and final error <= 1 mm, no limit left, end within 1.5 T.
+
+    To be replaced by the shared rule of ``benchmarks/campaign.py`` once it lands. The run
+    lasts 1.5 × the task's duration (:func:`run_case`), so its final sample is "the end".
+    """
+    if result.failure is not None:
+        return False, result.failure
+    final, worst = float(result.errors[-1]), float(result.errors.max())
+    nv = case.robot.nv
+    vmax = np.broadcast_to(np.asarray(case.limits.velocity, float), nv)
+    amax = np.broadcast_to(np.asarray(case.limits.acceleration, float), nv)
+    over_v = float(np.max(np.abs(result.dq) / vmax))
+    over_a = float(np.max(np.abs(result.ddq) / amax))
+    over_jump = float(result.jumps.max() * result.rate / amax.min()) if len(result.jumps) else 0.0
+    if max(over_v, over_a, over_jump) > 1.0 + LIMIT_SLACK:
+        return False, f"limit left (v {over_v:.2f}×, a {over_a:.2f}×, Δq̇/h {over_jump:.2f}×)"
+    if worst > TOLERANCE or final > TOLERANCE:
+        return False, f"missed (max {worst * 1e3:.3g} mm, final {final * 1e3:.3g} mm)"
+    return True, "succeeded"
+
+
+#: The baselines' settings: the accuracy sweep's best on ur5-singular-start at 100 Hz, every
+#: servo (benchmarks/results/latest.json): pink damping 1e-7; DLS λ = 10^-3.5, k = rate/2.
+PINK_DAMPING = 1e-7
+DLS_DAMPING, DLS_GAIN_FRACTION = 10**-3.5, 0.5
+
+
+def _methods(case: Case, servo) -> dict[str, Callable]:
+    """Factories of ours (order 2), pink and DLS rate for ``servo`` (pink when installed)."""
+    gain = DLS_GAIN_FRACTION * case.rate
+    families = {
+        "ours": lambda: methods.SpeedRatio(case, 2, servo),
+        "DLS": lambda: methods.ResolvedRateDLS(case, DLS_DAMPING, gain, servo),
+    }
+    if methods.pink_available() is None:
+        families["pink"] = lambda: methods.PinkIK(case, PINK_DAMPING, servo=servo)
+    return families
+
+
+def run_case(case: Case, servo_name: str) -> dict[str, dict]:
+    """Each method's closed loop for 1.5 T: outcome, max position and path error [m]."""
+    servo = plant.SERVOS[servo_name]
+    long = replace(case, duration=1.5 * case.duration)
+    rows = {}
+    for family, factory in _methods(case, servo).items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = plant.run(factory(), long, servo)
+        ok, why = judge(result, case)
+        finite = result.errors[np.isfinite(result.errors)]
+        path = plant.path_errors(case.task, result.positions)
+        rows[family] = {
+            "outcome": why, "succeeded": ok,
+            "max": float(finite.max()) if len(finite) else float("nan"),
+            "path": float(np.max(path)) if len(path) else float("nan"),
+        }  # fmt: skip
+    return rows
+
+
+def _outcome(text: str) -> str:
+    """A run's failure "t=…s Class: message" as "Class at t …s: message" (60 characters)."""
+    time, _, rest = text.partition(" ")
+    if not time.startswith("t="):
+        return text
+    kind, _, message = rest.partition(": ")
+    short = message if len(message) <= 60 else message[:57] + "..."
+    return f"{kind} at {time[2:]}: {short}".rstrip(": ")
+
+
+def _cell(row: dict | None) -> str:
+    """Outcome and max / path error [mm] of one method's run ("n/a": not installed)."""
+    if row is None:
+        return "n/a | n/a"
+    errors = f"{row['max'] * 1e3:.3g} / {row['path'] * 1e3:.3g}"
+    return f"{_outcome(row['outcome']).replace('|', '/')} | {errors}"
+
+
+def table(case_names, servo_names) -> str:
+    """The Markdown table of every case on every servo."""
+    header = "| case | servo | " + " | ".join(
+        f"{m} outcome | {m} max / path [mm]" for m in ("ours", "pink", "DLS")
+    )
+    lines = [header + " |", "|" + "---|" * 8]
+    for name in case_names:
+        case = build(name)
+        for servo in servo_names:
+            rows = run_case(case, servo)
+            cells = " | ".join(_cell(rows.get(m)) for m in ("ours", "pink", "DLS"))
+            lines.append(f"| {name} | {servo} | {cells} |")
+            print(lines[-1], file=sys.stderr, flush=True)
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """Command line: the table of the chosen cases and servos."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--servos", nargs="+", default=["velocity", "acceleration"],
+                        choices=list(plant.SERVOS))  # fmt: skip
+    parser.add_argument("--names", nargs="+", default=names(), choices=names())
+    args = parser.parse_args(argv)
+    print(table(args.names, args.servos))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
