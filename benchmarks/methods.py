@@ -13,16 +13,24 @@ position servo send the set-point that makes the lag land there (``servo.lag_set
 same compensation ours makes.
 
 Baselines work on the stacked 3K × nv point Jacobian of the same K control points as ours.
+
+Every method gets the same allowance for velocity jumps on a scene (``plant.jumps_counted``):
+where the scene's limits count Δq̇/h against a_max, ours counts it and the baselines limit it;
+where they do not (the paper's singular starts, whose servo may jump), ours jumps and the
+baselines skip their rate-of-change limit too. The scene's limits are the robot's, not a
+method's, so one rule for all keeps the comparison like for like, and ours runs as the paper
+states it; the ``-ramped`` scenes give the comparison with the jumps counted.
 """
 
 from __future__ import annotations
 
+import collections
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from plant import ACCELERATION, Servo
+from plant import ACCELERATION, Servo, jumps_counted
 from scenes import Scene
 
 from speedratio_pin.control.servo import UnseenCommands, end_velocity, lag_setpoint
@@ -59,7 +67,8 @@ class SpeedRatio:
     """Ours: :class:`speedratio_pin.Tracker` (order 2 with hold 2, or order 3 with hold 3).
 
     The tracker knows the feedback period, as ``speedratio_pin.sim.simulate`` tells it, so its
-    limits also bound the velocity reached at the end of each interval.
+    limits also bound the velocity reached at the end of each interval. ``statuses`` counts
+    the run's steps per ``command.info.status`` (empty where the tracker has no such field).
     """
 
     def __init__(self, scene: Scene, order: int = 2, servo: Servo = ACCELERATION):
@@ -71,14 +80,19 @@ class SpeedRatio:
         self.hold = order
         self.name = f"ours order {order}"
         self.params: dict = {}
+        self.statuses: collections.Counter[str] = collections.Counter()
 
     def reset(self) -> None:
         """Forget the run (the tracker checks the start pose again)."""
         self.tracker.reset()
+        self.statuses.clear()
 
     def step(self, t: float, q, dq) -> Command:
         """One feedback step of the tracker."""
         c = self.tracker.step(t, q, dq)
+        status = getattr(getattr(c, "info", None), "status", None)
+        if status is not None:
+            self.statuses[str(status)] += 1
         return Command(c.dq, c.ddq, c.dddq, c.q_next, c.dq_hold)
 
 
@@ -93,6 +107,7 @@ class _PointKinematics:
         self.data = self.model.createData()
         self.frames = scene.robot.frame_ids
         self.h = 1.0 / scene.rate
+        self.counts_jumps = jumps_counted(scene, servo)
         self.vmax = np.broadcast_to(np.asarray(scene.limits.velocity, float), scene.robot.nv)
         self.amax = np.broadcast_to(np.asarray(scene.limits.acceleration, float), scene.robot.nv)
 
@@ -138,8 +153,13 @@ class _PointKinematics:
         return np.asarray(dq, float)
 
     def rate_limited(self, dq_cmd: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Scale q̇ to |q̇| ≤ v_max, then the change q̇ - q̇_meas to |Δq̇|/h ≤ a_max (uniform)."""
+        """Scale q̇ to |q̇| ≤ v_max, then the change q̇ - q̇_meas to |Δq̇|/h ≤ a_max (uniform).
+
+        The change is left free where the scene lets the servo jump (``counts_jumps`` False).
+        """
         dq_cmd = dq_cmd * min(1.0, float(np.min(self.vmax / np.maximum(np.abs(dq_cmd), 1e-300))))
+        if not self.counts_jumps:
+            return dq_cmd
         change = dq_cmd - dq
         ratio = np.abs(change) / (self.amax * self.h)
         return dq + change / max(1.0, float(np.max(ratio)))
@@ -268,6 +288,7 @@ class PinkIK:
 
     The QP is min ½|JΔq + e|² + ½ damping |Δq|² under pink's velocity and acceleration limits,
     with v = Δq/h; aiming at the next sample makes it resolved rate with feedback gain 1/h.
+    The acceleration limit (on Δv/h) is left out where the scene lets the servo jump.
     """
 
     hold = 1
@@ -298,7 +319,8 @@ class PinkIK:
         vmax = np.broadcast_to(np.asarray(scene.limits.velocity, float), nv).copy()
         amax = np.broadcast_to(np.asarray(scene.limits.acceleration, float), nv).copy()
         self.acceleration_limit = AccelerationLimit(robot.model, amax)
-        self.limits = [VelocityLimit(robot.model, vmax), self.acceleration_limit]
+        self.limits = [VelocityLimit(robot.model, vmax)]
+        self.limits += [self.acceleration_limit] if self.kin.counts_jumps else []
         self.configuration = pink.Configuration(robot.model, robot.model.createData(), scene.q0)
         self._solve_ik = pink.solve_ik
         self.name = "pink"
