@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-__all__ = ["markdown", "median"]
+import statistics
+
+__all__ = ["markdown", "median", "campaign_markdown", "reason_class"]
 
 
 def median(entry: dict, name: str) -> float | None:
@@ -146,3 +148,114 @@ def _latency_lines(latency: dict) -> list[str]:
         for label, e in latency.items()
         if "first_step_total_s" in e
     ]
+
+
+# The campaign (benchmarks/campaign.py) --------------------------------------------------------
+
+#: Ids listed in a table cell before "...".
+SHOWN_IDS = 8
+
+
+def reason_class(reason: str) -> str:
+    """The class of a campaign record's reason: "limit: velocity", "missed: end", "error: X"."""
+    if reason.startswith("limit: "):
+        return reason.split(" of joint")[0]
+    for missed in ("missed: end", "missed: max error"):
+        if reason.startswith(missed):
+            return missed
+    if reason.startswith("error: "):
+        return "error: " + reason[len("error: ") :].split(":")[0]
+    return reason
+
+
+def _by_task(records: list[dict]) -> dict[tuple, dict[str, dict]]:
+    """(robot, start, servo) -> task -> method -> record."""
+    groups: dict[tuple, dict[str, dict]] = {}
+    for r in records:
+        group = groups.setdefault((r["robot"], r["start"], r["servo"]), {})
+        group.setdefault(r["task"], {})[r["method"]] = r
+    return groups
+
+
+def _ok(runs: dict, method: str) -> bool:
+    return runs.get(method, {}).get("outcome") == "succeeded"
+
+
+def _ids(tasks: list[str]) -> str:
+    if not tasks:
+        return "0"
+    shown = sorted(tasks, key=lambda t: int(t.rsplit("#", 1)[1]))[:SHOWN_IDS]
+    more = ", ..." if len(tasks) > SHOWN_IDS else ""
+    return f"{len(tasks)} ({', '.join(shown)}{more})"
+
+
+def _failures(tasks: dict[str, dict]) -> str:
+    counts: dict[str, int] = {}
+    for runs in tasks.values():
+        r = runs.get("ours")
+        if r is not None and r["outcome"] == "failed":
+            counts[reason_class(r["reason"])] = counts.get(reason_class(r["reason"]), 0) + 1
+    return "; ".join(f"{k} ×{v}" for k, v in sorted(counts.items())) or "-"
+
+
+def _medians(tasks: dict[str, dict], key: str, baselines: list[str]) -> str:
+    """Median ``key`` of ours vs the best baseline on the tasks every method completes."""
+    common = [runs for runs in tasks.values() if all(_ok(runs, m) for m in ["ours", *baselines])]
+    if not common or not baselines:
+        return "-"
+    median = {m: statistics.median(runs[m][key] for runs in common) for m in ["ours", *baselines]}
+    best = min(baselines, key=median.get)
+    ratio = median["ours"] / median[best] if median[best] > 0 else float("inf")
+    return f"{median['ours']:.2e} vs {median[best]:.2e} ({best}): {ratio:.2g} (n={len(common)})"
+
+
+def _baseline_only(tasks: dict[str, dict], baselines: list[str]) -> list[str]:
+    """The tasks a baseline completes and ours does not."""
+    return [t for t, runs in tasks.items()
+            if not _ok(runs, "ours") and any(_ok(runs, b) for b in baselines)]  # fmt: skip
+
+
+def _campaign_row(group: tuple, tasks: dict[str, dict], baselines: list[str]) -> list:
+    count = {m: sum(_ok(runs, m) for runs in tasks.values()) for m in ["ours", *baselines]}
+    refused = sum(runs.get("ours", {}).get("outcome") == "refused" for runs in tasks.values())
+    lost = _baseline_only(tasks, baselines)
+    won = [f"{b} {sum(_ok(r, 'ours') and not _ok(r, b) for r in tasks.values())}"
+           for b in baselines]  # fmt: skip
+    cells = [*group, len(tasks), count["ours"], refused, _failures(tasks)]
+    cells += [count[b] for b in baselines]
+    cells += [_ids(lost), ", ".join(won) or "-"]
+    cells += [_medians(tasks, "max_position_error", baselines)]
+    cells += [_medians(tasks, "max_path_error", baselines)]
+    return cells
+
+
+def campaign_markdown(records: list[dict]) -> str:
+    """The campaign's table per robot × start × servo, and the overall baseline-only line."""
+    if not records:
+        return "(no records)"
+    present = {r["method"] for r in records}
+    baselines = [m for m in ("pink", "DLS") if m in present]
+    groups = _by_task(records)
+    headers = ["robot", "start", "servo", "tasks", "ours ok", "ours refused", "ours failed"]
+    headers += [f"{b} ok" for b in baselines]
+    headers += ["a baseline completes, ours not", "ours completes, baseline not"]
+    headers += ["median max error, all complete: ours vs best", "median path error: same"]
+    rows = [_campaign_row(g, groups[g], baselines) for g in sorted(groups)]
+    pairs = sum(len(tasks) for tasks in groups.values())
+    lost = sum(len(_baseline_only(tasks, baselines)) for tasks in groups.values())
+    tasks = len({r["task"] for r in records})
+    lines = [_table(headers, rows), ""]
+    lines.append(f"- {tasks} tasks × servos = {pairs} task-servo pairs; a baseline completes "
+                 f"and ours does not on {lost} ({100 * lost / pairs:.1f} %).")  # fmt: skip
+    lines += _status_line(records)
+    return "\n".join(lines)
+
+
+def _status_line(records: list[dict]) -> list[str]:
+    totals: dict[str, int] = {}
+    for r in records:
+        for status, n in (r.get("statuses") or {}).items():
+            totals[status] = totals.get(status, 0) + n
+    if not totals:
+        return []
+    return ["- ours' steps per status: " + ", ".join(f"{k} {v}" for k, v in sorted(totals.items()))]
