@@ -23,7 +23,13 @@ import numpy as np
 
 from ..maths.geometry import PathGeometry
 from ..method.coordination import Coordination, solve
-from ..method.singular import Singularity, classify, coordinate_nonordinary, near_singular
+from ..method.singular import (
+    Singularity,
+    body_motion,
+    classify,
+    coordinate_nonordinary,
+    near_singular,
+)
 from ..method.temporal import lead_rates, singular_lead_rates
 from ..model.robot import KinematicState, Robot
 from .stages import SingularityStrategy
@@ -72,8 +78,13 @@ class Situation:
 
     @cached_property
     def rank_class(self) -> Singularity:
-        """The class by the rank of J' and of [J' P'] (Eq. 37, :func:`.singular.classify`)."""
-        return classify(self.robot, self.state, self.geometries)
+        """The class by the rank of J' and of [J' P'] (Eq. 37, :func:`.singular.classify`).
+
+        P' is the desired rigid motion timed by the clock, one shared rate for all points
+        (:func:`.singular.body_motion` of ``desired``: P', or P'' from rest), not the corrected
+        motion, whose per-point feedback is not a rigid velocity field.
+        """
+        return classify(self.robot, self.state, body_motion(self.desired))
 
     @property
     def flagged(self) -> bool:

@@ -401,7 +401,7 @@ class Tracker:
                 f"{self.start_tolerance:g} m): move the robot onto the path first",
                 worst,
             )
-        check_leavable(self.robot, state, self.task.path_geometries(tau, 3), t)
+        check_leavable(self.robot, state, self.task.time_derivatives(tau, 3), t)
         self._started = True
 
     def _solve(self, state, arcs, corrected) -> Coordination:

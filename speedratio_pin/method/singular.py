@@ -1,21 +1,21 @@
 """Singularity classes and the non-ordinary case for one point (paper Sec. 2.5, 3, App. C).
 
 A configuration is *nonsingular* when the point Jacobian J' has full rank (6 for three points,
-3 for one, or nv if smaller), *ordinary* when the rank drops and the desired tangents P' are
-not in col J' (Eq. 37: rank [J' P'] = rank J' + 1), and *non-ordinary* when P' ∈ col J'
-(App. C). P' is any rigid-body-consistent stack of tangents; here it is found as the null space
-of [J' | -T_1 ⊕ ... ⊕ -T_K]: a null vector with u ≠ 0 is a joint motion that produces the
-desired tangents.
+3 for one, or nv if smaller), *ordinary* when the rank drops and the desired motion P' is not
+in col J' (Eq. 37: rank [J' P'] = rank J' + 1), and *non-ordinary* when P' ∈ col J' (App. C;
+for one point rank [J T] = rank J). P' is the stack of the points' dP_i/dσ with ONE shared
+parameter σ (Eq. 37's column, the ratios dq_i/dq_1 of Eq. 38 included): the velocity field of
+the desired rigid motion at the points, tested as one column, not as one free-rate tangent
+column per point (:func:`body_motion` takes it from the task's time derivatives).
 """
 
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
 
 import numpy as np
 
-from ..exceptions import LeadJointError, SingularityError
+from ..exceptions import LeadJointError, SingularityError, TaskError
 from ..maths.geometry import PathGeometry
 from ..model.robot import KinematicState, Robot
 from ..tolerances import (
@@ -23,6 +23,7 @@ from ..tolerances import (
     RANK_TOLERANCE,
     REAL_ROOT,
     REST_FRACTION,
+    REST_SPEED,
     TANGENT_IN_RANGE,
     TINY,
 )
@@ -30,12 +31,12 @@ from .coordination import Coordination, resolve_lead
 
 __all__ = [
     "Singularity",
+    "body_motion",
     "check_leavable",
     "classify",
     "coordinate_nonordinary",
     "near_singular",
 ]
-
 
 
 class Singularity(str, enum.Enum):
@@ -52,10 +53,15 @@ class Singularity(str, enum.Enum):
         return format(str(self.value), spec)
 
 
-def _rank(matrix: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    _, values, right_t = np.linalg.svd(matrix)
+def _column_space(matrix: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (columns) of col ``matrix`` at its numerical rank (Eq. 37).
+
+    A singular value counts when it exceeds :data:`RANK_TOLERANCE` times the largest, so the
+    rank depends on neither the units nor the scale of ``matrix``.
+    """
+    left, values, _ = np.linalg.svd(matrix, full_matrices=False)
     rank = int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY)))
-    return rank, values, right_t
+    return left[:, :rank]
 
 
 def near_singular(
@@ -96,52 +102,101 @@ def near_singular(
     return bool(np.all(u1 <= tolerance * scale))
 
 
-def check_leavable(robot: Robot, state: KinematicState, geometries, t: float) -> None:
+def body_motion(derivatives) -> np.ndarray:
+    """The body's desired motion at the points with one shared parameter, (K, 3) (Eq. 37).
+
+    Eq. 37's column P' stacks dP_i/dq_1 = (dP_i/dq_i)(dq_i/dq_1) (Eq. 38): the velocity field
+    of the desired rigid motion at the control points, all at one rate. With the task's time
+    derivatives that is P'_i = dP_i/dτ wherever the task moves. Where it starts from rest (the
+    largest |P'_i| at most :data:`REST_SPEED`, as in ``Clock.commit_progress``), P' = 0 says
+    nothing, and the motion leaves along the first derivative that does not vanish:
+    P''_i = σ̈ dP_i/dσ from rest, or P'''_i when σ̈ = 0 as well. One order is chosen for all
+    points, so a point at rest in a moving body (on a rotation axis) keeps its zero.
+
+    Args:
+        derivatives: (K, m+1, 3) P, P', P'', ... of each point (``Task.time_derivatives``).
+
+    Returns:
+        (K, 3): the first of P', P'', ... whose largest row exceeds :data:`REST_SPEED`; zeros
+        when the motion is at rest to order m.
+    """
+    derivatives = np.asarray(derivatives, dtype=float)
+    for order in range(1, derivatives.shape[1]):
+        motion = derivatives[:, order]
+        if np.linalg.norm(motion, axis=1).max(initial=0.0) > REST_SPEED:
+            return motion
+    return np.zeros_like(derivatives[:, 0])
+
+
+def check_leavable(robot: Robot, state: KinematicState, derivatives, t: float) -> None:
     """A :class:`SingularityError` for a start the three-point method cannot leave.
 
-    At a non-ordinary singularity (App. C) the desired tangents lie in the column space of the
-    rank-deficient Jacobian, and the speed ratios are not unique; App. C is implemented for one
-    point on a 3-DOF arm only (:func:`coordinate_nonordinary`).
+    At a non-ordinary singularity (App. C) the body's desired motion lies in the column space
+    of the rank-deficient Jacobian (Eq. 37: rank [J' P'] = rank J'), and the speed ratios are
+    not unique; App. C is implemented for one point on a 3-DOF arm only
+    (:func:`coordinate_nonordinary`).
+
+    Args:
+        robot: the robot.
+        state: its kinematics at the start pose.
+        derivatives: (K, m+1, 3) the task's P, P', P'', ... at the start (m >= 1); the rigid
+            motion tested is their :func:`body_motion`.
+        t: the start time (for the message).
 
     Raises:
         SingularityError: a three-point start at a non-ordinary singularity.
     """
     if robot.num_points == 1 or robot.nv > robot.task_rank:
         return
-    if classify(robot, state, geometries) is Singularity.NON_ORDINARY:
+    if classify(robot, state, body_motion(derivatives)) is Singularity.NON_ORDINARY:
         raise SingularityError(
-            f"the start at t = {t} is a non-ordinary singularity (App. C): the path's "
-            "tangents lie in the column space of the rank-deficient Jacobian, so the speed "
-            "ratios are not unique; App. C is implemented for one point on a 3-DOF arm. Start "
-            "away from the singular pose, or move along a direction the singular arm cannot "
-            "make (an ordinary singularity, Eq. 37)",
+            f"the start at t = {t} is a non-ordinary singularity (App. C): the body's desired "
+            "motion lies in the column space of the rank-deficient Jacobian (rank [J' P'] = "
+            "rank J', Eq. 37), so the speed ratios are not unique; App. C is implemented for "
+            "one point on a 3-DOF arm. Start away from the singular pose, or move along a "
+            "direction the singular arm cannot make (an ordinary singularity, Eq. 37)",
             t,
         )
 
 
-def classify(robot: Robot, q, geometries: Sequence[PathGeometry]) -> Singularity:
-    """Classify ``q`` for the desired tangents of ``geometries`` (Eq. 37, App. C).
+def classify(robot: Robot, q, motion) -> Singularity:
+    """Classify ``q`` for the body's desired motion ``motion`` (Eq. 37, App. C).
+
+    NONSINGULAR when J' has full rank; else ORDINARY when rank [J' P'] = rank J' + 1 (P' has a
+    component outside col J' that the arm cannot make at first order, Sec. 2.5) and
+    NON_ORDINARY when P' ∈ col J' (App. C; for one point rank [J T] = rank J). Both ranks are
+    relative: a singular value of J' counts above :data:`RANK_TOLERANCE` times the largest,
+    and P' leaves col J' when its residual after the projection on col J' exceeds
+    :data:`TANGENT_IN_RANGE` times |P'|, so neither units nor speeds decide. A motion at rest
+    (P' = 0) has no direction in col J' to follow: ORDINARY (u_1 = 0, the arm holds).
+
+    Args:
+        robot: the robot.
+        q: the configuration, or its :class:`KinematicState`.
+        motion: (K, 3) the stacked P'_i of Eq. 37: the points' velocities in the desired rigid
+            motion with ONE shared parameter (:func:`body_motion`), not per-point unit
+            tangents; any common scale.
 
     Raises:
         StateError: ``q`` of the wrong size or not finite (when ``q`` is not a KinematicState).
+        TaskError: ``motion`` is not K × 3 finite numbers.
     """
     state = q if isinstance(q, KinematicState) else robot.state(q)
     k_points = robot.num_points
-    jac = state.jacobians.reshape(3 * k_points, robot.nv)
-    full = min(robot.nv, robot.task_rank)
-    rank_j, _, _ = _rank(jac)
-    if rank_j >= full:
+    column = np.asarray(motion, dtype=float)
+    if column.shape != (k_points, 3) or not np.all(np.isfinite(column)):
+        raise TaskError(
+            f"the motion to classify must be ({k_points}, 3) finite numbers, got shape "
+            f"{column.shape}"
+        )
+    basis = _column_space(state.jacobians.reshape(3 * k_points, robot.nv))
+    if basis.shape[1] >= min(robot.nv, robot.task_rank):
         return Singularity.NONSINGULAR
-    tangents = np.zeros((3 * k_points, k_points))
-    for i, geometry in enumerate(geometries):
-        tangents[3 * i : 3 * i + 3, i] = -geometry.T
-    augmented = np.hstack([jac, tangents])
-    rank_a, _, right_t = _rank(augmented)
-    null = right_t[rank_a:]  # rows span the null space of [J' | -T]
-    scale = np.linalg.norm(jac, axis=0).max()
-    speed_part = np.abs(null[:, robot.nv :]).max(initial=0.0)
-    produces_tangent = speed_part > TANGENT_IN_RANGE * max(1.0, scale)
-    return Singularity.NON_ORDINARY if produces_tangent else Singularity.ORDINARY
+    column = column.reshape(3 * k_points)
+    size = float(np.linalg.norm(column))
+    residual = float(np.linalg.norm(column - basis @ (basis.T @ column)))
+    leaves = size <= TINY or residual > TANGENT_IN_RANGE * size
+    return Singularity.ORDINARY if leaves else Singularity.NON_ORDINARY
 
 
 def _c1_line(

@@ -33,7 +33,12 @@ from speedratio_pin import (
     paper_example,
     simulate,
 )
-from speedratio_pin.method.singular import Singularity, classify, coordinate_nonordinary
+from speedratio_pin.method.singular import (
+    Singularity,
+    body_motion,
+    classify,
+    coordinate_nonordinary,
+)
 from speedratio_pin.paths import ScrewMotion
 
 #: spatial3r with the elbow straight (θ3 = 0): rank J = 2.
@@ -46,11 +51,6 @@ CONTACT_STEPS = (0.02, 0.01, 0.005, 0.0025)
 @pytest.fixture(scope="module")
 def arm3():
     return Robot.from_example("spatial3r", points=[[0.0, 0.0, 0.0]])
-
-
-def _line(point, tangent):
-    tangent = np.asarray(tangent, float) / np.linalg.norm(tangent)
-    return PathGeometry.from_derivatives(np.array([point, tangent, np.zeros(3), np.zeros(3)]))
 
 
 def _arc_geometry(arc):
@@ -78,34 +78,33 @@ def test_radial_tangent_at_the_straight_elbow_is_ordinary(arm3):
     wrist = arm3.positions(Q_ELBOW)[0]
     radial = wrist - SHOULDER  # |wrist - shoulder| is at its maximum: radial ⊥ col J
     np.testing.assert_allclose(arm3.state(Q_ELBOW).jacobians[0].T @ radial, 0.0, atol=1e-12)
-    assert classify(arm3, Q_ELBOW, [_line(wrist, radial)]) is Singularity.ORDINARY
+    assert classify(arm3, Q_ELBOW, [radial]) is Singularity.ORDINARY
     # any tangent with a component outside col J is ordinary as well
     tilted = radial / np.linalg.norm(radial) + 0.7 * random_unit(np.random.default_rng(1))
-    assert classify(arm3, Q_ELBOW, [_line(wrist, tilted)]) is Singularity.ORDINARY
+    assert classify(arm3, Q_ELBOW, [tilted]) is Singularity.ORDINARY
 
 
 def test_tangent_in_the_column_space_is_non_ordinary(arm3):
     state = arm3.state(Q_ELBOW)
-    wrist, jac = state.positions[0], state.jacobians[0]
-    assert classify(arm3, Q_ELBOW, [_line(wrist, jac[:, 1])]) is Singularity.NON_ORDINARY
+    jac = state.jacobians[0]
+    assert classify(arm3, Q_ELBOW, [jac[:, 1]]) is Singularity.NON_ORDINARY
     mixed = 0.4 * jac[:, 0] - 1.3 * jac[:, 2]
-    assert classify(arm3, Q_ELBOW, [_line(wrist, mixed)]) is Singularity.NON_ORDINARY
+    assert classify(arm3, Q_ELBOW, [mixed]) is Singularity.NON_ORDINARY
 
 
 def test_generic_configuration_is_nonsingular(arm3):
     rng = np.random.default_rng(4)
     q = np.array([0.2, 0.3, 0.8])
-    wrist = arm3.positions(q)[0]
     for _ in range(3):
-        assert classify(arm3, q, [_line(wrist, random_unit(rng))]) is Singularity.NONSINGULAR
+        assert classify(arm3, q, [random_unit(rng)]) is Singularity.NONSINGULAR
 
 
 def test_the_papers_start_is_ordinary():
     example = paper_example()
-    geometries = example.task.path_geometries(0.0, 3)
-    assert classify(example.robot, THETA0, geometries) is Singularity.ORDINARY
+    motion = body_motion(example.task.time_derivatives(0.0, 3))  # from rest: P''
+    assert classify(example.robot, THETA0, motion) is Singularity.ORDINARY
     theta = THETA0 + np.deg2rad([0.0, 0.0, -30.0, 0.0, 0.0, 0.0])
-    assert classify(example.robot, theta, geometries) is Singularity.NONSINGULAR
+    assert classify(example.robot, theta, motion) is Singularity.NONSINGULAR
 
 
 # -- App. C: first and second order at a non-ordinary singularity ---------------------------
@@ -116,7 +115,7 @@ def test_the_papers_start_is_ordinary():
 def test_app_c_ratios_satisfy_c1_and_give_second_order_contact(arm3, lead, radius):
     arc, jac = _non_ordinary_arc(arm3, radius)
     geometry = _arc_geometry(arc)
-    assert classify(arm3, Q_ELBOW, [geometry]) is Singularity.NON_ORDINARY
+    assert classify(arm3, Q_ELBOW, [arc.tangent]) is Singularity.NON_ORDINARY
     result = coordinate_nonordinary(arm3, Q_ELBOW, geometry, lead)
     assert np.all(np.isfinite(result.n)) and np.all(np.isfinite(result.u))
     n1, n2 = result.n
