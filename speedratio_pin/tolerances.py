@@ -111,3 +111,13 @@ CORRECTED_SPEED_FRACTION = 1e-3
 #: Control points whose speed along the path is within 1 - this of the fastest tie; the first
 #: of them times the lead.
 TIE_FRACTION = 0.99
+
+#: A run is back on its task after a degraded or stopped episode when every point is within
+#: this of its desired position [m] and the clock within one period of t (docs/design.md §14).
+RECOVERED_ERROR = 1e-5
+#: Default longest time the task clock may stay stopped by a limit before the tracker takes
+#: the least-deviation command instead of waiting [s] (``Tracker(max_stall=...)``).
+MAX_STALL = 0.25
+#: Default largest predicted deviation a degraded step accepts before it raises the exact
+#: step's error (``Tracker(max_deviation=...)``) [m]: ten times the tracking tolerance.
+MAX_DEVIATION = 1e-2

@@ -12,11 +12,12 @@ step), the last slot a one-element list that caches the materialized plain tuple
 
 from __future__ import annotations
 
-from ..control.commands import StepInfo
+from ..control.commands import Status, StepInfo
 from ..method.coordination import Coordination
 from ..method.singular import Singularity
 
 _NONSINGULAR = Singularity.NONSINGULAR  # the only class a compiled step has
+_EXACT = Status.EXACT
 
 __all__ = ["LazyCoordination", "LazyStepInfo", "lazy_info"]
 
@@ -128,7 +129,7 @@ class LazyStepInfo(_Lazy, StepInfo):
             cache[0] = _new(StepInfo, (
                 lead, _NONSINGULAR, False, _view(out, errors), _view(out, rates_e),
                 self.coordination, out[rates[0] : rates[1]], False, point, False, tau, delay,
-                nu, "",
+                nu, "", _EXACT, 0.0,
             ))  # fmt: skip
         return cache[0]
 
@@ -142,6 +143,8 @@ class LazyStepInfo(_Lazy, StepInfo):
     delay = property(lambda self: _get(self, 3))
     clock_rate = property(lambda self: _get(self, 4))
     binding = property(lambda self: "")
+    status = property(lambda self: _EXACT)  # the compiled step runs the exact common step
+    deviation = property(lambda self: 0.0)
     errors = property(lambda self: self.materialize()[3])
     error_rates = property(lambda self: self.materialize()[4])
     lead_rates = property(lambda self: self.materialize()[6])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -13,7 +14,39 @@ if TYPE_CHECKING:
     from .limits import Scaling
     from .stages import SingularityStrategy
 
-__all__ = ["StepInfo", "Command", "StepPlan"]
+__all__ = ["Status", "StepInfo", "Command", "StepPlan"]
+
+
+class Status(str, enum.Enum):
+    """What one step did (``StepInfo.status``; a str: its value), as a servo reports it.
+
+    The codes follow the spirit of MoveIt Servo's status (no warning, decelerating for a
+    singularity or a limit, halted):
+
+    - ``EXACT``: the path and its timing, as the speed ratios give them (Eqs. 20-25);
+    - ``TIME_SCALED``: the path kept, the task clock slowed or a rate clipped by a limit
+      (``binding`` names the joint and the limit);
+    - ``SINGULAR``: the path kept at a singular configuration (Eqs. 32-33, App. C);
+    - ``DEGRADED``: no exact command fits the limits: the least-deviation command within them
+      (:mod:`.degraded`; ``deviation`` is the error it accepts over the period);
+    - ``RECOVERING``: exact again after degraded or stopped steps, the error or the delay not
+      yet back below :data:`~speedratio_pin.tolerances.RECOVERED_ERROR` and one period;
+    - ``STOPPED``: the path kept with the task clock stopped by a limit (``binding``); after
+      ``max_stall`` seconds of it the tracker degrades instead of waiting.
+    """
+
+    EXACT = "exact"
+    TIME_SCALED = "time-scaled"
+    SINGULAR = "singular"
+    DEGRADED = "degraded"
+    RECOVERING = "recovering"
+    STOPPED = "stopped"
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+    def __format__(self, spec: str) -> str:
+        return format(str(self.value), spec)
 
 
 class StepInfo(NamedTuple):
@@ -32,6 +65,12 @@ class StepInfo(NamedTuple):
         dwell: True when a fixed lead passed through a dwell at this step (Sec. 2.6).
         task_time: τ, the task time followed [s]; delay: t - τ [s].
         clock_rate: dτ/dt over the coming period; binding: the limit that bound, or "".
+        status: what the step did (:class:`Status`).
+        deviation: on a degraded step, the largest predicted position error at the end of
+            the period [m] it accepts; 0 on the others.
+
+    On a degraded step ``coordination`` is None (no speed ratios were used) and
+    ``lead_rates`` is empty.
     """
 
     lead: int
@@ -39,7 +78,7 @@ class StepInfo(NamedTuple):
     singular: bool
     errors: np.ndarray
     error_rates: np.ndarray
-    coordination: Coordination
+    coordination: Coordination | None
     lead_rates: np.ndarray
     saturated: bool
     temporal_point: int
@@ -48,6 +87,8 @@ class StepInfo(NamedTuple):
     delay: float
     clock_rate: float
     binding: str
+    status: str = Status.EXACT
+    deviation: float = 0.0
 
 
 class Command(NamedTuple):

@@ -71,6 +71,9 @@ def check_settings(robot, task, given: dict) -> dict:
         "max_joint_rate": positive(
             "max_joint_rate", given["max_joint_rate"], LimitsError, inf=True
         ),
+        "max_deviation": None if given["max_deviation"] is None
+        else positive("max_deviation", given["max_deviation"], TaskError, inf=True),
+        "max_stall": positive("max_stall", given["max_stall"], TaskError, zero=True, inf=True),
     }
 
 
@@ -115,8 +118,9 @@ def _check_choices(robot, given: dict) -> None:
     if limits is not None and not isinstance(limits, Limits):
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
     _check_stages(given)
-    if not isinstance(given.get("compiled", True), (bool, np.bool_)):
-        raise TaskError(f"compiled must be True or False, got {given['compiled']!r}")
+    for flag in ("compiled", "degrade"):
+        if not isinstance(given.get(flag, True), (bool, np.bool_)):
+            raise TaskError(f"{flag} must be True or False, got {given[flag]!r}", given[flag])
 
 
 def _check_stages(given: dict) -> None:

@@ -24,10 +24,11 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
-from ..exceptions import LimitsError, SingularityError, TaskError
+from ..exceptions import JointRangeError, LimitsError, SingularityError, TaskError
 from ..maths import series
 from ..maths.geometry import PathGeometry, corrected_arcs
 from ..method.coordination import Coordination, solve
@@ -37,9 +38,16 @@ from ..method.temporal import checked_joint_derivatives, temporal_point
 from ..model.joints import JointMap
 from ..model.robot import Robot
 from ..paths.task import Task
-from ..tolerances import NEAR_SINGULAR_TOLERANCE, START_TOLERANCE
-from .clock import CATCH_UP, TaskClock
-from .commands import Command, StepInfo, StepPlan
+from ..tolerances import (
+    MAX_DEVIATION,
+    MAX_STALL,
+    NEAR_SINGULAR_TOLERANCE,
+    START_TOLERANCE,
+    STOPPED_FRACTION,
+)
+from .clock import CATCH_UP, ClockState, TaskClock
+from .commands import Command, Status, StepInfo, StepPlan
+from .degraded import Recovery, acceleration_box, least_deviation
 from .feedback import Feedback, Stability, default_gains
 from .limits import Limits, TimeScaler
 from .servo import Servo, UnseenCommands, end_velocity
@@ -48,6 +56,21 @@ from .stages import LeadPolicy, Limiter, SingularityStrategy
 from .strategies import DEFAULT_STRATEGIES, Situation, select
 
 __all__ = ["StepInfo", "Command", "StepPlan", "Tracker", "register_fast_step"]
+
+
+class _Observation(NamedTuple):
+    """Stages 1-3 of a step: the clock, the kinematics, the errors and the corrected motion."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    clock: ClockState
+    base: np.ndarray
+    desired: np.ndarray
+    state: object
+    errors: np.ndarray
+    error_rates: np.ndarray
+    aimed: np.ndarray
+    corrected: np.ndarray
 
 #: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
 #: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
@@ -116,6 +139,15 @@ class Tracker:
         servo_balance: on a velocity servo or a lagging position servo, aim the samples so that
             the error inside each period is balanced, ±E/2 instead of 0 at the instants and E
             between them (:mod:`.servo`); False lands on the path at the instants.
+        degrade: where no exact command fits the limits (a LimitsError, a SingularityError of
+            the exact step, a clock stopped longer than ``max_stall``), command the least
+            deviation within the limits (:mod:`.degraded`, ``info.status == "degraded"``) and
+            return to exact tracking as soon as its command fits. False: raise instead.
+        max_deviation: degraded steps that hold the error above this [m] for ``max_stall``
+            seconds without bringing it down raise the exact step's error (no command within
+            the limits follows the path there: out of reach, too fast). None: never.
+        max_stall: the longest the task clock may stay stopped by a limit [s] before the tracker
+            degrades instead of waiting (``info.status == "stopped"`` until then).
 
     Raises:
         TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
@@ -148,6 +180,9 @@ class Tracker:
         servo_balance: bool = True,
         measurement_delay: int | None = None,
         compiled: bool = True,
+        degrade: bool = True,
+        max_deviation: float | None = MAX_DEVIATION,
+        max_stall: float = MAX_STALL,
     ):
         settings = check_settings(robot, task, locals())
         self._configure(robot, task, locals(), settings)
@@ -173,6 +208,8 @@ class Tracker:
         self.singular_tolerance = settings["singular_tolerance"]
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = given["temporal_point"]
+        self.degrade, self.max_deviation = given["degrade"], settings["max_deviation"]
+        self.recovery = Recovery(settings["max_stall"])
         self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"],
                            task.timing.duration)  # fmt: skip
         self.measurement_delay = settings["measurement_delay"]
@@ -245,6 +282,7 @@ class Tracker:
         self._aim = np.zeros((self.robot.num_points, 3))  # the samples aim at P + this
         self._unseen = UnseenCommands(self.robot, self.measurement_delay or 0)
         self.clock.reset()
+        self.recovery.reset()
 
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq.
@@ -260,21 +298,41 @@ class Tracker:
                 or a non-finite command.
             LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
         """
-        if self._fast is not None:
+        if self._fast is not None and not self.recovery.episode:
             fast = self._fast.step(t, q, dq)  # the common step, compiled; None: general path
             if fast is not None:
                 return fast
         return self.general_step(t, q, dq)
 
     def general_step(self, t: float, q, dq) -> Command:
-        """:meth:`step` by the general path only (the compiled one gives the same commands)."""
-        return self.command(self.plan(t, q, dq))
+        """:meth:`step` by the general path only (the compiled one gives the same commands).
 
-    def plan(self, t: float, q, dq) -> StepPlan:
-        """The stage results of the step at time t (see the module docstring); commits nothing.
+        The exact step (:meth:`plan`, :meth:`command`); where it has no command within the
+        limits, or its clock has been stopped longer than ``max_stall``, the least-deviation
+        step (:meth:`degraded_step`) when ``degrade`` is on. A :class:`JointRangeError` (the
+        path pushes a joint stopped at its range end) is raised: no method follows it there.
+        """
+        try:
+            plan = self.plan(t, q, dq)
+            stopped = plan.scaling.saturated and plan.scaling.clock_rate <= STOPPED_FRACTION
+            if self.recovery.stalled(t, stopped) and self._can_degrade():
+                return self.degraded_step(t, q, dq)
+            return self.command(plan)
+        except JointRangeError:
+            raise  # the path pushes a joint into its range end: no method follows it there
+        except (LimitsError, SingularityError) as cause:
+            if not self._can_degrade():
+                raise
+            return self.degraded_step(t, q, dq, cause)
+
+    def _can_degrade(self) -> bool:
+        return bool(self.degrade and self._period and hasattr(self.limiter, "velocity_bounds"))
+
+    def observe(self, t: float, q, dq) -> _Observation:
+        """Stages 1-3 (the clock, kinematics and errors, feedback); commits nothing.
 
         Raises:
-            As :meth:`step`, but for the joint command's own check (:meth:`command`).
+            As :meth:`step`: the state, the time, the start off the path, no period.
         """
         robot = self.robot
         q, dq = self._unseen.predict(robot.check_configuration(q), robot.check_velocity(dq))
@@ -289,10 +347,25 @@ class Tracker:
         state = robot.state(q)  # 2. kinematics and errors
         errors = state.positions - desired[:, 0]
         if not self._started:
-            self._check_start(t, errors, state, clock.time)
+            self._check_on_path(t, errors)
         error_rates = state.jacobians @ dq - desired[:, 1]
         aimed = errors - self._aim
         corrected = self.feedback.correct(desired, aimed, error_rates)  # 3. feedback
+        return _Observation(q, dq, clock, base, desired, state, errors, error_rates, aimed,
+                            corrected)  # fmt: skip
+
+    def plan(self, t: float, q, dq) -> StepPlan:
+        """The stage results of the exact step at time t (module docstring); commits nothing.
+
+        Raises:
+            As :meth:`step`, but for the joint command's own check (:meth:`command`).
+        """
+        robot = self.robot
+        seen = self.observe(t, q, dq)
+        q, dq, clock, base, state = seen.q, seen.dq, seen.clock, seen.base, seen.state
+        if not self._started:
+            check_leavable(robot, state, self.task.path_geometries(clock.time, 3), t)
+        aimed, corrected, desired = seen.aimed, seen.corrected, seen.desired
         arcs = corrected_arcs(self.task, clock.time, corrected, desired)  # 4. geometry, ratios
         settings = (self.order, self._period, self.singular_tolerance, self.branch)
         situation = Situation(robot, state, arcs, corrected, desired, dq,
@@ -310,8 +383,46 @@ class Tracker:
         scaling = self.limiter.apply(  # 7. the limits
             coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
         )
-        return StepPlan(t, q, dq, clock, base, errors, error_rates, coordination, strategy,
-                        point, rates, scaling, dwell)  # fmt: skip
+        return StepPlan(t, q, dq, clock, base, seen.errors, seen.error_rates, coordination,
+                        strategy, point, rates, scaling, dwell)  # fmt: skip
+
+    def degraded_step(self, t: float, q, dq, cause: Exception | None = None) -> Command:
+        """The least-deviation command within the limits (:mod:`.degraded`); commits it.
+
+        Raises:
+            ``cause`` (or a LimitsError): the predicted deviation passes ``max_deviation`` and
+                grows: no command within the limits follows the path there.
+        """
+        seen = self.observe(t, q, dq)
+        h = float(self._period or 0.0)
+        start = self._last_hold if self._last_hold is not None else seen.dq
+        box = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
+        omega = min(self.feedback.decay_rate, 0.25 / h)  # critically damped, k_v h <= 1/2
+        target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
+        step = least_deviation(
+            seen.state, start, target, seen.errors, seen.error_rates, seen.desired[:, 2], box,
+            2 * omega, h,
+        )  # fmt: skip
+        worst = float(step.deviation.max())
+        now = float(np.linalg.norm(seen.errors, axis=1).max())
+        if self.recovery.diverging(t, now, self.max_deviation):
+            raise cause or LimitsError(
+                f"no command within the limits brings the error back at t = {t:.4g} s: it "
+                f"stayed above max_deviation ({self.max_deviation:g} m) for "
+                f"{self.recovery.max_stall:g} s, {now:.3g} m now",
+                now,
+            )
+        joint = np.array([start, step.ddq, np.zeros_like(start)])[: self.order]
+        self._started, self._last_rate = True, None
+        self.recovery.degraded()
+        self.clock.commit(t, seen.clock, seen.clock.rate, seen.clock.acceleration)
+        lead = self.lead if self.lead is not None else int(np.argmax(np.abs(step.ddq)))
+        info = StepInfo(
+            lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
+            np.zeros(0), True, 0, False, seen.clock.time, seen.clock.delay, seen.clock.rate,
+            str(cause or "the task clock stopped too long")[:120], Status.DEGRADED, worst,
+        )  # fmt: skip
+        return self._servo_command(seen.q, joint, info, seen.clock.time, seen.clock.rate)
 
     def command(self, plan: StepPlan) -> Command:
         """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.
@@ -326,13 +437,28 @@ class Tracker:
         self._last_rate = float(plan.nominal_rates[0])
         self._advance_clock(t, plan.clock, scaling, coordination, plan.base[plan.point])
         singularity = plan.strategy.singularity
+        singular = singularity != Singularity.NONSINGULAR
         info = StepInfo(
-            coordination.lead, singularity,
-            singularity != Singularity.NONSINGULAR, plan.errors, plan.error_rates, coordination,
-            scaling.rates, scaling.saturated, plan.point, plan.dwell, plan.clock.time,
-            plan.clock.delay, scaling.clock_rate, scaling.binding,
+            coordination.lead, singularity, singular, plan.errors, plan.error_rates,
+            coordination, scaling.rates, scaling.saturated, plan.point, plan.dwell,
+            plan.clock.time, plan.clock.delay, scaling.clock_rate, scaling.binding,
+            self._exact_status(plan, singular),
         )  # fmt: skip
         return self._servo_command(plan.q, joint, info, plan.clock.time, scaling.clock_rate)
+
+    def _exact_status(self, plan: StepPlan, singular: bool) -> Status:
+        """The :class:`Status` of an exact step."""
+        scaling = plan.scaling
+        if scaling.saturated and scaling.clock_rate <= STOPPED_FRACTION:
+            return Status.STOPPED
+        error = float(np.linalg.norm(plan.errors, axis=1).max())
+        if self.recovery.episode and not self.recovery.recovered(
+            error, plan.clock.delay, self._period
+        ):
+            return Status.RECOVERING
+        if singular:
+            return Status.SINGULAR
+        return Status.TIME_SCALED if scaling.saturated else Status.EXACT
 
     def _servo_command(self, q, joint, info: StepInfo, time: float, rate: float) -> Command:
         """The command with the servo's fields; remember it for the delay and the aim."""
@@ -392,8 +518,8 @@ class Tracker:
             coordination, self._names, t, rates[0], self._last_rate, self.on_dwell
         )
 
-    def _check_start(self, t: float, errors: np.ndarray, state, tau: float) -> None:
-        """The start pose is on the path, and not at a singularity the method cannot leave."""
+    def _check_on_path(self, t: float, errors: np.ndarray) -> None:
+        """The start pose is on the path (the start's class is :meth:`plan`'s to check)."""
         worst = float(np.max(np.linalg.norm(errors, axis=1)))
         if not worst <= self.start_tolerance:  # NaN fails too
             raise TaskError(
@@ -401,8 +527,6 @@ class Tracker:
                 f"{self.start_tolerance:g} m): move the robot onto the path first",
                 worst,
             )
-        check_leavable(self.robot, state, self.task.path_geometries(tau, 3), t)
-        self._started = True
 
     def _solve(self, state, arcs, corrected) -> Coordination:
         """Speed ratios with the policy's lead, switched when it proposes another (Sec. 2.6)."""
