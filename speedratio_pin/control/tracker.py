@@ -42,9 +42,12 @@ from ..tolerances import (
     MAX_DEVIATION,
     MAX_STALL,
     NEAR_SINGULAR_TOLERANCE,
+    REST_FRACTION,
     START_TOLERANCE,
     STOPPED_FRACTION,
+    TINY,
 )
+from .branching import look_ahead
 from .clock import CATCH_UP, ClockState, TaskClock
 from .commands import Command, Status, StepInfo, StepPlan
 from .degraded import Recovery, acceleration_box, least_deviation
@@ -53,7 +56,7 @@ from .limits import Limits, TimeScaler
 from .servo import Servo, UnseenCommands, end_velocity
 from .settings import check_settings, positive
 from .stages import LeadPolicy, Limiter, SingularityStrategy
-from .strategies import DEFAULT_STRATEGIES, Situation, select
+from .strategies import DEFAULT_STRATEGIES, Ordinary, Situation, select
 
 __all__ = ["StepInfo", "Command", "StepPlan", "Tracker", "register_fast_step"]
 
@@ -283,6 +286,7 @@ class Tracker:
         self._unseen = UnseenCommands(self.robot, self.measurement_delay or 0)
         self.clock.reset()
         self.recovery.reset()
+        self._branch_choice: int | None = None
 
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq.
@@ -372,6 +376,10 @@ class Tracker:
                               self._solve(state, arcs, corrected), settings)  # fmt: skip
         strategy = select(self.singularity_strategies, situation)  # 5. class, coordination
         coordination = strategy.coordinate(situation)
+        if self.branch == "auto" and isinstance(strategy, Ordinary):
+            situation.branch = self._leaving_branch(t, q, dq, coordination, situation)
+        else:
+            self._branch_choice = None
         point = temporal_point(coordination, self.temporal_point)  # 6. the temporal branch
         rates_at = self._rates_function(
             strategy, situation, coordination.curve[:, point], base[point], aimed[point],
@@ -517,6 +525,22 @@ class Tracker:
         return check_dwell(
             coordination, self._names, t, rates[0], self._last_rate, self.on_dwell
         )
+
+    def _leaving_branch(self, t, q, dq, coordination, situation) -> int | str:
+        """The branch at a singular step (:mod:`.branching`).
+
+        Moving (faster than :data:`REST_FRACTION` of the speed the desired acceleration
+        reaches in one period): the measured lead velocity's. From rest: the look-ahead's,
+        kept while the arm is still at rest.
+        """
+        moving = float(np.abs(situation.state.jacobians @ dq).max())
+        reached = float(np.abs(situation.desired[:, 2]).max()) * float(self._period or 0.0)
+        if moving > REST_FRACTION * max(reached, TINY):  # moving: keep its branch
+            self._branch_choice = None
+            return "auto"
+        if self._branch_choice is None:
+            self._branch_choice = look_ahead(self, t, q, dq)
+        return self._branch_choice
 
     def _check_on_path(self, t: float, errors: np.ndarray) -> None:
         """The start pose is on the path (the start's class is :meth:`plan`'s to check)."""

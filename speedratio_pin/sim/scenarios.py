@@ -199,7 +199,7 @@ def _leave(name: str) -> tuple[Scenario, ScrewMotion]:
         screw = ScrewMotion(sign * pose_spec.travel / speed * lost, pose)
         scenario = _scenario(robot, q0, screw, f"{name}-singular-start", pose_spec.duration)
         try:
-            scenario.tracker().step(0.0, q0, np.zeros(robot.nv))
+            scenario.tracker(degrade=False).step(0.0, q0, np.zeros(robot.nv))  # Eq. 32's side
         except SpeedRatioError:
             continue
         return scenario, screw

@@ -235,7 +235,8 @@ def _first_step_ok(text: str) -> bool:
 
     try:
         case = load_task_text(text, "probe")
-        case.tracker(period=1.0 / case.rate).step(0.0, case.q0, np.zeros(case.robot.nv))
+        probe = case.tracker(period=1.0 / case.rate, degrade=False)  # the exact step's side
+        probe.step(0.0, case.q0, np.zeros(case.robot.nv))
     except SpeedRatioError:
         return False
     return True

@@ -1,0 +1,77 @@
+"""The branch of Eqs. 32-33 that can be followed, by looking ahead along each (Sec. 2.5).
+
+At an ordinary singularity λ̇ = ±sqrt(R̈·r_λλ / r_λλ·r_λλ) (Eq. 32): both signs give the same
+arc length to third order (Eq. 34 cannot choose), but they leave into different joint motions,
+and one of them may run into a joint's range end or a limit the other avoids (on the Panda,
+one branch drives joint 4 into its upper limit, the other leaves the way a damped method does).
+Moving through a singularity, the branch is the one the measured lead velocity is on (the
+motion is continuous). Leaving one from rest, the tracker looks ahead: it runs a copy of
+itself on each branch over the task (at most :data:`HORIZON` seconds) on an ideal servo, from
+the measured state, and keeps
+
+1. the branch whose run raises no error (a range end, a limit, a singularity it cannot pass),
+2. then the one closer to the task's timing (the smaller delay at the horizon),
+3. then the one with the smaller largest error; +1 on a tie.
+
+A ``branch=`` the user gives is always taken as given (no look-ahead).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from ..exceptions import SpeedRatioError
+
+__all__ = ["HORIZON", "look_ahead"]
+
+#: The longest look-ahead along a branch [s].
+HORIZON = 2.0
+
+
+def look_ahead(tracker, t: float, q: np.ndarray, dq: np.ndarray) -> int:
+    """The branch (+1 or -1) to leave the singular configuration on (module docstring).
+
+    Args:
+        tracker: the :class:`~.tracker.Tracker` at its singular step (it is not changed).
+        t: the step's time [s].
+        q: the configuration it starts from.
+        dq: the velocity it starts from.
+    """
+    if not tracker.period:
+        return 1
+    scores = {sign: _rollout(_trial(tracker, sign), t, q, dq) for sign in (1, -1)}
+    return min(scores, key=lambda sign: (*scores[sign], -sign))
+
+
+def _trial(tracker, sign: int):
+    """A copy of ``tracker`` on branch ``sign``: general path, no degradation.
+
+    The robot and the task are copied too: the step in progress still reads the kinematic
+    state in the robot's data and the task's cached derivatives.
+    """
+    memo = {id(tracker._fast): None}
+    trial = copy.deepcopy(tracker, memo)
+    trial.branch, trial.degrade, trial._fast = sign, False, None
+    return trial
+
+
+def _rollout(trial, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[float, float, float]:
+    """(failed, delay at the end, largest error) of ``trial`` run on an ideal servo."""
+    h, robot = float(trial.period), trial.robot
+    end = min(trial.task.t_end, t + HORIZON)
+    steps = max(int(np.ceil((end - t) / h)), 1)
+    worst, delay = 0.0, 0.0
+    q, dq = np.array(q, dtype=float), np.array(dq, dtype=float)
+    for k in range(steps):
+        try:
+            command = trial.general_step(t + k * h, q, dq)
+        except SpeedRatioError:
+            return 1.0, float(steps - k), np.inf  # failed: the earlier, the worse
+        worst = max(worst, float(np.linalg.norm(command.info.errors, axis=1).max()))
+        delay = command.info.delay
+        jerk = command.dddq if command.dddq is not None else 0.0 * dq
+        q = robot.integrate(q, command.dq * h + command.ddq * (h * h / 2) + jerk * (h**3 / 6))
+        dq = command.dq + command.ddq * h + jerk * (h * h / 2)
+    return 0.0, delay, worst
