@@ -98,6 +98,10 @@ class GainsError(SpeedRatioError, ValueError):
     """Feedback gains that make the discrete error loop unstable at the feedback rate."""
 
 
+class StrategyChainError(SingularityError):
+    """A chain of singularity strategies in which none claims a step (a setting, not a pose)."""
+
+
 class JointRangeError(LimitsError):
     """The path leaves a joint's position range: the robot is stopped on the path before it."""
 

@@ -20,7 +20,8 @@ CLOSED_LOOP_MODULES = frozenset({
     "test_extension_path", "test_extension_strategy", "test_guarantees", "test_hostile_runtime",
     "test_joint_kinds", "test_lead", "test_random_tasks", "test_scenarios", "test_servos",
     "test_singular", "test_stages", "test_sweep", "test_taskfile", "test_tracker",
-    "test_urdf_classes",
+    "test_urdf_classes", "test_degraded", "test_lookahead", "test_redundant_ranges",
+    "test_benchmark_campaign", "test_singular_cases",
 })  # fmt: skip
 
 

@@ -192,12 +192,12 @@ def select(strategies: Sequence[SingularityStrategy], situation: Situation) -> S
     """The first strategy that claims ``situation``.
 
     Raises:
-        SingularityError: none does (a chain without a catch-all such as :class:`Regular`).
+        StrategyChainError: none does (a chain without a catch-all such as :class:`Regular`).
     """
     for strategy in strategies:
         if strategy.claims(situation):
             return strategy
-    from ..exceptions import SingularityError
+    from ..exceptions import StrategyChainError
 
     names = [type(s).__name__ for s in strategies]
-    raise SingularityError(f"no singularity strategy claims this step (asked {names})", names)
+    raise StrategyChainError(f"no singularity strategy claims this step (asked {names})", names)

@@ -28,7 +28,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..exceptions import JointRangeError, LimitsError, SingularityError, TaskError
+from ..exceptions import (
+    JointRangeError,
+    LimitsError,
+    SingularityError,
+    StrategyChainError,
+    TaskError,
+)
 from ..maths import series
 from ..maths.geometry import PathGeometry, corrected_arcs
 from ..method.coordination import Coordination, solve
@@ -322,8 +328,8 @@ class Tracker:
             if self.recovery.stalled(t, stopped) and self._can_degrade():
                 return self.degraded_step(t, q, dq)
             return self.command(plan)
-        except JointRangeError:
-            raise  # the path pushes a joint into its range end: no method follows it there
+        except (JointRangeError, StrategyChainError):
+            raise  # the path pushes a joint into its range end; a chain that claims nothing
         except (LimitsError, SingularityError) as cause:
             if not self._can_degrade():
                 raise

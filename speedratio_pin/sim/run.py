@@ -36,6 +36,8 @@ class Run(RunFile):
         lead: (N,) leading joint index; singular, saturated, dwell: (N,) flags (dwell: a fixed
             lead passed through a dwell, Sec. 2.6); step_time: (N,) [s].
         task_time: (N,) the task time τ each step followed; delay: (N,) t - τ [s].
+        step_status: (N,) what each step did (``StepInfo.status``: "exact", "time-scaled",
+            "singular", "degraded", "recovering", "stopped"; "" in a run file without them).
         joint_names: joint names; meta: run settings (rate, hold, order, kp, kv, robot, ...),
             the tolerance, the limit ``violations`` and ``failure`` ("" when none).
     """
@@ -60,6 +62,7 @@ class Run(RunFile):
     path_errors: np.ndarray | None = None
     task_time: np.ndarray | None = None
     delay: np.ndarray | None = None
+    step_status: np.ndarray | None = None
     #: the typed error that ended the run, None if none (not saved to run files)
     error: Exception | None = field(default=None, repr=False, compare=False,
                                     metadata={"saved": False})  # fmt: skip
@@ -71,6 +74,13 @@ class Run(RunFile):
             self.task_time = np.asarray(self.times[:-1], dtype=float)
         if self.delay is None:
             self.delay = np.zeros(len(self.lead))
+        if self.step_status is None:
+            self.step_status = np.full(len(self.lead), "", dtype="<U11")
+
+    def status_counts(self) -> dict[str, int]:
+        """How many steps did what (:attr:`step_status`), in the order of the first step of each."""
+        values, first, counts = np.unique(self.step_status, return_index=True, return_counts=True)
+        return {str(values[i]): int(counts[i]) for i in np.argsort(first)}
 
     @property
     def max_position_error(self) -> float:
@@ -132,6 +142,7 @@ class Run(RunFile):
             "singular_at_start": bool(self.singular[0]) if self.singular.size else False,
             "singular_steps": int(self.singular.sum()),
             "saturated_steps": int(self.saturated.sum()),
+            "status_steps": self.status_counts(),
             "final_joint_angles_deg": np.rad2deg(self.meta.get("final_angles", self.q[-1]))
             .tolist(),
             "lead_joint": self.joint_names[int(self.lead[-1])] if self.lead.size else "",

@@ -239,6 +239,7 @@ def _finish(tracker, plant, log: _Log, rate, hold, substeps, tolerance, failure)
         step_time=np.array(log.step_time),
         task_time=np.array([i.task_time for i in info]),
         delay=np.array(log.delay),
+        step_status=np.array([str(i.status) for i in info], dtype="<U11"),
         joint_names=list(tracker.joints.names),
         meta=_meta(tracker, rate, hold, substeps, tolerance),
     )

@@ -145,12 +145,17 @@ def test_a_target_out_of_reach_fails(example):
     assert run.meta["violations"] == NO_VIOLATIONS
 
 
-def test_a_start_at_a_non_ordinary_singularity_is_refused():
+def test_a_start_at_a_non_ordinary_singularity_degrades_then_tracks():
+    """The exact method refuses it (App. C for three points); the least deviation leaves it."""
     robot = srp.Robot.from_example("ur5")
     q0 = robot.configuration(np.array([0.0, -1.2, 1.5, -1.0, 0.0, 0.3]))  # wrist_2 = 0
     task = _screw_task(robot, q0, np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]), degree=3)
     with pytest.raises(srp.SingularityError, match="non-ordinary"):
-        srp.simulate(srp.Tracker(robot, task), q0, rate=100.0)
+        srp.simulate(srp.Tracker(robot, task, degrade=False), q0, rate=100.0)
+    run = srp.simulate(srp.Tracker(robot, task), q0, rate=100.0)
+    assert run.status == "succeeded"  # within the 1 mm tolerance, no limit left
+    counts = run.status_counts()
+    assert run.step_status[0] == "degraded" and counts.get("exact", 0) > 0  # and back
 
 
 def test_unstable_gains_name_a_stable_range(example):

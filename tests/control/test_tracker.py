@@ -244,6 +244,9 @@ def test_corrupt_run_file(tmp_path):
 
 
 def test_absurd_joint_rates_raise_a_typed_error(example):
-    tracker = example.tracker(max_joint_rate=0.1)  # the singular start needs ~0.6 rad/s
+    tracker = example.tracker(max_joint_rate=0.1, degrade=False)  # the start needs ~0.6 rad/s
     with pytest.raises(srp.SingularityError, match="max_joint_rate"):
         tracker.step(0.0, example.q0, np.zeros(6))
+    command = example.tracker(max_joint_rate=0.1).step(0.0, example.q0, np.zeros(6))
+    assert command.info.status == "degraded" and "max_joint_rate" in command.info.binding
+    assert np.all(np.isfinite(command.ddq)) and np.abs(command.ddq).max() > 0

@@ -98,12 +98,13 @@ def test_counting_jumps_keeps_the_path_and_every_limit(runs, name, which):
         assert run.max_delay > 0.0  # leaving the singular rest pose takes a ramp
 
 
-def test_panda_start_counting_jumps_fails_with_a_reason(runs):
-    """The Panda leaves along a motion whose Eq. 32 rate is far above its limits."""
+def test_panda_start_counting_jumps_finishes_within_the_limits(runs):
+    """The Panda leaves along a motion whose Eq. 32 rate is far above its limits: the exact
+    step cannot start within them (a LimitsError before issue 22); the least-deviation steps
+    start it, and the run ends on the task within the tolerance."""
     _, run = runs("panda", "start", count_jumps=True)
-    assert run.status == "failed"
-    assert "LimitsError" in run.failure
     assert run.meta["violations"] == {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}
+    assert run.status == "succeeded", run.failure
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])

@@ -1,0 +1,97 @@
+"""The least-deviation fallback (control/degraded.py) and the step status (issue 22)."""
+
+import numpy as np
+import pytest
+
+import speedratio_pin as srp
+from speedratio_pin.control.degraded import least_deviation
+from speedratio_pin.sim import scenarios
+
+LIMIT = 15.0  # rad/s and rad/s², the knock case of issue 22
+
+
+def _state(seed):
+    robot = srp.Robot.from_example("ur5")
+    rng = np.random.default_rng(seed)
+    q = robot.configuration(rng.uniform(-1.5, 1.5, 6))
+    return robot, robot.state(q), rng
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_without_binding_bounds_it_is_the_damped_least_squares_solution(seed):
+    robot, state, rng = _state(seed)
+    dq, target = rng.normal(size=6), rng.normal(size=(robot.num_points, 3))
+    zero = np.zeros((robot.num_points, 3))
+    box = (np.full(6, -np.inf), np.full(6, np.inf))
+    got = least_deviation(state, dq, target, zero, zero, target, box, 0.0, 0.01)
+    jac = state.jacobians.reshape(-1, 6)
+    drift = np.asarray(state.curve_derivative([dq, np.zeros(6)]))
+    mu = 1e-3 * np.linalg.norm(jac, 2)
+    normal = jac.T @ jac + mu**2 * np.eye(6)
+    oracle = np.linalg.solve(normal, jac.T @ (target - drift).reshape(-1))
+    np.testing.assert_allclose(got.ddq, oracle, rtol=1e-8, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_the_box_holds_and_is_optimal_on_it(seed):
+    robot, state, rng = _state(seed)
+    dq, target = rng.normal(size=6), 50 * rng.normal(size=(robot.num_points, 3))
+    zero = np.zeros((robot.num_points, 3))
+    box = (np.full(6, -2.0), np.full(6, 2.0))
+    got = least_deviation(state, dq, target, zero, zero, target, box, 0.0, 0.01).ddq
+    assert np.all(got >= -2.0) and np.all(got <= 2.0)
+    jac = state.jacobians.reshape(-1, 6)
+    drift = np.asarray(state.curve_derivative([dq, np.zeros(6)]))
+    mu = 1e-3 * np.linalg.norm(jac, 2)
+
+    def cost(x):
+        return np.sum((jac @ x - (target - drift).reshape(-1)) ** 2) + mu**2 * np.sum(x**2)
+
+    for _ in range(200):  # no point of the box is better (a convex problem: the optimum)
+        other = rng.uniform(-2.0, 2.0, 6)
+        assert cost(got) <= cost(other) + 1e-9 * (1 + cost(other))
+
+
+def test_a_knock_it_could_not_leave_is_recovered_within_the_limits():
+    """Issue 22: θ4 knocked by -0.2 rad at t = 1 s with limits 15/15 froze the clock for 5 s
+    and parked the tool 8.5 mm off the path. Now the least deviation brings it back."""
+    example = scenarios.get("lamina")
+    tracker = example.tracker(limits=srp.Limits(LIMIT, LIMIT))
+    robot, h = example.robot, 1 / 90
+    q, dq = example.q0.copy(), np.zeros(robot.nv)
+    statuses, errors, back = [], [], None
+    for k in range(int(round(example.task.timing.duration * 90))):
+        if k == 90:
+            q[3] -= 0.2
+        command = tracker.step(k * h, q, dq)
+        assert np.abs(command.ddq).max() <= LIMIT * (1 + 1e-9)
+        assert np.abs(command.dq + command.ddq * h).max() <= LIMIT * (1 + 1e-9)
+        statuses.append(str(command.info.status))
+        errors.append(np.linalg.norm(command.info.errors, axis=1).max())
+        if k > 90 and back is None and statuses[-1] == "exact":
+            back = k * h
+        q = robot.integrate(q, command.dq * h + command.ddq * h * h / 2)
+        dq = command.dq + command.ddq * h
+    assert "degraded" in statuses[90:]
+    assert back is not None and back - 1.0 <= 1.0  # exact again within one second
+    assert max(errors[int(round(2.0 * 90)) :]) <= 1e-5  # the issue's bar after recovery
+
+
+def test_without_degrade_the_exact_step_raises():
+    example = scenarios.get("lamina")
+    tracker = example.tracker(limits=srp.Limits(LIMIT, LIMIT), degrade=False)
+    q, h = example.q0.copy(), 1 / 90
+    tracker.step(0.0, q, np.zeros(example.robot.nv))
+    q[3] -= 0.2
+    with pytest.raises((srp.LimitsError, srp.SingularityError)):  # the exact step's own error
+        for k in range(1, 90):
+            tracker.step(k * h, q, np.zeros(example.robot.nv))
+
+
+def test_bad_fallback_settings_are_typed(example):
+    with pytest.raises(srp.TaskError, match="degrade"):
+        example.tracker(degrade="yes")
+    with pytest.raises(srp.TaskError, match="max_stall"):
+        example.tracker(max_stall=-1.0)
+    with pytest.raises(srp.TaskError, match="max_deviation"):
+        example.tracker(max_deviation=0.0)
