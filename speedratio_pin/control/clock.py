@@ -7,6 +7,13 @@ the limits allow, the clock runs faster than t (rate 1 + k_c·delay, at most ``m
 until it has caught up. Past the task's end τ stays at the end: the final pose is held with
 feedback.
 
+With a look-ahead ``plan`` (:class:`~.lookahead.TimingPlan`, set by
+:func:`~.lookahead.attach_plan`), the rate at τ is also capped by the plan:
+min(1 + k_c·delay, max_rate, ν_plan(τ)), where ν_plan(τ) is the fastest rate from which the
+rest of the path is feasible within the velocity and acceleration limits; where the plan's
+cap binds, the clock's acceleration is the plan's, dν_plan/dt. Without a plan (the default)
+nothing changes.
+
 Times: a step at the same t as the last one gives the same clock; a t before the last step
 raises a :class:`TimeDomainError` (call ``reset`` to start again).
 """
@@ -14,12 +21,15 @@ raises a :class:`TimeDomainError` (call ``reset`` to start again).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ..exceptions import TimeDomainError, TimeDomainTypeError
 from ..tolerances import CLOCK_SLACK, NEGLIGIBLE_CURVING, REST_SPEED, TINY
+
+if TYPE_CHECKING:
+    from .lookahead import TimingPlan
 
 __all__ = ["CATCH_UP", "ClockState", "TaskClock"]
 
@@ -51,7 +61,12 @@ class TaskClock:
             A tracker with a period sets it to its feedback's decay rate k_e (at least
             :data:`CATCH_UP`, at most 1/h), so that the timing recovers as fast as an error.
         max_rate: the fastest the clock may run while catching up (>= 1).
+
+    Attributes:
+        plan: a look-ahead :class:`~.lookahead.TimingPlan` that caps the rate, or None.
     """
+
+    plan: TimingPlan | None = None
 
     def __init__(
         self, t_start: float, t_end: float, catch_up: float = CATCH_UP, max_rate: float = 1.5
@@ -91,6 +106,10 @@ class TaskClock:
         delay = max(t - tau, 0.0)
         rate = min(1.0 + self.catch_up * delay, self.max_rate)
         acceleration = self.catch_up * (1.0 - rate) if rate < self.max_rate else 0.0
+        if self.plan is not None:
+            cap, slope = self.plan.limit(tau)
+            if cap < rate:  # the look-ahead: slow down ahead of where the limits need it
+                rate, acceleration = cap, slope
         return ClockState(tau, rate, acceleration, delay)
 
     def commit(self, t: float, state: ClockState, rate: float, acceleration: float) -> None:
