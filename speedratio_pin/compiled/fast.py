@@ -35,6 +35,7 @@ from .parameters import PARAMETERS, float_parameters, integer_parameters, settin
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+_LIMITS_NEAR = STATUS.index("limits near")  # also counts the steps a look-ahead plan slows
 _new = tuple.__new__  # a named tuple without its Python-level __new__
 _empty = np.empty
 _OUT = ("joint", "errors", "error_rates", "n", "u", "s", "curve", "residual", "stacked",
@@ -251,7 +252,7 @@ class FastStep:
         if type(t) is not float:
             t = _as_time(t)
         lead = tracker.lead
-        if t is None or lead is None:
+        if t is None or lead is None or self._planned_slow(tracker, t):
             return None
         self._sync_state(tracker, lead)
         self._compute(self._model, self._data, q)
@@ -268,6 +269,25 @@ class FastStep:
             self._counts[status] += 1
             return None
         return self._command(tracker, t, lead, out)
+
+    def _planned_slow(self, tracker: Tracker, t: float) -> bool:
+        """True (counted as "limits near") where a look-ahead plan may cap the task clock.
+
+        The kernel runs the nominal clock, so the general path takes every step whose τ may
+        lie, within one period, where the plan's cap is below the clock's fastest rate
+        (:meth:`~speedratio_pin.control.lookahead.TimingPlan.free`). τ is at most the last
+        step's τ plus ``max_rate`` times the time since it.
+        """
+        clock = tracker.clock
+        plan, last = clock.plan, clock._last
+        if plan is None or last is None:
+            return False
+        h = tracker._period or 0.0
+        ahead = last[1] + clock.max_rate * max(t - last[0], 0.0)
+        if plan.free(last[1] - h, ahead + h):
+            return False
+        self._counts[_LIMITS_NEAR] += 1
+        return True
 
     def _command(self, tracker: Tracker, t: float, lead: int, out: np.ndarray) -> Command:
         """The tracker's state after a compiled step and its :class:`Command`."""
