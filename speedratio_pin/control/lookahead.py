@@ -205,26 +205,26 @@ def _solver(path: JointPath, velocity, acceleration, top: float, margin: float):
 def _start_rate(path: JointPath, dq0) -> float:
     """The ṡ that best explains the measured joint velocity at the start, within [0, 1].
 
-    θ'(s_0) ṡ ≈ q̇_0; a path that starts at rest (θ' = 0) takes the nominal 1.
+    θ'(s_0) ṡ ≈ q̇_0. From rest, or on a path that starts at rest (θ' = 0), the nominal 1:
+    leaving a (singular) rest pose the tracker jumps to the path's velocity, and the per-step
+    scaler bounds that jump; the plan only looks ahead (:func:`_profile` falls back on 0).
     """
     tangent = (path.positions[1] - path.positions[0]) / (path.times[1] - path.times[0])
     size = float(tangent @ tangent)
-    if size < 1e-12:
+    if size < 1e-12 or dq0 is None or not np.any(np.asarray(dq0, dtype=float)):
         return 1.0
-    dq = np.zeros_like(tangent) if dq0 is None else np.asarray(dq0, dtype=float)
-    return float(np.clip(dq @ tangent / size, 0.0, 1.0))
+    return float(np.clip(np.asarray(dq0, dtype=float) @ tangent / size, 0.0, 1.0))
 
 
 def _profile(solver, start: float, ends=(1.0, 0.5, 0.1, 0.0)) -> np.ndarray | None:
-    """The planned ṡ² from ``start``: the fastest end speed of ``ends`` that works.
+    """The planned ṡ² from ``start`` (else from rest): the fastest end speed of ``ends``.
 
     A plan of the part before a failure ends at rest (ends = (0,)): the path stops there.
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for end in ends:
-            result = solver.compute_parameterization(start, end)
-            speeds = result[1]
+        for first, end in [(start, end) for end in ends] + [(0.0, end) for end in ends]:
+            speeds = solver.compute_parameterization(first, end)[1]
             if speeds is not None and np.all(np.isfinite(speeds)):
                 return np.minimum(np.asarray(speeds, dtype=float), 1.0) ** 2
     return None
