@@ -12,8 +12,10 @@ order: it is factored once per call and solved by pseudoinverse for p = 1..order
 A redundant arm (more joints than :attr:`Robot.task_rank`) leaves x_p free along null 𝕁. The
 free part is chosen by :class:`.redundancy.SelfMotion`: at first order the joint motion of
 least Σ (θ'_j / s_j)², s_j the joint's speed scale (its URDF velocity limit, so prismatic and
-revolute joints compare and fast joints are preferred), and above it the λ-derivatives of that
-rule along the joint curve, so that the self-motion is continuous from step to step.
+revolute joints compare and fast joints are preferred), grown near each joint's range end so
+that the self-motion keeps the joints inside their ranges (:class:`.redundancy.RangeMetric`),
+and above it the λ-derivatives of that rule along the joint curve, so that the self-motion is
+continuous from step to step.
 """
 
 from __future__ import annotations
@@ -123,8 +125,9 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         lead: leading joint index.
         order: highest order p.
 
-    A redundant arm's ratios follow :mod:`.redundancy` (metric ``robot.speed_scale``); no state
-    is kept between calls: that rule is continuous along the path by construction.
+    A redundant arm's ratios follow :mod:`.redundancy` (metric ``robot.speed_scale`` and the
+    joint ranges); no state is kept between calls: that rule is continuous along the path by
+    construction.
     """
     jac = state.jacobians
     k_points, _, nv = jac.shape

@@ -26,6 +26,7 @@ import numpy as np
 from ..checks import scalar, short
 from ..exceptions import LeadDwellWarning, LeadJointError, LeadJointTypeError, SpeedRatioError
 from ..maths.geometry import PathGeometry
+from ..maths.redundancy import metric_weight
 from ..model.robot import KinematicState, Robot
 from ..tolerances import RANK_TOLERANCE, TINY
 
@@ -73,8 +74,9 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
     The motions (θ', u) with J θ' = T_i u_i for every point span the null space of
     [J' | -T_1 ⊕ ... ⊕ -T_K]; one dimension for a nonredundant arm. With more (self-motion),
     the one that maximizes |u|² / |θ'|²_W, the least joint motion per unit path speed in the
-    metric of :mod:`.redundancy` (|θ'|²_W = Σ (θ'_j / s_j)², s = ``robot.speed_scale``), is
-    taken: the motion whose ratios :func:`.coordination.solve` then gives.
+    metric of :mod:`.redundancy` (|θ'|²_W = Σ W_j θ'_j², W = :func:`.redundancy.metric_weight`:
+    1/s² with s = ``robot.speed_scale``, grown near a range end), is taken: the motion whose
+    ratios :func:`.coordination.solve` then gives.
     """
     jac = state.jacobians
     k_points, _, nv = jac.shape
@@ -90,7 +92,7 @@ def initial_lead(state: KinematicState, geometries: Sequence[PathGeometry]) -> i
         motion = right_t[-1, :nv]  # smallest right singular vector
     else:
         joints, speeds = null[:, :nv], null[:, nv:]
-        scaled = joints / state.robot.speed_scale
+        scaled = joints * np.sqrt(metric_weight(state.robot, state.q))
         a_joint, a_speed = scaled @ scaled.T, speeds @ speeds.T
         try:
             lower = np.linalg.cholesky(a_joint)

@@ -22,7 +22,7 @@ from helpers import (
 from speedratio_pin import Robot
 from speedratio_pin.exceptions import StateError, StateTypeError
 from speedratio_pin.maths.geometry import PathGeometry
-from speedratio_pin.maths.redundancy import SelfMotion
+from speedratio_pin.maths.redundancy import SelfMotion, metric_weight, range_metric
 from speedratio_pin.method.coordination import coordinate
 from speedratio_pin.method.lead import initial_lead
 from speedratio_pin.model.named_robots import example_robot_data_dir
@@ -169,7 +169,7 @@ def test_first_order_is_the_weighted_minimum_norm_motion(name, seed):
         tangents = np.concatenate([result.u[0, i] * g.T for i, g in enumerate(geometries(0.0))])
         np.testing.assert_allclose(jac @ n1, tangents, atol=1e-10)
         assert n1[lead] == 1.0
-        scale = np.diag(robot.speed_scale)
+        scale = np.diag(1.0 / np.sqrt(metric_weight(robot, q)))  # S = W^(-1/2): s without zones
         weighted = scale @ np.linalg.pinv(jac @ scale, rcond=1e-10) @ (jac @ n1)
         np.testing.assert_allclose(weighted, n1, atol=1e-9 * max(1.0, np.abs(n1).max()))
         # the stacked system keeps one free direction per self-motion (9+ joint chains too)
@@ -206,6 +206,19 @@ def _first_order_field(robot, q, geometries, speeds, result, lead):
     return field
 
 
+def _within_one_zone(robot, q, n1, step: float) -> float:
+    """A difference step whose samples (|λ| <= 2 step) stay on one side of every zone boundary.
+
+    The range term of the metric (RangeMetric) is C³ where a joint enters its zone: a
+    difference across that boundary measures neither side's derivatives.
+    """
+    metric = range_metric(robot)
+    theta = q[metric.q_index]
+    gap = np.abs(np.minimum(theta - metric.lower, metric.upper - theta) - metric.zone)
+    speed = np.abs(n1[metric.ranged]) + 1e-12
+    return float(min(step, 0.2 * np.min(gap / speed, initial=np.inf)))
+
+
 @pytest.mark.parametrize(
     ("name", "seed"),
     [("panda", 11), ("talos", 12), ("pr2", 13), ("icub", 14), ("planar5r", 15)],
@@ -215,7 +228,8 @@ def test_higher_orders_are_derivatives_of_the_first_order_rule(name, seed):
     for robot, q, geometries, speeds, lead in cases(name, seed, count=2):
         result = coordinate(robot, q, geometries(0.0), lead, 4)
         field = _first_order_field(robot, q, geometries, speeds, result, lead)
-        d1, d2, d3 = central_derivatives(field, 0.0, h=1e-3, h3=2e-2)
+        h3 = _within_one_zone(robot, q, result.n[0], 2e-2)
+        d1, d2, d3 = central_derivatives(field, 0.0, h=min(1e-3, h3), h3=h3)
         size = max(1.0, np.abs(result.n).max())
         np.testing.assert_allclose(d1, result.n[1], atol=1e-7 * size)
         np.testing.assert_allclose(d2, result.n[2], atol=1e-5 * size)
@@ -303,3 +317,82 @@ def test_the_initial_lead_is_the_fastest_joint_of_the_weighted_motion(name, seed
         lead = initial_lead(robot.state(q), geometries(0.0))
         ratios = coordinate(robot, q, geometries(0.0), lead, 1).n[0]
         assert np.abs(ratios).max() == pytest.approx(1.0, abs=1e-9), ratios
+
+
+# --- the joint-range term of the metric -----------------------------------------------------
+
+
+def _near_ends(robot, rng, fraction=0.6):
+    """A configuration with about ``fraction`` of the ranged joints inside their end zones."""
+    metric = range_metric(robot)
+    q = random_configuration(robot, rng)
+    inside = rng.random(len(metric.ranged)) < fraction
+    depth = rng.uniform(0.05, 0.9, len(metric.ranged)) * metric.zone
+    at_low = rng.random(len(metric.ranged)) < 0.5
+    theta = np.where(at_low, metric.lower + depth, metric.upper - depth)
+    q[metric.q_index] = np.where(inside, theta, q[metric.q_index])
+    return q
+
+
+@pytest.mark.parametrize("name", ["panda", "talos", "planar5r_point"])
+def test_range_weight_derivatives_match_finite_differences(name):
+    """W^(b) along θ(λ) = q + Σ jet λ^k/k!, b = 1..3, against central differences of W(θ(λ))."""
+    robot = chain(name)
+    metric, base = range_metric(robot), 1.0 / robot.speed_scale**2
+    rng = np.random.default_rng(61)
+    for _ in range(5):
+        q = _near_ends(robot, rng)
+        jet = rng.normal(size=(3, robot.nv)) * 0.3
+        got = metric.series(base, q, jet)
+
+        def weight(lam, q=q, jet=jet):
+            return metric_weight(robot, joint_curve(robot, q, jet, lam))
+
+        first = central_derivatives(weight, 0.0, h=1e-6, h3=2e-4)[0]
+        _, second, third = central_derivatives(weight, 0.0, h=1e-4, h3=2e-4)
+        for b, expected in enumerate([first, second, third]):
+            size = max(1.0, float(np.abs(got[: b + 2]).max()))  # differences round on |W| too
+            np.testing.assert_allclose(got[b + 1], expected, atol=[1e-6, 1e-4, 1e-2][b] * size)
+
+
+def test_range_weight_is_one_off_the_zones_and_grows_to_the_ends():
+    robot = chain("panda")
+    metric, base = range_metric(robot), 1.0 / robot.speed_scale**2
+    middle = 0.5 * (robot.lower + robot.upper)
+    np.testing.assert_array_equal(metric_weight(robot, middle), base)
+    growth = []
+    for depth in (0.99, 0.5, 0.1, 0.01):  # d / δ
+        q = middle.copy()
+        q[0] = robot.lower[0] + depth * metric.zone[0]
+        growth.append(metric_weight(robot, q)[0] / base[0])
+    assert growth[0] == pytest.approx(1.0, abs=1e-6) and np.all(np.diff(growth) > 0), growth
+    assert growth[-1] == pytest.approx(1.0 + 99.0**4)
+
+
+@pytest.mark.parametrize(("name", "seed"), [("panda", 71), ("talos", 72), ("planar5r_point", 73)])
+def test_near_range_ends_the_ratios_keep_the_weighted_rule_and_their_contact(name, seed):
+    """Joints in their zones: first order the W(q)-least motion, n_2, n_3 the rule's derivatives."""
+    robot = chain(name)
+    rng = np.random.default_rng(seed)
+    found = 0
+    while found < 2:
+        q = _near_ends(robot, rng)
+        geometries, speeds = screw(robot, q, rng)
+        values = np.linalg.svd(robot.state(q).jacobians.reshape(-1, robot.nv), compute_uv=False)
+        if values[robot.task_rank - 1] < 0.05 * values[0]:
+            continue
+        found += 1
+        lead = initial_lead(robot.state(q), geometries(0.0))
+        result = coordinate(robot, q, geometries(0.0), lead, 4)
+        np.testing.assert_allclose(result.residual, 0.0, atol=1e-9)
+        jac = robot.state(q).jacobians.reshape(-1, robot.nv)
+        scale = np.diag(1.0 / np.sqrt(metric_weight(robot, q)))
+        n1 = result.n[0]
+        weighted = scale @ np.linalg.pinv(jac @ scale, rcond=1e-10) @ (jac @ n1)
+        np.testing.assert_allclose(weighted, n1, atol=1e-9 * max(1.0, np.abs(n1).max()))
+        field = _first_order_field(robot, q, geometries, speeds, result, lead)
+        h3 = _within_one_zone(robot, q, n1, 5e-3)
+        d1, d2, _ = central_derivatives(field, 0.0, h=min(1e-4, h3), h3=h3)
+        size = max(1.0, np.abs(result.n).max())
+        np.testing.assert_allclose(d1, result.n[1], atol=1e-6 * size)
+        np.testing.assert_allclose(d2, result.n[2], atol=1e-3 * size)
