@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..maths.redundancy import range_metric
 from ..paths import Circle, Helix, Line
 from ..paths.task import ConstantOrientation, PolynomialTiming
 from .layout import IP, SC
@@ -102,12 +103,22 @@ def _task_arrays(task, mode: int, rows: int, cols: int, k: int) -> dict[str, np.
     return out
 
 
+def _metric_block(robot) -> np.ndarray:
+    """The redundancy metric's block: 1/s², then the free band's low and high ends (nv each).
+
+    The kernel's rule has the constant metric 1/s²: it declines (status 14) where a joint is
+    inside a range zone of :class:`.redundancy.RangeMetric`, outside [low, high].
+    """
+    low, high = range_metric(robot).bounds()
+    return np.concatenate([1.0 / robot.speed_scale**2, low, high])
+
+
 def float_parameters(tracker, task) -> tuple[np.ndarray, dict[str, int], tuple]:
     """(fp, the blocks' offsets in fp, task_mode(task)): scalars, limits, points, task."""
     robot, scaler, clock = tracker.robot, tracker.limiter, tracker.clock
     mode, rows, cols, pitch = task_mode(task)
     blocks = {
-        "o_sc": np.zeros(SC["n_sc"]), "o_w": 1.0 / robot.speed_scale**2,
+        "o_sc": np.zeros(SC["n_sc"]), "o_w": _metric_block(robot),
         "o_vel": scaler.velocity, "o_acc": scaler.acceleration,
         "o_lower": np.where(scaler._ranged, scaler.lower, 0.0),
         "o_upper": np.where(scaler._ranged, scaler.upper, 0.0),

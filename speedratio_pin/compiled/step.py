@@ -3,7 +3,8 @@
 :func:`step_kernel` does what :meth:`Tracker.step` does on its common path, from the Jacobian
 Pinocchio's ``computeJointJacobians`` leaves in ``data.J`` and the pose of the points' joint:
 :func:`.desired_terms.motion_terms` (clock, desired and corrected motion, Frenet terms, 𝕁 of
-Eq. 39), :func:`.solves.factor`, :func:`.solves.rule_setup` (a redundant arm),
+Eq. 39), :func:`.solves.factor`, :func:`.solves.rule_setup` (a redundant arm; status 14 where a
+joint is in a range zone of the metric, :class:`.redundancy.RangeMetric`),
 :func:`.solves.solve_orders` (Eqs. 9-16), then here the singular tests (Sec. 2.5), the lead
 switch and the temporal point (Sec. 2.6), the lead rates (Eqs. 20-22), the dwell, the
 limiter's fast exit (§8) and the joint command (Eqs. 23-25) with the servo's targets.
@@ -38,6 +39,7 @@ from .layout import (
     P_O_SC,
     P_O_UPPER,
     P_O_VEL,
+    P_O_W,
     P_W_ROWS,
     P_W_WIDTH,
     S_H,
@@ -336,6 +338,17 @@ def _finish(ip, fp, st, q, dq, t, out, W, lead):
     return 0
 
 
+@jit
+def _in_range_zone(ip, fp, q):
+    """True when a joint is inside a range zone of the metric (outside the free band)."""
+    nv = ip[I_NV]
+    band = fp[ip[P_O_W] + nv :]
+    for j in range(nv):
+        if q[j] < band[j] or q[j] > band[nv + j]:
+            return True
+    return False
+
+
 @pipeline
 def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     """One common-path tracker step; 0 with ``out`` filled, else a status (general path).
@@ -364,6 +377,8 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
         return status
     solve = 0.0
     if ip[I_RED]:
+        if _in_range_zone(ip, fp, q):
+            return 14  # the metric varies with q there (redundancy.RangeMetric): general path
         status, solve = rule_setup(ip, fp, W, lead)
         if status:
             return status
