@@ -143,6 +143,18 @@ def check_dwell(
 class LeadSelector:
     """Automatic leading joint with hysteresis (Sec. 2.6).
 
+    **Rule.** With lead j, switch to the fastest joint i when |n_i| > r |n_j| (r =
+    ``switch_ratio``; |n_j| = 1, the lead's own ratio). The first-order ratios are one joint
+    motion v scaled by the lead (n = v / v_j: Sec. 2.6 for a nonredundant arm, and the rule of
+    :mod:`.redundancy` does not depend on the lead either), so the rule reads |v_i| > r |v_j|
+    and right after a switch every ratio is within 1. The band is r wide on each side: a switch
+    back from i to j needs |v_j| > r |v_i| where it was |v_j| < |v_i| / r, the ratio |v_j / v_i|
+    grown by more than r² (4 at the default r = 2). No state is kept (the compiled step makes
+    the same choice, :func:`.compiled.step._lead_switch`); a lead goes back and forth only where
+    the joint motion turns by that much between two steps, at or past a singularity (a path
+    leaving the workspace). Between switches every ratio stays within r: the dwell of Sec. 2.6
+    is never reached.
+
     Args:
         switch_ratio: switch when the largest first-order ratio |dθ_j/dλ| exceeds this (> 1).
 

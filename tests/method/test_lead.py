@@ -105,6 +105,35 @@ def test_auto_lead_bounds_the_first_order_ratios(example, switch_ratio):
     assert switches >= 1
 
 
+class _Ratios:
+    """The two fields LeadSelector reads from a Coordination: first-order ratios and lead."""
+
+    def __init__(self, motion, lead):
+        self.n = np.atleast_2d(motion / motion[lead])
+        self.lead = lead
+
+
+@pytest.mark.parametrize("switch_ratio", [2.0, 1.2])
+def test_a_switch_back_needs_the_ratio_to_change_by_the_switch_ratio_squared(switch_ratio):
+    """Sec. 2.6 hysteresis: j -> i -> j needs |v_j / v_i| grown by more than r² in between."""
+    selector, rng = LeadSelector(switch_ratio), np.random.default_rng(81)
+    checked = 0
+    for _ in range(2000):
+        v, lead = rng.normal(size=6), int(rng.integers(6))
+        best = selector.propose(_Ratios(v, lead))
+        if best is None:
+            assert np.abs(v).max() <= switch_ratio * abs(v[lead])
+            continue
+        assert best == int(np.argmax(np.abs(v))) and abs(v[best]) > switch_ratio * abs(v[lead])
+        assert selector.propose(_Ratios(v, best)) is None  # right after a switch: all within 1
+        later = v * np.exp(rng.normal(scale=1.0, size=6))  # any later joint motion
+        if selector.propose(_Ratios(later, best)) == lead:
+            grown = abs(later[lead] / later[best]) / abs(v[lead] / v[best])
+            assert grown > switch_ratio**2
+            checked += 1
+    assert checked > 10
+
+
 def test_switch_ratio_must_exceed_one():
     with pytest.raises(LeadJointError):
         LeadSelector(1.0)
