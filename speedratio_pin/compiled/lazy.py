@@ -12,6 +12,8 @@ step), the last slot a one-element list that caches the materialized plain tuple
 
 from __future__ import annotations
 
+from typing import cast
+
 from ..control.commands import Status, StepInfo
 from ..method.coordination import Coordination
 from ..method.singular import Singularity
@@ -116,16 +118,17 @@ class LazyStepInfo(_Lazy, StepInfo):
     @property
     def coordination(self) -> LazyCoordination:
         """The step's :class:`LazyCoordination` (made on first access)."""
-        cache = _get(self, 8)
+        cache = cast(list, _get(self, 8))
         if cache[1] is None:
             cache[1] = _new(LazyCoordination, (_get(self, 5), _get(self, 7), _get(self, 0), [None]))
         return cache[1]
 
     def materialize(self) -> StepInfo:
         """The plain :class:`StepInfo` (made once; its coordination stays lazy)."""
-        cache = _get(self, 8)
+        cache = cast(list, _get(self, 8))
         if cache[0] is None:
-            lead, point, tau, delay, nu, out, (errors, rates_e, rates) = _get(self, slice(0, 7))
+            parts = _get(self, slice(0, 7))
+            lead, point, tau, delay, nu, out, (errors, rates_e, rates) = parts
             cache[0] = _new(StepInfo, (
                 lead, _NONSINGULAR, False, _view(out, errors), _view(out, rates_e),
                 self.coordination, out[rates[0] : rates[1]], False, point, False, tau, delay,

@@ -118,6 +118,9 @@ def _check_choices(robot, given: dict) -> None:
     if limits is not None and not isinstance(limits, Limits):
         raise LimitsError(f"limits must be a Limits, got {type(limits).__name__}", limits)
     _check_stages(given)
+    if given.get("lookahead", False) not in (True, False, "auto"):
+        raise TaskError(f"lookahead {given['lookahead']!r} is not valid", given["lookahead"],
+                        [True, False, "auto"])  # fmt: skip
     for flag in ("compiled", "degrade"):
         if not isinstance(given.get(flag, True), (bool, np.bool_)):
             raise TaskError(f"{flag} must be True or False, got {given[flag]!r}", given[flag])

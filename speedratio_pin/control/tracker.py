@@ -42,7 +42,7 @@ from ..method.lead import AutoLead, FixedLead, LeadSelector, check_dwell, lead_p
 from ..method.singular import Singularity, check_leavable
 from ..method.temporal import checked_joint_derivatives, temporal_point
 from ..model.joints import JointMap
-from ..model.robot import Robot
+from ..model.robot import KinematicState, Robot
 from ..paths.task import Task
 from ..tolerances import (
     MAX_DEVIATION,
@@ -75,7 +75,7 @@ class _Observation(NamedTuple):
     clock: ClockState
     base: np.ndarray
     desired: np.ndarray
-    state: object
+    state: KinematicState
     errors: np.ndarray
     error_rates: np.ndarray
     aimed: np.ndarray
@@ -157,6 +157,9 @@ class Tracker:
             the limits follows the path there: out of reach, too fast). None: never.
         max_stall: the longest the task clock may stay stopped by a limit [s] before the tracker
             degrades instead of waiting (``info.status == "stopped"`` until then).
+        lookahead: plan the task clock's timing ahead at the first step (:mod:`.lookahead`,
+            TOPP-RA on the exact joint path; the ``[lookahead]`` extra): True, "auto" (when a
+            velocity or acceleration limit is finite) or False (default: per-step scaling).
 
     Raises:
         TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
@@ -192,6 +195,7 @@ class Tracker:
         degrade: bool = True,
         max_deviation: float | None = MAX_DEVIATION,
         max_stall: float = MAX_STALL,
+        lookahead: bool | str = False,
     ):
         settings = check_settings(robot, task, locals())
         self._configure(robot, task, locals(), settings)
@@ -219,6 +223,7 @@ class Tracker:
         self.temporal_point = given["temporal_point"]
         self.degrade, self.max_deviation = given["degrade"], settings["max_deviation"]
         self.recovery = Recovery(settings["max_stall"])
+        self.lookahead = given["lookahead"]
         self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"],
                            task.timing.duration)  # fmt: skip
         self.measurement_delay = settings["measurement_delay"]
@@ -293,6 +298,7 @@ class Tracker:
         self.clock.reset()
         self.recovery.reset()
         self._branch_choice: int | None = None
+        self.clock.plan = None
 
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq.
@@ -351,6 +357,8 @@ class Tracker:
                 "set the feedback period (period=...): the default gains and a velocity or "
                 "position servo's command need it"
             )
+        if not self._started and self.lookahead and self.clock.plan is None:
+            self._plan_timing(q, dq)
         clock = self.clock.at(t)  # 1. the task clock
         base = self.task.time_derivatives(clock.time, 3)  # d^k P / dτ^k
         desired = series.timed(base, clock.rate, clock.acceleration)
@@ -363,6 +371,13 @@ class Tracker:
         corrected = self.feedback.correct(desired, aimed, error_rates)  # 3. feedback
         return _Observation(q, dq, clock, base, desired, state, errors, error_rates, aimed,
                             corrected)  # fmt: skip
+
+    def _plan_timing(self, q, dq) -> None:
+        """The look-ahead's timing plan on the clock (:func:`.lookahead.attach_plan`)."""
+        from .lookahead import attach_plan, wants_plan
+
+        if self.lookahead is True or wants_plan(self):
+            attach_plan(self, q, dq)
 
     def plan(self, t: float, q, dq) -> StepPlan:
         """The stage results of the exact step at time t (module docstring); commits nothing.

@@ -79,7 +79,9 @@ class Run(RunFile):
 
     def status_counts(self) -> dict[str, int]:
         """How many steps did what (:attr:`step_status`), in the order of the first step of each."""
-        values, first, counts = np.unique(self.step_status, return_index=True, return_counts=True)
+        values, first, counts = np.unique(
+            np.asarray(self.step_status), return_index=True, return_counts=True
+        )
         return {str(values[i]): int(counts[i]) for i in np.argsort(first)}
 
     @property
