@@ -127,7 +127,7 @@ class LazyStepInfo(_Lazy, StepInfo):
         """The plain :class:`StepInfo` (made once; its coordination stays lazy)."""
         cache = cast(list, _get(self, 8))
         if cache[0] is None:
-            parts = _get(self, slice(0, 7))
+            parts: tuple = _get(self, slice(0, 7))
             lead, point, tau, delay, nu, out, (errors, rates_e, rates) = parts
             cache[0] = _new(StepInfo, (
                 lead, _NONSINGULAR, False, _view(out, errors), _view(out, rates_e),
