@@ -6,8 +6,6 @@ tool's own: its smallest singular value at q0, and its lost direction against th
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -143,21 +141,3 @@ def test_the_ur5_wrist_is_straight_and_the_motions_as_named(case):
     rotation = pin.exp3(0.5 * start.rotation[:, 2]) @ start.rotation
     expected = (case.robot.points @ rotation.T) + start.translation
     np.testing.assert_allclose(positions, expected, atol=1e-12)
-
-
-def _result(errors, dq=0.0, failure=None):
-    errors = np.asarray(errors, float)
-    return SimpleNamespace(errors=errors, dq=np.full((len(errors), 6), dq),
-                           ddq=np.zeros((len(errors), 6)), jumps=np.zeros(3), rate=100.0,
-                           failure=failure)  # fmt: skip
-
-
-def test_the_local_judge_is_the_campaign_rule():
-    case = _build("ur5_wrist_+x")
-    limit = float(np.min(case.robot.velocity_limit))
-    assert singular_cases.judge(_result([0.0, 5e-4, 1e-4]), case) == (True, "succeeded")
-    assert not singular_cases.judge(_result([0.0, 2e-3, 1e-4]), case)[0]  # max error
-    assert not singular_cases.judge(_result([0.0, 5e-4, 2e-3]), case)[0]  # final error
-    assert "limit" in singular_cases.judge(_result([0.0, 0.0], dq=1.1 * limit), case)[1]
-    failed = singular_cases.judge(_result([0.0], failure="t=0.010s SingularityError: x"), case)
-    assert failed == (False, "t=0.010s SingularityError: x")

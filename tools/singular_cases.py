@@ -26,7 +26,7 @@ import argparse
 import sys
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import NamedTuple
@@ -39,6 +39,7 @@ for _folder in (ROOT / "benchmarks", ROOT):  # the worktree's package and its be
     if str(_folder) not in sys.path:
         sys.path.insert(0, str(_folder))
 
+import campaign  # noqa: E402
 import methods  # noqa: E402
 import plant  # noqa: E402
 from scenes import Scene  # noqa: E402
@@ -58,7 +59,7 @@ from speedratio_pin.sweep.generate import (  # noqa: E402
     _tool_jacobian,
 )
 
-__all__ = ["Case", "cases", "build", "names", "task_jacobian", "lost_direction", "judge"]
+__all__ = ["Case", "cases", "build", "names", "task_jacobian", "lost_direction", "run_case"]
 
 RATE = 100.0
 DURATION = 1.5  # [s]
@@ -291,64 +292,27 @@ def cases() -> list[Case]:
 
 # --- the runs -------------------------------------------------------------------------------
 
-#: Slack on the limits in :func:`judge` (round-off of the held polynomials).
-LIMIT_SLACK = 1e-3
-
-
-def judge(result, case: Case) -> tuple[bool, str]:
-    """(succeeded, why not): max and final error <= 1 mm, no limit left, end within 1.5 T.
-
-    To be replaced by the shared rule of ``benchmarks/campaign.py`` once it lands. The run
-    lasts 1.5 × the task's duration (:func:`run_case`), so its final sample is "the end".
-    """
-    if result.failure is not None:
-        return False, result.failure
-    final, worst = float(result.errors[-1]), float(result.errors.max())
-    nv = case.robot.nv
-    vmax = np.broadcast_to(np.asarray(case.limits.velocity, float), nv)
-    amax = np.broadcast_to(np.asarray(case.limits.acceleration, float), nv)
-    over_v = float(np.max(np.abs(result.dq) / vmax))
-    over_a = float(np.max(np.abs(result.ddq) / amax))
-    over_jump = float(result.jumps.max() * result.rate / amax.min()) if len(result.jumps) else 0.0
-    if max(over_v, over_a, over_jump) > 1.0 + LIMIT_SLACK:
-        return False, f"limit left (v {over_v:.2f}×, a {over_a:.2f}×, Δq̇/h {over_jump:.2f}×)"
-    if worst > TOLERANCE or final > TOLERANCE:
-        return False, f"missed (max {worst * 1e3:.3g} mm, final {final * 1e3:.3g} mm)"
-    return True, "succeeded"
-
-
-#: The baselines' settings: the accuracy sweep's best on ur5-singular-start at 100 Hz, every
-#: servo (benchmarks/results/latest.json): pink damping 1e-7; DLS λ = 10^-3.5, k = rate/2.
-PINK_DAMPING = 1e-7
-DLS_DAMPING, DLS_GAIN_FRACTION = 10**-3.5, 0.5
-
-
-def _methods(case: Case, servo) -> dict[str, Callable]:
-    """Factories of ours (order 2), pink and DLS rate for ``servo`` (pink when installed)."""
-    gain = DLS_GAIN_FRACTION * case.rate
-    families = {
-        "ours": lambda: methods.SpeedRatio(case, 2, servo),
-        "DLS": lambda: methods.ResolvedRateDLS(case, DLS_DAMPING, gain, servo),
-    }
-    if methods.pink_available() is None:
-        families["pink"] = lambda: methods.PinkIK(case, PINK_DAMPING, servo=servo)
-    return families
-
 
 def run_case(case: Case, servo_name: str) -> dict[str, dict]:
-    """Each method's closed loop for 1.5 T: outcome, max position and path error [m]."""
+    """Each method's closed loop, judged as the campaign judges (``benchmarks/campaign.py``).
+
+    The same methods with the same settings (:func:`campaign.make_method`), 1.5 T of overtime
+    and one success rule: no limit left, max and final error <= 1 mm.
+    """
     servo = plant.SERVOS[servo_name]
-    long = replace(case, duration=1.5 * case.duration)
     rows = {}
-    for family, factory in _methods(case, servo).items():
+    for family in campaign.METHODS:
+        if family == "pink" and methods.pink_available() is not None:
+            continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = plant.run(factory(), long, servo)
-        ok, why = judge(result, case)
+            result = plant.run(campaign.make_method(family, case, servo), case, servo,
+                               overtime=campaign.OVERTIME)  # fmt: skip
+        outcome, reason = campaign.judge(result)
         finite = result.errors[np.isfinite(result.errors)]
         path = plant.path_errors(case.task, result.positions)
         rows[family] = {
-            "outcome": why, "succeeded": ok,
+            "outcome": reason or outcome, "succeeded": outcome == "succeeded",
             "max": float(finite.max()) if len(finite) else float("nan"),
             "path": float(np.max(path)) if len(path) else float("nan"),
         }  # fmt: skip
