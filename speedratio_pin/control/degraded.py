@@ -28,10 +28,13 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import lsq_linear  # type: ignore[import-untyped]
 
-__all__ = ["DAMPING", "Deviation", "least_deviation"]
+__all__ = ["DAMPING", "WARM", "Deviation", "Recovery", "acceleration_box", "least_deviation"]
 
 #: Damping of the least-deviation step, relative to the largest singular value of J.
 DAMPING = 1e-3
+#: Weight of the exact step's command in a warm-started least-deviation step, relative to the
+#: largest singular value of J.
+WARM = 0.1
 
 
 class Deviation(NamedTuple):
@@ -66,7 +69,8 @@ def acceleration_box(limiter, q: np.ndarray, dq: np.ndarray, h: float):
     return lo, hi
 
 
-def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, kv, h):
+def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, kv, h,
+                    warm=None):  # fmt: skip
     """The :class:`Deviation` of one step (the module docstring's problem).
 
     Args:
@@ -79,14 +83,25 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
         box: (lo, hi) per joint (:func:`acceleration_box`).
         kv: the velocity gain that damps the unneeded joint velocity [1/s].
         h: the feedback period [s].
+        warm: (nv,) the exact step's q̈ (towards its velocity at t + h), or None. Given, the
+            second term is :data:`WARM`² σ_max² |q̈ - warm|²: where J cannot tell (its singular
+            directions: the motion that leaves an ordinary singularity, Eq. 32, lies there)
+            the command follows the exact one as far as the box allows.
     """
     jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
     drift = np.asarray(state.curve_derivative([dq, np.zeros_like(dq)]), dtype=float)
     rhs = (target - drift).reshape(-1)
-    mu = DAMPING * max(float(np.linalg.norm(jac, 2)), 1e-12)
+    sigma = max(float(np.linalg.norm(jac, 2)), 1e-12)
     nv = jac.shape[1]
+    if warm is None or not np.all(np.isfinite(warm)):
+        mu, reference = DAMPING * sigma, -kv * dq
+    else:  # the exact step's q̈ scaled uniformly into the box (its direction kept)
+        warm = np.asarray(warm, dtype=float)
+        lo, hi = box
+        room = np.where(warm > 0, hi, np.where(warm < 0, lo, np.inf)) / np.where(warm, warm, 1)
+        mu, reference = WARM * sigma, warm * float(np.clip(np.min(room), 0.0, 1.0))
     matrix = np.vstack([jac, mu * np.eye(nv)])
-    vector = np.concatenate([rhs, -mu * kv * dq])
+    vector = np.concatenate([rhs, mu * reference])
     lo, hi = box
     lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
     if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
@@ -118,6 +133,7 @@ class Recovery:
         self._over: tuple[float, float] | None = None
         self.holding = False  # degraded after a stall: stays so until the error is recovered
         self.episode = False  # a degraded or stopped episode not yet recovered from
+        self.degrading = False  # the last step was degraded
 
     def stalled(self, t: float, stopped: bool) -> bool:
         """Record an exact step's clock; True when it has been stopped too long: degrade."""
@@ -131,10 +147,12 @@ class Recovery:
             self.holding = True
         return self.holding
 
-    def degraded(self) -> None:
-        """A degraded step was commanded."""
-        self.episode = True
-        self._stalled_since = None
+    def degraded(self, degraded: bool = True) -> None:
+        """A degraded step (or, ``degraded=False``, an exact one) was commanded."""
+        self.degrading = degraded
+        if degraded:
+            self.episode = True
+            self._stalled_since = None
 
     def diverging(self, t: float, error: float, max_deviation: float | None) -> bool:
         """True when degraded steps held the error above ``max_deviation`` too long.

@@ -81,6 +81,10 @@ class _Observation(NamedTuple):
     aimed: np.ndarray
     corrected: np.ndarray
 
+#: A first-order solve of Eq. 39 that misses by more than this fraction of |∂r/∂λ| has a lead
+#: the singular motion does not move (:meth:`Tracker._solve`).
+INCONSISTENT = 1e-2
+
 #: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
 #: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
 #: import it: the layer built on it registers itself (:func:`register_fast_step`), so that this
@@ -325,21 +329,26 @@ class Tracker:
 
         The exact step (:meth:`plan`, :meth:`command`); where it has no command within the
         limits, or its clock has been stopped longer than ``max_stall``, the least-deviation
-        step (:meth:`degraded_step`) when ``degrade`` is on. A :class:`JointRangeError` (the
+        step (:meth:`degraded_step`) when ``degrade`` is on. After a degraded step the exact one
+        takes over again once its command fits the limits at the clock's own rate (not time
+        scaled): a slowed exact step would stop the clock again. A :class:`JointRangeError` (the
         path pushes a joint stopped at its range end) is raised: no method follows it there.
         """
         try:
             plan = self.plan(t, q, dq)
             stopped = plan.scaling.saturated and plan.scaling.clock_rate <= STOPPED_FRACTION
-            if self.recovery.stalled(t, stopped) and self._can_degrade():
-                return self.degraded_step(t, q, dq)
+            stalled = self.recovery.stalled(t, stopped)
+            if (stalled or self.recovery.degrading and plan.scaling.saturated) and (
+                self._can_degrade()
+            ):  # an episode ends with an exact command that fits without slowing the clock
+                return self.degraded_step(t, q, dq, exact=(plan.coordination, plan.nominal_rates))
             return self.command(plan)
         except (JointRangeError, StrategyChainError):
             raise  # the path pushes a joint into its range end; a chain that claims nothing
         except (LimitsError, SingularityError) as cause:
             if not self._can_degrade():
                 raise
-            return self.degraded_step(t, q, dq, cause)
+            return self.degraded_step(t, q, dq, cause, getattr(cause, "exact", None))
 
     def _can_degrade(self) -> bool:
         return bool(self.degrade and self._period and hasattr(self.limiter, "velocity_bounds"))
@@ -409,14 +418,22 @@ class Tracker:
         rates = rates_at(clock.rate, clock.acceleration)
         dwell = self._check_dwell(t, coordination, strategy, rates)
         servo_dq = self._last_hold if self._last_hold is not None else dq
-        scaling = self.limiter.apply(  # 7. the limits
-            coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
-        )
+        try:
+            scaling = self.limiter.apply(  # 7. the limits
+                coordination.n, rates_at, clock[1:3], self.joints.positions(q), servo_dq, rates
+            )
+        except LimitsError as exc:  # the exact motion the limits refused, for degraded_step
+            exc.exact = (coordination, rates)  # type: ignore[attr-defined]
+            raise
         return StepPlan(t, q, dq, clock, base, seen.errors, seen.error_rates, coordination,
                         strategy, point, rates, scaling, dwell)  # fmt: skip
 
-    def degraded_step(self, t: float, q, dq, cause: Exception | None = None) -> Command:
+    def degraded_step(self, t: float, q, dq, cause: Exception | None = None,
+                      exact: tuple | None = None) -> Command:  # fmt: skip
         """The least-deviation command within the limits (:mod:`.degraded`); commits it.
+
+        ``exact``: (coordination, lead rates) of the exact step the limits refused, when there
+        is one: the command is warm-started from it (its end-of-period velocity).
 
         Raises:
             ``cause`` (or a LimitsError): the predicted deviation passes ``max_deviation`` and
@@ -428,9 +445,14 @@ class Tracker:
         box = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
         omega = min(self.feedback.decay_rate, 0.25 / h)  # critically damped, k_v h <= 1/2
         target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
+        warm = None
+        if exact is not None:
+            coordination, rates = exact
+            joint = checked_joint_derivatives(coordination.n[: len(rates)], rates, t, np.inf)
+            warm = (joint[0] + joint[1] * h - start) / h  # towards its velocity at t + h
         step = least_deviation(
             seen.state, start, target, seen.errors, seen.error_rates, seen.desired[:, 2], box,
-            2 * omega, h,
+            2 * omega, h, warm,
         )  # fmt: skip
         worst = float(step.deviation.max())
         now = float(np.linalg.norm(seen.errors, axis=1).max())
@@ -463,6 +485,7 @@ class Tracker:
         coordination, scaling, t = plan.coordination, plan.scaling, plan.t
         joint = self._joint_command(t, coordination, scaling.rates)  # 8. the joint command
         self._started, self.lead, self._point = True, coordination.lead, plan.point
+        self.recovery.degraded(False)
         self._last_rate = float(plan.nominal_rates[0])
         self._advance_clock(t, plan.clock, scaling, coordination, plan.base[plan.point])
         singularity = plan.strategy.singularity
@@ -574,13 +597,41 @@ class Tracker:
             )
 
     def _solve(self, state, arcs, corrected) -> Coordination:
-        """Speed ratios with the policy's lead, switched when it proposes another (Sec. 2.6)."""
+        """Speed ratios with the policy's lead, switched when it proposes another (Sec. 2.6).
+
+        An automatic lead that the singular motion does not move (the least-squares solution of
+        Eq. 39 then misses: J' rank-deficient and the lead's entry of null J' zero, e.g. the
+        elbow at a UR5 wrist singularity) is switched to the joint that moves most in it: with
+        it leading, u_1 = 0 solves Eq. 39 exactly (Sec. 2.5).
+        """
         lead = self.lead
         if lead is None:
             geometries = [PathGeometry(p[0], a) for p, a in zip(corrected, arcs)]
             lead = self.lead_policy.initial(state, geometries)
         coordination = solve(state, arcs, lead, self.order)
         better = self.lead_policy.switch(coordination)
+        if self.auto_lead and _misses(coordination, state):
+            better = _singular_motion_lead(state, self.singular_tolerance, lead)
         if better is not None and better != lead:
-            coordination = solve(state, arcs, better, self.order)
+            switched = solve(state, arcs, better, self.order)
+            if not _misses(switched, state) or switched.residual[0] < coordination.residual[0]:
+                coordination = switched
         return coordination
+
+
+def _misses(coordination: Coordination, state: KinematicState) -> bool:
+    """The first-order solve of Eq. 39 misses by more than :data:`INCONSISTENT` of |∂r/∂λ|."""
+    scale = float(np.linalg.norm(state.jacobians[:, :, coordination.lead]))
+    return bool(coordination.residual[0] > INCONSISTENT * max(scale, TINY))
+
+
+def _singular_motion_lead(state: KinematicState, tolerance: float, lead: int) -> int | None:
+    """The joint that moves most in null J' (J' within ``tolerance`` of rank-deficient)."""
+    jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
+    if jac.shape[1] > jac.shape[0]:
+        return None
+    _, values, right_t = np.linalg.svd(jac)
+    if values[-1] > tolerance * max(values[0], TINY):
+        return None
+    motion = np.abs(right_t[-1])
+    return int(np.argmax(motion)) if motion.max() > motion[lead] else None

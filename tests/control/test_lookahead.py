@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from speedratio_pin import Limits, LimitsError, simulate
-from speedratio_pin.control.lookahead import MARGIN, attach_plan, plan_timing, planning
+from speedratio_pin.control.lookahead import MARGIN, attach_plan, plan_timing
 from speedratio_pin.sweep.generate import random_task_text
 from speedratio_pin.taskfiles.taskfile import load_task_text
 
@@ -37,7 +37,7 @@ def case():
 def _run(case, plan: bool, **overrides):
     tracker = case.tracker(**overrides)
     if plan:
-        tracker.step = planning(tracker.step, tracker)
+        tracker.lookahead = True
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         run = simulate(tracker, case.q0, case.duration, rate=case.rate, hold=case.hold)
@@ -86,10 +86,10 @@ def test_slow_task_plan_is_nominal_and_the_run_unchanged(case):
 
 
 def test_scaler_alone_fails_and_the_plan_completes_within_the_limits(case):
-    alone, _ = _run(case, False)
+    alone, _ = _run(case, False, degrade=False)  # the exact step with the per-step scaler
     assert isinstance(alone.error, LimitsError)
     assert "even with the task clock stopped" in str(alone.error)
-    planned, tracker = _run(case, True)
+    planned, tracker = _run(case, True, degrade=False)
     assert tracker.clock.plan is not None
     assert planned.error is None
     assert not any(planned.meta["violations"].values())
