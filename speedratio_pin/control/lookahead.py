@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,8 +128,7 @@ def _sample(grid: np.ndarray, squares: np.ndarray, tau: float) -> tuple[float, f
 
 def _reference(tracker, max_joint_rate: float = 100.0):
     """A copy of the tracker without limits (nor range), on the general path, ideal servo."""
-    from .tracker import Tracker
-
+    Tracker = type(tracker)  # the tracker's own class (this module is below tracker.py)
     nv = tracker.robot.nv
     free = Limits(lower=np.full(nv, -np.inf), upper=np.full(nv, np.inf))
     return Tracker(
@@ -139,6 +137,7 @@ def _reference(tracker, max_joint_rate: float = 100.0):
         singularity_strategies=tracker.singularity_strategies, branch=tracker.branch,
         start_tolerance=tracker.start_tolerance, singular_tolerance=tracker.singular_tolerance,
         temporal_point=tracker.temporal_point, on_dwell="warn", period=tracker.period,
+        degrade=False,
         max_joint_rate=max_joint_rate, compiled=False,
     )  # fmt: skip
 
@@ -285,17 +284,3 @@ def attach_plan(tracker, q0, dq0=None, margin: float = MARGIN) -> TimingPlan | N
     plan = plan_timing(tracker, q0, dq0, margin) if wants_plan(tracker) else None
     tracker.clock.plan = plan
     return plan
-
-
-def planning(step: Callable, tracker) -> Callable:
-    """``step`` (t, q, dq) ↦ command that attaches the plan at the tracker's first step.
-
-    For a loop of one's own (and the tests) until :class:`~.tracker.Tracker` does it itself.
-    """
-
-    def first(t, q, dq):
-        if not tracker._started:
-            attach_plan(tracker, q, dq)
-        return step(t, q, dq)
-
-    return first

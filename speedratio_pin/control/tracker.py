@@ -84,6 +84,9 @@ class _Observation(NamedTuple):
 #: A first-order solve of Eq. 39 that misses by more than this fraction of |∂r/∂λ| has a lead
 #: the singular motion does not move (:meth:`Tracker._solve`).
 INCONSISTENT = 1e-2
+#: After a degraded step, the exact one takes over again when its clock runs at least this
+#: fraction of the nominal rate (a stopped or crawling exact step would degrade again).
+RESUME_RATE = 0.5
 
 #: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
 #: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
@@ -338,9 +341,9 @@ class Tracker:
             plan = self.plan(t, q, dq)
             stopped = plan.scaling.saturated and plan.scaling.clock_rate <= STOPPED_FRACTION
             stalled = self.recovery.stalled(t, stopped)
-            if (stalled or self.recovery.degrading and plan.scaling.saturated) and (
-                self._can_degrade()
-            ):  # an episode ends with an exact command that fits without slowing the clock
+            slow = plan.scaling.clock_rate < RESUME_RATE * plan.clock.rate
+            if (stalled or self.recovery.degrading and slow) and self._can_degrade():
+                # a degraded episode ends with an exact command that fits at RESUME_RATE
                 return self.degraded_step(t, q, dq, exact=(plan.coordination, plan.nominal_rates))
             return self.command(plan)
         except (JointRangeError, StrategyChainError):

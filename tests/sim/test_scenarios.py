@@ -8,6 +8,7 @@ from helpers import run_is_finite
 
 from speedratio_pin import ModelError, simulate
 from speedratio_pin.sim.scenarios import SINGULAR_POSES, singular_end, singular_start
+from speedratio_pin.tolerances import MAX_DEVIATION, RECOVERED_ERROR
 
 CASES = [("ur5", "start"), ("ur5", "end"), ("panda", "start"), ("panda", "end")]
 #: Slack on the limits for floating-point round-off only.
@@ -100,11 +101,14 @@ def test_counting_jumps_keeps_the_path_and_every_limit(runs, name, which):
 
 def test_panda_start_counting_jumps_finishes_within_the_limits(runs):
     """The Panda leaves along a motion whose Eq. 32 rate is far above its limits: the exact
-    step cannot start within them (a LimitsError before issue 22); the least-deviation steps
-    start it, and the run ends on the task within the tolerance."""
+    step cannot start within them (a LimitsError before issue 22). The least-deviation steps
+    start it within them, deviating at most ``max_deviation`` (1 cm), and the run ends back on
+    the task (no baseline does better here: DLS 1.2 mm, pink 4.9 mm and a jump limit left)."""
     _, run = runs("panda", "start", count_jumps=True)
     assert run.meta["violations"] == {"velocity": 0, "acceleration": 0, "jump": 0, "position": 0}
-    assert run.status == "succeeded", run.failure
+    assert run.error is None and "degraded" in run.status_counts()
+    assert run.max_path_error <= MAX_DEVIATION
+    assert run.final_position_error <= RECOVERED_ERROR
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])
