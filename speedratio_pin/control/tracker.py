@@ -439,8 +439,9 @@ class Tracker:
         is one: the command is warm-started from it (its end-of-period velocity).
 
         Raises:
-            ``cause`` (or a LimitsError): the predicted deviation passes ``max_deviation`` and
-                grows: no command within the limits follows the path there.
+            LimitsError: degraded steps held the error above ``max_deviation`` for
+                ``max_stall`` without bringing it down (chained from ``cause``): no command
+                within the limits follows the path there.
         """
         seen = self.observe(t, q, dq)
         h = float(self._period or 0.0)
@@ -460,12 +461,13 @@ class Tracker:
         worst = float(step.deviation.max())
         now = float(np.linalg.norm(seen.errors, axis=1).max())
         if self.recovery.diverging(t, now, self.max_deviation):
-            raise cause or LimitsError(
+            raise LimitsError(
                 f"no command within the limits brings the error back at t = {t:.4g} s: it "
                 f"stayed above max_deviation ({self.max_deviation:g} m) for "
-                f"{self.recovery.max_stall:g} s, {now:.3g} m now",
+                f"{self.recovery.max_stall:g} s, {now:.3g} m now (the path is out of reach or "
+                f"faster than the limits allow there); the exact step: {cause}",
                 now,
-            )
+            ) from cause
         joint = np.array([start, step.ddq, np.zeros_like(start)])[: self.order]
         self._started, self._last_rate = True, None
         self.recovery.degraded()

@@ -17,6 +17,7 @@ motion tracks it, so it is not a case here (see test_the_outward_line_leaves_the
 import numpy as np
 import pytest
 
+import speedratio_pin as srp
 from speedratio_pin import Limits, Line, PolynomialTiming, Robot, Task, Tracker, simulate
 from speedratio_pin.maths.redundancy import range_metric
 from speedratio_pin.paths import ConstantOrientation
@@ -141,3 +142,12 @@ def test_the_compiled_step_declines_in_a_zone_and_agrees():
     for part, tolerance in ((0, 1e-10), (1, 1e-9)):
         scale = np.abs(plain.commands[:, part]).max()
         assert np.abs(plain.commands[:, part] - fast.commands[:, part]).max() <= tolerance * scale
+
+
+def test_the_outward_line_ends_in_a_typed_error_not_a_silent_miss(robot):
+    """Out of reach, the degraded steps cannot bring the error back: a LimitsError says so."""
+    tracker = Tracker(robot, _task(robot, [0.6, 0.8, 0.0]), lead="auto", limits=Limits(3, 15))
+    run = simulate(tracker, Q0, rate=100.0)
+    assert run.status == "failed" and isinstance(run.error, srp.LimitsError)
+    assert "brings the error back" in run.failure and "degraded" in run.status_counts()
+    assert run.meta["violations"] == NO_VIOLATIONS
