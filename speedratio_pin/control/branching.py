@@ -23,8 +23,9 @@ import copy
 import numpy as np
 
 from ..exceptions import SpeedRatioError
+from ..tolerances import REST_FRACTION, TINY
 
-__all__ = ["HORIZON", "look_ahead"]
+__all__ = ["HORIZON", "leaving_branch", "look_ahead"]
 
 #: The longest look-ahead along a branch [s].
 HORIZON = 2.0
@@ -75,3 +76,21 @@ def _rollout(trial, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[float, flo
         q = robot.integrate(q, command.dq * h + command.ddq * (h * h / 2) + jerk * (h**3 / 6))
         dq = command.dq + command.ddq * h + jerk * (h * h / 2)
     return 0.0, delay, worst
+
+
+def leaving_branch(tracker, t: float, q: np.ndarray, dq: np.ndarray, situation) -> int | str:
+    """The branch at a singular step of ``tracker`` with ``branch="auto"``.
+
+    Moving (faster than :data:`~speedratio_pin.tolerances.REST_FRACTION` of the speed the
+    desired acceleration reaches in one period): "auto", the measured lead velocity's sign.
+    From rest: :func:`look_ahead`'s, kept (``tracker._branch_choice``) while the arm is still
+    at rest.
+    """
+    moving = float(np.abs(situation.state.jacobians @ dq).max())
+    reached = float(np.abs(situation.desired[:, 2]).max()) * float(tracker.period or 0.0)
+    if moving > REST_FRACTION * max(reached, TINY):  # moving: keep its branch
+        tracker._branch_choice = None
+        return "auto"
+    if tracker._branch_choice is None:
+        tracker._branch_choice = look_ahead(tracker, t, q, dq)
+    return tracker._branch_choice

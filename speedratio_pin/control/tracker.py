@@ -38,7 +38,15 @@ from ..exceptions import (
 from ..maths import series
 from ..maths.geometry import PathGeometry, corrected_arcs
 from ..method.coordination import Coordination, solve
-from ..method.lead import AutoLead, FixedLead, LeadSelector, check_dwell, lead_policy
+from ..method.lead import (
+    AutoLead,
+    FixedLead,
+    LeadSelector,
+    check_dwell,
+    lead_policy,
+    misses,
+    singular_motion_lead,
+)
 from ..method.singular import Singularity, check_leavable
 from ..method.temporal import checked_joint_derivatives, temporal_point
 from ..model.joints import JointMap
@@ -48,12 +56,10 @@ from ..tolerances import (
     MAX_DEVIATION,
     MAX_STALL,
     NEAR_SINGULAR_TOLERANCE,
-    REST_FRACTION,
     START_TOLERANCE,
     STOPPED_FRACTION,
-    TINY,
 )
-from .branching import look_ahead
+from .branching import leaving_branch
 from .clock import CATCH_UP, ClockState, TaskClock
 from .commands import Command, Status, StepInfo, StepPlan
 from .degraded import Recovery, acceleration_box, least_deviation
@@ -81,9 +87,6 @@ class _Observation(NamedTuple):
     aimed: np.ndarray
     corrected: np.ndarray
 
-#: A first-order solve of Eq. 39 that misses by more than this fraction of |∂r/∂λ| has a lead
-#: the singular motion does not move (:meth:`Tracker._solve`).
-INCONSISTENT = 1e-2
 #: After a degraded step, the exact one takes over again when its clock runs at least this
 #: fraction of the nominal rate (a stopped or crawling exact step would degrade again).
 RESUME_RATE = 0.5
@@ -410,7 +413,7 @@ class Tracker:
         strategy = select(self.singularity_strategies, situation)  # 5. class, coordination
         coordination = strategy.coordinate(situation)
         if self.branch == "auto" and isinstance(strategy, Ordinary):
-            situation.branch = self._leaving_branch(t, q, dq, coordination, situation)
+            situation.branch = leaving_branch(self, t, q, dq, situation)
         else:
             self._branch_choice = None
         point = temporal_point(coordination, self.temporal_point)  # 6. the temporal branch
@@ -575,22 +578,6 @@ class Tracker:
             coordination, self._names, t, rates[0], self._last_rate, self.on_dwell
         )
 
-    def _leaving_branch(self, t, q, dq, coordination, situation) -> int | str:
-        """The branch at a singular step (:mod:`.branching`).
-
-        Moving (faster than :data:`REST_FRACTION` of the speed the desired acceleration
-        reaches in one period): the measured lead velocity's. From rest: the look-ahead's,
-        kept while the arm is still at rest.
-        """
-        moving = float(np.abs(situation.state.jacobians @ dq).max())
-        reached = float(np.abs(situation.desired[:, 2]).max()) * float(self._period or 0.0)
-        if moving > REST_FRACTION * max(reached, TINY):  # moving: keep its branch
-            self._branch_choice = None
-            return "auto"
-        if self._branch_choice is None:
-            self._branch_choice = look_ahead(self, t, q, dq)
-        return self._branch_choice
-
     def _check_on_path(self, t: float, errors: np.ndarray) -> None:
         """The start pose is on the path (the start's class is :meth:`plan`'s to check)."""
         worst = float(np.max(np.linalg.norm(errors, axis=1)))
@@ -615,28 +602,11 @@ class Tracker:
             lead = self.lead_policy.initial(state, geometries)
         coordination = solve(state, arcs, lead, self.order)
         better = self.lead_policy.switch(coordination)
-        if self.auto_lead and _misses(coordination, state):
-            better = _singular_motion_lead(state, self.singular_tolerance, lead)
+        if self.auto_lead and misses(coordination, state):
+            better = singular_motion_lead(state, self.singular_tolerance, lead)
         if better is not None and better != lead:
             switched = solve(state, arcs, better, self.order)
-            if not _misses(switched, state) or switched.residual[0] < coordination.residual[0]:
+            if not misses(switched, state) or switched.residual[0] < coordination.residual[0]:
                 coordination = switched
         return coordination
 
-
-def _misses(coordination: Coordination, state: KinematicState) -> bool:
-    """The first-order solve of Eq. 39 misses by more than :data:`INCONSISTENT` of |∂r/∂λ|."""
-    scale = float(np.linalg.norm(state.jacobians[:, :, coordination.lead]))
-    return bool(coordination.residual[0] > INCONSISTENT * max(scale, TINY))
-
-
-def _singular_motion_lead(state: KinematicState, tolerance: float, lead: int) -> int | None:
-    """The joint that moves most in null J' (J' within ``tolerance`` of rank-deficient)."""
-    jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
-    if jac.shape[1] > jac.shape[0]:
-        return None
-    _, values, right_t = np.linalg.svd(jac)
-    if values[-1] > tolerance * max(values[0], TINY):
-        return None
-    motion = np.abs(right_t[-1])
-    return int(np.argmax(motion)) if motion.max() > motion[lead] else None

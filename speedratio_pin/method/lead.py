@@ -229,3 +229,26 @@ def lead_policy(robot: Robot, lead, switch_ratio: float = 2.0) -> LeadPolicy:
     if callable(getattr(lead, "switch", None)) and callable(getattr(lead, "initial", None)):
         return lead  # a LeadPolicy of the caller's (:mod:`.stages`)
     return FixedLead(robot, lead)
+
+
+#: A first-order solve of Eq. 39 that misses by more than this fraction of |∂r/∂λ| has a lead
+#: the singular motion does not move (:func:`singular_motion_lead`).
+INCONSISTENT = 1e-2
+
+
+def misses(coordination: Coordination, state: KinematicState) -> bool:
+    """The first-order solve of Eq. 39 misses by more than :data:`INCONSISTENT` of |∂r/∂λ|."""
+    scale = float(np.linalg.norm(state.jacobians[:, :, coordination.lead]))
+    return bool(coordination.residual[0] > INCONSISTENT * max(scale, TINY))
+
+
+def singular_motion_lead(state: KinematicState, tolerance: float, lead: int) -> int | None:
+    """The joint that moves most in null J' (J' within ``tolerance`` of rank-deficient)."""
+    jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
+    if jac.shape[1] > jac.shape[0]:
+        return None
+    _, values, right_t = np.linalg.svd(jac)
+    if values[-1] > tolerance * max(values[0], TINY):
+        return None
+    motion = np.abs(right_t[-1])
+    return int(np.argmax(motion)) if motion.max() > motion[lead] else None
