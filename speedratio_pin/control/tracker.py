@@ -336,9 +336,10 @@ class Tracker:
         The exact step (:meth:`plan`, :meth:`command`); where it has no command within the
         limits, or its clock has been stopped longer than ``max_stall``, the least-deviation
         step (:meth:`degraded_step`) when ``degrade`` is on. After a degraded step the exact one
-        takes over again once its command fits the limits at the clock's own rate (not time
-        scaled): a slowed exact step would stop the clock again. A :class:`JointRangeError` (the
-        path pushes a joint stopped at its range end) is raised: no method follows it there.
+        takes over again once its command fits the limits with the clock at least
+        :data:`RESUME_RATE` of its nominal rate: a crawling exact step at a singularity would
+        stop the clock again. A :class:`JointRangeError` (the path pushes a joint stopped at its
+        range end) is raised: no method follows it there.
         """
         try:
             plan = self.plan(t, q, dq)
@@ -449,7 +450,9 @@ class Tracker:
         seen = self.observe(t, q, dq)
         h = float(self._period or 0.0)
         start = self._last_hold if self._last_hold is not None else seen.dq
-        box = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
+        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
+        rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
+        box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
         omega = min(self.feedback.decay_rate, 0.25 / h)  # critically damped, k_v h <= 1/2
         target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
         warm = None
@@ -472,6 +475,8 @@ class Tracker:
                 now,
             ) from cause
         joint = np.array([start, step.ddq, np.zeros_like(start)])[: self.order]
+        if not np.all(np.isfinite(joint)):
+            raise SingularityError(f"non-finite degraded command at t = {t}", t) from cause
         self._started, self._last_rate = True, None
         self.recovery.degraded()
         self.clock.commit(t, seen.clock, seen.clock.rate, seen.clock.acceleration)
@@ -479,7 +484,8 @@ class Tracker:
         info = StepInfo(
             lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
             np.zeros(0), True, 0, False, seen.clock.time, seen.clock.delay, seen.clock.rate,
-            str(cause or "the task clock stopped too long")[:120], Status.DEGRADED, worst,
+            str(cause or "the exact step's clock stopped or crawling")[:120], Status.DEGRADED,
+            worst,
         )  # fmt: skip
         return self._servo_command(seen.q, joint, info, seen.clock.time, seen.clock.rate)
 
