@@ -106,8 +106,10 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
     lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)
     if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
         ddq = np.linalg.lstsq(matrix, vector, rcond=None)[0]
-    else:
-        ddq = lsq_linear(matrix, vector, bounds=(lo, hi), method="bvls").x
+    else:  # BVLS needs lo < hi: a joint held to one value gets a rounding-size interval
+        width = np.where(np.isfinite(lo), 1e-12 * (1.0 + np.abs(lo)), 0.0)
+        ddq = lsq_linear(matrix, vector, bounds=(lo, np.maximum(hi, lo + width)),
+                         method="bvls").x  # fmt: skip
     ddq = np.clip(ddq, lo, hi)
     made = (jac @ ddq).reshape(target.shape) + drift
     residual = np.linalg.norm(made - target, axis=1)

@@ -95,3 +95,14 @@ def test_bad_fallback_settings_are_typed(example):
         example.tracker(max_stall=-1.0)
     with pytest.raises(srp.TaskError, match="max_deviation"):
         example.tracker(max_deviation=0.0)
+
+
+def test_a_joint_held_to_one_value_is_solved():
+    """A box that collapses to one value (a joint braking as hard as it may) is solvable."""
+    robot, state, rng = _state(5)
+    dq, target = rng.normal(size=6), rng.normal(size=(robot.num_points, 3))
+    zero = np.zeros((robot.num_points, 3))
+    lo, hi = np.full(6, -2.0), np.full(6, 2.0)
+    lo[2] = hi[2] = -2.0
+    got = least_deviation(state, dq, target, zero, zero, target, (lo, hi), 0.0, 0.01).ddq
+    assert got[2] == -2.0 and np.all(got >= lo) and np.all(got <= hi)
