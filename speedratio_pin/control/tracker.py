@@ -23,6 +23,8 @@ is a documented rule instead: ``branch="auto"`` keeps the sign of the measured l
 
 from __future__ import annotations
 
+import warnings
+from collections import Counter
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -31,6 +33,7 @@ import numpy as np
 from ..exceptions import (
     JointRangeError,
     LimitsError,
+    PerformanceWarning,
     SingularityError,
     StrategyChainError,
     TaskError,
@@ -65,6 +68,7 @@ from .commands import Command, Status, StepInfo, StepPlan
 from .degraded import Recovery, acceleration_box, least_deviation
 from .feedback import Feedback, Stability, default_gains
 from .limits import Limits, TimeScaler
+from .period import PeriodLearner
 from .servo import Servo, UnseenCommands, end_velocity
 from .settings import check_settings, positive
 from .stages import LeadPolicy, Limiter, SingularityStrategy
@@ -139,8 +143,10 @@ class Tracker:
             "auto": the fastest one along its path (a point on the screw axis never leads).
         switch_ratio: with ``lead="auto"``, the speed ratio that triggers a switch (Sec. 2.6).
         on_dwell: a dwell of a fixed lead: "warn" (a :class:`LeadDwellWarning`) or "raise".
-        period: feedback period [s]; ``simulate`` sets it. Needed for the default gains, the
-            gain check and the limits over the period.
+        period: feedback period [s]; ``simulate`` sets it. None (default): learned from the
+            times of the steps (:mod:`.period`; :meth:`step` says what the first step, which
+            has no period yet, commands). It sets the default gains, the gain check, the limits
+            over the period and the servo's targets.
         max_joint_rate: without velocity limits, a commanded |q̇| above this [rad/s] raises a
             :class:`SingularityError` (the path passes a singularity at speed).
         servo: the servo the command goes to (:mod:`.servo`): "acceleration" (the polynomial
@@ -170,6 +176,14 @@ class Tracker:
         lookahead: plan the task clock's timing ahead at the first step (:mod:`.lookahead`,
             TOPP-RA on the exact joint path; the ``[lookahead]`` extra): True, "auto" (when a
             velocity or acceleration limit is finite) or False (default: per-step scaling).
+
+    Attributes:
+        compiled_steps, general_steps: how many steps (:meth:`step`) the compiled step and the
+            general path gave the command of, since construction.
+        fallback_reasons: a :class:`collections.Counter` of why the general path took them
+            (:data:`speedratio_pin.compiled.fast.GENERAL_PATH` lists the reasons). A reason
+            that persists (a setting, the robot) is named once by a
+            :class:`~speedratio_pin.exceptions.PerformanceWarning`.
 
     Raises:
         TaskError, OrderError, LeadJointError, ControlPointError, LimitsError, GainsError:
@@ -212,13 +226,28 @@ class Tracker:
         self._hold = order
         self._period: float | None = None
         self.stability: Stability | None = None
+        self._learner: PeriodLearner | None = PeriodLearner()
         if period is not None:
             self.period = period
         self.reset()
-        own = type(self.lead_policy) in (FixedLead, AutoLead) and type(self.limiter) is TimeScaler
-        own = own and self.singularity_strategies == DEFAULT_STRATEGIES  # the compiled step's
-        fast = compiled and own and _FAST_STEP[0] is not None
-        self._fast = _FAST_STEP[0](self) if fast else None
+        self.compiled_steps = self.general_steps = 0
+        self.fallback_reasons: Counter[str] = Counter()
+        self._performance_warned = False
+        self._no_fast = self._general_reason(compiled)
+        self._fast = _FAST_STEP[0](self) if self._no_fast is None else None
+
+    def _general_reason(self, compiled: bool) -> tuple[str, bool] | None:
+        """(reason, persists) why no step of this tracker is compiled; None: they may be."""
+        if not compiled:
+            return "compiled=False", False
+        if _FAST_STEP[0] is None:
+            return "no compiled step registered", False
+        own = [] if type(self.lead_policy) in (FixedLead, AutoLead) else ["lead policy"]
+        if type(self.limiter) is not TimeScaler:
+            own.append("limiter")
+        if self.singularity_strategies != DEFAULT_STRATEGIES:
+            own.append("singularity strategies")
+        return (f"a stage of the user's own: {', '.join(own)}", True) if own else None
 
     def _configure(self, robot: Robot, task: Task, given: dict, settings: dict) -> None:
         """The stages from the checked settings: joints, servo, lead, feedback, limits, clock."""
@@ -269,14 +298,29 @@ class Tracker:
     def period(self, value: float | None) -> None:
         self.set_period(value)
 
+    @property
+    def period_source(self) -> str | None:
+        """"given" (``period=``, :meth:`set_period`), "learned" (from the steps) or None."""
+        if self._period is None:
+            return None
+        return "given" if self._learner is None else "learned"
+
     def set_period(self, value: float | None, hold: int | None = None) -> None:
         """Set the feedback period [s] (and the servo's hold order); check the gains.
+
+        None: learn it from the times of the next steps (:mod:`.period`); the one learned so
+        far is dropped.
 
         Raises:
             LimitsError: a period that is not a positive number (TaskError: too short for the
                 position servo's lag, :func:`.servo.check_lag`).
             GainsError: gains that make the error loop unstable at this period.
         """
+        self._apply_period(value, hold)
+        self._learner = PeriodLearner() if value is None else None
+
+    def _apply_period(self, value: float | None, hold: int | None = None) -> None:
+        """:meth:`set_period`'s work, for a period given or learned."""
         if value is None:
             self._period = self.limiter.period = None
             return
@@ -309,14 +353,32 @@ class Tracker:
         self.recovery.reset()
         self._branch_choice: int | None = None
         self.clock.plan = None
+        if self._learner is not None:
+            self._learner.forget_time()
 
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq.
 
+        The compiled step gives it where it applies, else the general path (the same commands;
+        ``compiled_steps``, ``general_steps``, ``fallback_reasons`` count which ran).
+
+        **Without** ``period=`` the period is learned from the times of the steps (:mod:`.period`:
+        the second step's interval, then the median of the last 8, a change of the loop's rate
+        by more than 20 % followed within 3 steps). The first step has one time and no period:
+        it commands the h → 0 limit of the servo's targets, a hold where nothing moves yet:
+        ``q_next = q`` (a position servo stays where it is), ``dq_hold`` = the commanded q̇ at t
+        (a velocity servo, 0 from rest); the acceleration servo's q̇, q̈ do not depend on h.
+        Its feedback is the gains given, or none with default gains (kp = kv = 0: the start is
+        on the path within ``start_tolerance``, there is nothing to correct yet); only the
+        instant's limits are checked. At the second step the period is set before anything
+        else: the default gains, the gain check (a ``GainsError`` before any command), the
+        limits over the period and the compiled step apply from there, as in ``simulate``.
+
         Raises:
             StateError: q or dq of the wrong shape or not finite.
             TaskError: the first step is off the path by more than ``start_tolerance``; no
-                period is known for the default gains.
+                period after the first step (steps at the same time only).
+            GainsError: the gains make the error loop unstable at the period learned.
             TimeDomainError: t before the task's start, or before the last step.
             LimitsError: no command follows the path within the limits, even with the task
                 clock stopped (:class:`JointRangeError`: the path leaves a joint's range).
@@ -324,11 +386,41 @@ class Tracker:
                 or a non-finite command.
             LeadJointError: a fixed lead dwells and ``on_dwell="raise"``.
         """
-        if self._fast is not None and not self.recovery.episode:
-            fast = self._fast.step(t, q, dq)  # the common step, compiled; None: general path
-            if fast is not None:
-                return fast
-        return self.general_step(t, q, dq)
+        learner = self._learner
+        if learner is not None:  # no period given: learn it from t (GainsError before any step)
+            period = learner.propose(t)
+            if period is not None:
+                self._apply_period(period)
+        fast = self._fast
+        if fast is not None and not self.recovery.episode:
+            command = fast.step(t, q, dq)  # the common step, compiled; None: general path
+            if command is not None:
+                self.compiled_steps += 1
+                if learner is not None:
+                    learner.commit(self._period)
+                return command
+            reason = fast.declined, fast.declined_persists
+        else:
+            reason = self._no_fast or ("degraded episode", False)
+        command = self.general_step(t, q, dq)
+        self._count_general(*reason)
+        if learner is not None:
+            learner.commit(self._period)
+        return command
+
+    def _count_general(self, reason: str, persists: bool) -> None:
+        """Count a general step by its reason; name a persistent one once (PerformanceWarning)."""
+        self.general_steps += 1
+        self.fallback_reasons[reason] += 1
+        if persists and not self._performance_warned:
+            self._performance_warned = True
+            warnings.warn(
+                f"this Tracker's steps take the general path, tens of times slower than the "
+                f"compiled step, for a reason that persists: {reason} (the reasons and why: "
+                "speedratio_pin.compiled.fast.GENERAL_PATH; tracker.fallback_reasons counts them)",
+                PerformanceWarning,
+                stacklevel=3,
+            )
 
     def general_step(self, t: float, q, dq) -> Command:
         """:meth:`step` by the general path only (the compiled one gives the same commands).
@@ -368,10 +460,13 @@ class Tracker:
         """
         robot = self.robot
         q, dq = self._unseen.predict(robot.check_configuration(q), robot.check_velocity(dq))
-        if self._period is None and (None in self._gains or self.servo.holds_velocity):
+        if self._period is None and self._started and (
+            None in self._gains or self.servo.holds_velocity
+        ):  # the first step goes without (Tracker.step); then the period is learned or given
             raise TaskError(
-                "set the feedback period (period=...): the default gains and a velocity or "
-                "position servo's command need it"
+                "no feedback period after the first step: give period=..., or call step() at "
+                "increasing times (it learns the period from them); the default gains and a "
+                "velocity or position servo's command need it"
             )
         if not self._started and self.lookahead and self.clock.plan is None:
             self._plan_timing(q, dq)
@@ -530,6 +625,9 @@ class Tracker:
         """The command with the servo's fields; remember it for the delay and the aim."""
         jerk = joint[2] if self.order == 3 else None
         h, servo = self._period, self.servo
+        if h is None and servo.holds_velocity:  # the first step without a period: h → 0
+            self._last_hold = dq_hold = np.array(joint[0], dtype=float)
+            return Command(joint[0], joint[1], jerk, info, np.array(q, dtype=float), dq_hold)
         q_next, dq_hold = servo.targets(self.robot, q, (joint[0], joint[1], jerk), h)
         if h is not None and dq_hold is not None:
             self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else

@@ -206,12 +206,6 @@ def test_bad_servo_settings_are_typed_errors(ur5, kwargs, match):
         srp.Tracker(ur5, _line(ur5), period=0.01, **kwargs)
 
 
-def test_a_velocity_servo_needs_the_period(ur5):
-    tracker = srp.Tracker(ur5, _line(ur5), servo="velocity", kp=625.0, kv=50.0)
-    with pytest.raises(TaskError, match="period"):
-        tracker.step(0.0, Q0_UR5, np.zeros(6))
-
-
 @pytest.mark.parametrize(
     "kwargs, match",
     [
