@@ -58,6 +58,10 @@ class RecordsWarning(UserWarning):
     """A sweep's records file had unreadable lines, moved into ``OUT.rejected`` on resume."""
 
 
+class PerformanceWarning(UserWarning):
+    """A tracker's steps take the general path for a reason that persists (named once)."""
+
+
 class KernelCacheWarning(RuntimeWarning):
     """numba's cache of the compiled kernels was corrupt: the bad entries were rebuilt."""
 

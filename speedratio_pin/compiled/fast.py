@@ -32,7 +32,45 @@ from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO
 from .parameters import PARAMETERS, float_parameters, integer_parameters, settings, unsupported
 
-__all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
+__all__ = ["FastStep", "CompiledTracker", "GENERAL_PATH", "PERSISTENT", "make_command",
+           "unsupported"]  # fmt: skip
+
+_KERNEL_WHY = (
+    "the kernel leaves this step to the general path (a value near a threshold the general "
+    "path decides by, or a case it does not compute); the next step may be compiled again"
+)
+
+#: What stays on the general path, and why, in one place: reason → (persists, why). The
+#: tracker's ``fallback_reasons`` counts each step the general path took by its reason (a key
+#: here, or "key: detail"); ``persists``: the reason holds for every step of the tracker (a
+#: setting, the robot), and a :class:`~speedratio_pin.exceptions.PerformanceWarning` names it
+#: once per tracker. Kernel status names (:data:`.layout.STATUS`) are per-step reasons.
+GENERAL_PATH: dict[str, tuple[bool, str]] = {
+    **{name: (False, _KERNEL_WHY) for name in STATUS[1:]},
+    "first step": (False, "the start checks (the pose on the path, leavable), the first lead, "
+                   "a look-ahead plan: once per run, after reset() too"),
+    "no period": (False, "no period known yet (period= not given, not learned from the steps: "
+                  "Tracker.step learns it at the second step)"),
+    "velocity or position servo": (True, "the held velocity, q_next and the balanced aim are "
+                                   "not in the kernel"),
+    "measurement delay": (True, "the prediction from the commands the measurement has not "
+                          "seen is not in the kernel"),
+    "unsupported": (True, "what the kernel cannot express (parameters.unsupported): multi-DOF "
+                    "or mimic joints, continuous joints, joints off the points' chain, more "
+                    "than one self-motion, an order other than 2 or 3"),
+    "a stage of the user's own": (True, "a LeadPolicy, Limiter or SingularityStrategy chain "
+                                  "other than the package's: Python code the kernel cannot run"),
+    "compiled=False": (False, "the user asked for the general path (no warning)"),
+    "no compiled step registered": (False, "register_fast_step(None): the user turned it off"),
+    "degraded episode": (False, "a degraded episode's steps (Tracker.degraded_step) until the "
+                         "exact step takes over again"),
+    "input types": (False, "t not a float, q or dq not float64 arrays of the model's sizes: the "
+                    "general path converts them or raises its typed error"),
+    "no lead": (False, "no leading joint chosen yet"),
+}  # fmt: skip
+
+#: The reasons of :data:`GENERAL_PATH` that persist (a PerformanceWarning names them).
+PERSISTENT = frozenset(name for name, (persists, _) in GENERAL_PATH.items() if persists)
 
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 _LIMITS_NEAR = STATUS.index("limits near")  # also counts the steps a look-ahead plan slows
@@ -85,6 +123,8 @@ class FastStep:
     Attributes:
         reason: why this tracker never takes the compiled path, or None.
         counts: (len(STATUS),) how many steps ended with each status (0: compiled).
+        declined: why the last step that returned None did (a :data:`GENERAL_PATH` reason);
+            ``declined_persists``: whether that reason persists.
     """
 
     _fp: np.ndarray
@@ -100,6 +140,7 @@ class FastStep:
         self.reason = unsupported(tracker)
         self._settings = settings(tracker)[:PARAMETERS]
         self.counts = np.zeros(len(STATUS), dtype=np.int64)
+        self.declined, self.declined_persists = "first step", False
         if self.reason is not None:
             return
         robot = tracker.robot
@@ -224,6 +265,7 @@ class FastStep:
     def _admit(self, tracker: Tracker, key: tuple) -> bool:
         """Read changed settings again; True (the key kept) when the compiled path may run."""
         if self.reason is not None:
+            self._decline(f"unsupported: {self.reason}")
             return False
         if key[:PARAMETERS] != self._settings:  # changed in place since: read them again
             self.refresh()
@@ -235,7 +277,15 @@ class FastStep:
             and not tracker.measurement_delay  # the prediction from unseen commands: general
         )  # fmt: skip
         self._key = key if eligible else None
+
+        if not eligible:
+            self._decline(_ineligible(tracker))
         return bool(eligible)
+
+    def _decline(self, reason: str) -> None:
+        """Record why this step takes the general path (a :data:`GENERAL_PATH` reason)."""
+        self.declined = reason
+        self.declined_persists = reason.split(":", 1)[0] in PERSISTENT
 
     # -- the step ---------------------------------------------------------------------------
     def step(self, t, q, dq) -> Command | None:
@@ -248,11 +298,16 @@ class FastStep:
             type(q) is not _NDARRAY or type(dq) is not _NDARRAY or q.dtype is not _F64
             or dq.dtype is not _F64 or q.shape != self._q_shape or dq.shape != self._v_shape
         ):  # fmt: skip
+            self._decline("input types")
             return None
         if type(t) is not float:
             t = _as_time(t)
         lead = tracker.lead
-        if t is None or lead is None or self._planned_slow(tracker, t):
+        if t is None or lead is None:
+            self._decline("input types" if t is None else "no lead")
+            return None
+        if self._planned_slow(tracker, t):
+            self._decline("limits near")
             return None
         self._sync_state(tracker, lead)
         self._compute(self._model, self._data, q)
@@ -261,12 +316,14 @@ class FastStep:
             status = kernels.clock_at(self._fp, self._ip, self._st, t)
             if status:
                 self._counts[status] += 1
+                self._decline(STATUS[status])
                 return None
             self._base[:] = self._task.time_derivatives(float(self._st[8]), 3)
         out = _empty(self._out_size)
         status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
         if status:
             self._counts[status] += 1
+            self._decline(STATUS[status])
             return None
         return self._command(tracker, t, lead, out)
 
@@ -352,6 +409,17 @@ class FastStep:
     def summary(self) -> dict:
         """Steps per status name (how often the compiled path answered, and why not)."""
         return {STATUS[i]: int(c) for i, c in enumerate(self.counts) if c}
+
+
+def _ineligible(tracker: Tracker) -> str:
+    """Why :meth:`FastStep._admit` does not admit the tracker's step (a GENERAL_PATH reason)."""
+    if not tracker._started:
+        return "first step"
+    if tracker._period is None:
+        return "no period"
+    if tracker.measurement_delay:
+        return "measurement delay"
+    return "velocity or position servo"
 
 
 def _as_time(t) -> float | None:

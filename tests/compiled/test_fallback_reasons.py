@@ -1,0 +1,87 @@
+"""Which path ran: the tracker's counters, the reasons, the PerformanceWarning (issue 23)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import speedratio_pin as srp
+from speedratio_pin.compiled.fast import GENERAL_PATH, PERSISTENT
+from speedratio_pin.compiled.layout import STATUS
+from speedratio_pin.sim import scenarios
+
+
+@pytest.fixture(scope="module")
+def lamina():
+    return scenarios.get("lamina")
+
+
+def _run(tracker, scene, steps=40, h=None):
+    """``steps`` steps of ``tracker`` on an ideal acceleration plant; the warnings raised."""
+    h = h or 1.0 / scene.rate
+    q, dq = scene.q0.copy(), np.zeros(scene.robot.nv)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for k in range(steps):
+            c = tracker.step(scene.task.t_start + k * h, q, dq)
+            q, dq = q + c.dq * h + c.ddq * h * h / 2, c.dq + c.ddq * h
+    return [w for w in caught if issubclass(w.category, srp.PerformanceWarning)]
+
+
+def _tracker(scene, **kw):
+    return srp.Tracker(scene.robot, scene.task, lead=scene.lead, period=1 / scene.rate, **kw)
+
+
+def test_the_counters_add_up_and_name_the_first_step(lamina):
+    tracker = _tracker(lamina)
+    assert _run(tracker, lamina) == []
+    assert tracker.compiled_steps + tracker.general_steps == 40
+    assert tracker.fallback_reasons["first step"] == 1
+    assert tracker.compiled_steps >= 36
+    summary = tracker._fast.summary  # the kernel's own statuses are the reasons' names
+    for name, count in tracker.fallback_reasons.items():
+        if name in STATUS:
+            assert summary[name] == count
+
+
+def test_compiled_false_is_counted_and_not_warned(lamina):
+    tracker = _tracker(lamina, compiled=False)
+    assert _run(tracker, lamina, steps=5) == []
+    assert tracker.fallback_reasons == {"compiled=False": 5} and tracker.compiled_steps == 0
+
+
+class _OwnScaler(srp.TimeScaler):
+    """A limiter of the user's own (a subclass: the kernel cannot know what it changes)."""
+
+
+def test_a_stage_of_the_users_own_warns_once_naming_it(lamina):
+    robot = lamina.robot
+    joints = srp.control.tracker.JointMap(robot)
+    limiter = _OwnScaler(lamina.limits, joints.names, joints.lower, joints.upper)
+    tracker = srp.Tracker(robot, lamina.task, lead=lamina.lead, period=1 / lamina.rate,
+                          limiter=limiter)  # fmt: skip
+    caught = _run(tracker, lamina, steps=6)
+    assert len(caught) == 1 and "a stage of the user's own: limiter" in str(caught[0].message)
+    assert caught[0].filename == __file__  # points at the user's call
+    assert tracker.fallback_reasons == {"a stage of the user's own: limiter": 6}
+    tracker.reset()
+    assert _run(tracker, lamina, steps=2) == []  # once per tracker, a new run included
+
+
+def test_a_robot_the_kernel_cannot_express_warns_once(lamina):
+    tracker = _tracker(lamina)
+    tracker._fast.reason = "joint kind JointModelSpherical"  # as unsupported() would say
+    caught = _run(tracker, lamina, steps=5)
+    assert len(caught) == 1 and "unsupported: joint kind JointModelSpherical" in str(
+        caught[0].message
+    )
+    assert tracker.general_steps == 5 and tracker.compiled_steps == 0
+
+
+def test_every_reason_is_listed_with_why():
+    assert {"first step", "unsupported", "a stage of the user's own"} <= set(GENERAL_PATH)
+    assert set(STATUS[1:]) <= set(GENERAL_PATH)
+    assert "compiled=False" not in PERSISTENT and "unsupported" in PERSISTENT
+    assert all(isinstance(why, str) and why for _, why in GENERAL_PATH.values())
