@@ -266,6 +266,9 @@ def _parser() -> argparse.ArgumentParser:
     _add_track_command(commands)
     _add_scenario_command(commands)
     _add_view_command(commands)
+    from .compile import add_command as add_compile
+
+    add_compile(commands, _add_command)
     from .sweep import add_commands  # sweep, campaign (Dask: the [sweep] extra)
 
     add_commands(commands)
