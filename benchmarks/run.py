@@ -226,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         bar.set(f"timing {name}")
         tim[name] = time_scene(built[name], cfg, bar.tick)
     bar.close()
+    fractions = timing.fraction_table({n: built[n] for n in accuracy_names}, servos)
     latency = timing.first_call_latency()
     for by_servo in acc.values():
         for evaluation in by_servo.values():
@@ -234,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         "headline": headline(acc, tim) | {"first_call_latency": latency},
         "accuracy": acc,
         "timing": tim,
+        "compiled_fraction": fractions,
         "plots": plots,
         "skipped": skipped,
         "settings": {"quick": args.quick, **cfg, "sweeps": _grids(args.quick)},
@@ -249,11 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "latest.json").write_text(json.dumps(report, indent=2, default=float))
-    (out_dir / "latest.md").write_text(markdown(report) + "\n")  # every table, as printed
+    text = markdown(report) + "\n\n" + timing.fraction_markdown(fractions)
+    (out_dir / "latest.md").write_text(text + "\n")  # every table, as printed
     if args.json:
         print(json.dumps({**report["headline"], **report}, indent=2, default=float))
     else:
-        print(markdown(report))
+        print(text)
     return 0
 
 

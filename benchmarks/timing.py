@@ -33,6 +33,7 @@ from time import perf_counter_ns
 
 import numpy as np
 import pinocchio as pin
+import plant
 from baselines_fast import CompiledDLS, NumpyDLS
 from methods import PinkIK, ResolvedAccelerationDLS, ResolvedRateDLS, SpeedRatio, pink_available
 from plant import run
@@ -43,7 +44,7 @@ from speedratio_pin.compiled import CompiledTracker
 
 __all__ = [
     "states", "interleaved", "floor_step", "traced_floor", "step_functions", "passes",
-    "coordinate_functions", "first_call_latency",
+    "coordinate_functions", "first_call_latency", "compiled_fraction", "fraction_table",
 ]  # fmt: skip
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -352,3 +353,62 @@ def coordinate_functions(scene: Scene, inputs: list) -> dict[str, Callable]:
     functions = {f"coordinate_order{p}": order_fn(p) for p in range(1, top + 1)}
     functions["kinematic_state"] = lambda t, q, dq: robot.state(q)
     return functions
+
+
+def compiled_fraction(scene: Scene, servo, order: int, learned: bool = False) -> dict:
+    """The share of a closed-loop run's steps that took the compiled path (issue 23).
+
+    Ours on ``scene`` with ``servo``'s plant (:func:`plant.run`), from the tracker's counters
+    (``compiled_steps``, ``general_steps``, ``fallback_reasons``); ``learned``: a tracker built
+    without ``period=``, which learns it from the step times.
+    """
+    method = SpeedRatio(scene, order, servo)
+    if learned:
+        method.tracker.period = None  # learn it from the steps, as in a user's own loop
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        log = run(method, scene, servo)
+    tracker = method.tracker
+    total = tracker.compiled_steps + tracker.general_steps
+    return {
+        "fraction": tracker.compiled_steps / total if total else None,
+        "compiled": tracker.compiled_steps, "general": tracker.general_steps,
+        "reasons": dict(tracker.fallback_reasons.most_common()),
+        "failure": log.failure or None,
+    }  # fmt: skip
+
+
+def fraction_table(built: dict[str, Scene], servos: list) -> dict:
+    """:func:`compiled_fraction` per scene, servo, order (2, 3), with and without ``period=``."""
+    table: dict = {}
+    for name, scene in built.items():
+        for servo in servos:
+            if plant.unavailable(servo, scene):
+                continue
+            row = {}
+            for order in (2, 3):
+                row[f"order{order}"] = compiled_fraction(scene, servo, order)
+                row[f"order{order}_learned"] = compiled_fraction(scene, servo, order, True)
+            table.setdefault(name, {})[servo.name] = row
+    return table
+
+
+def fraction_markdown(table: dict) -> str:
+    """The compiled-fraction table in Markdown, with the commonest reasons of the general path."""
+    lines = [
+        "## Compiled fraction (steps that took the compiled path)", "",
+        "| scene | servo | order 2 | order 3 | order 2, no period= | order 3, no period= "
+        "| commonest general-path reasons (order 2) |",
+        "|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
+    for name, by_servo in table.items():
+        for servo, row in by_servo.items():
+            cells = [_percent(row[k]["fraction"]) for k in
+                     ("order2", "order3", "order2_learned", "order3_learned")]  # fmt: skip
+            reasons = ", ".join(f"{r} ({n})" for r, n in list(row["order2"]["reasons"].items())[:3])
+            lines.append(f"| {name} | {servo} | {' | '.join(cells)} | {reasons} |")
+    return "\n".join(lines)
+
+
+def _percent(value) -> str:
+    return "-" if value is None else f"{100 * value:.1f} %"
