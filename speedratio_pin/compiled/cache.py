@@ -3,7 +3,8 @@
 **Stale entries.** numba keys a cached function on its own source file only (its content hash):
 after an edit of ``solves.py`` alone, the cached ``step_kernel`` of ``step.py`` would still
 load, with the old ``solves`` compiled into it, and run stale code without a word. So before
-the kernels are imported, :func:`drop_stale` hashes every source of this subpackage and, in
+the kernels are imported, :func:`drop_stale` hashes every kernel source of this subpackage
+(all but :data:`PYTHON_ONLY`, the Python-side modules) and, in
 every location numba may cache them in (:func:`cache_locations`) whose recorded hash differs,
 deletes the cached kernels (``*.nbi``, ``*.nbc``); numba then compiles them again.
 
@@ -29,17 +30,29 @@ from numba.misc.appdirs import AppDirs
 
 from ..exceptions import KernelCacheWarning
 
-__all__ = ["RebuildingCache", "cache_locations", "cached_jit", "drop_stale", "sources_digest"]
+__all__ = [
+    "PYTHON_ONLY", "RebuildingCache", "cache_locations", "cached_jit", "drop_stale",
+    "sources_digest",
+]
 
 HERE = Path(os.path.abspath(os.path.dirname(__file__)))  # as numba sees it (not resolved)
 STAMP = "kernel-sources.sha256"
 _warned = [False]  # one KernelCacheWarning per process
 
 
+#: The modules of this subpackage numba compiles nothing from (no jitted function, no constant
+#: a kernel reads): an edit of one of them, or an upgrade that changes only them, keeps the
+#: cache (a test checks that they hold no jitted code).
+PYTHON_ONLY = frozenset({"__init__.py", "cache.py", "fast.py", "kernels.py", "lazy.py",
+                         "parameters.py"})  # fmt: skip
+
+
 def sources_digest(folder: Path = HERE) -> str:
-    """SHA-256 of every ``*.py`` file of ``folder``, in name order (names included)."""
+    """SHA-256 of the kernels' ``*.py`` files of ``folder`` (not :data:`PYTHON_ONLY`), by name."""
     digest = hashlib.sha256()
     for path in sorted(folder.glob("*.py")):
+        if path.name in PYTHON_ONLY:
+            continue
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 

@@ -85,3 +85,20 @@ def test_every_reason_is_listed_with_why():
     assert set(STATUS[1:]) <= set(GENERAL_PATH)
     assert "compiled=False" not in PERSISTENT and "unsupported" in PERSISTENT
     assert all(isinstance(why, str) and why for _, why in GENERAL_PATH.values())
+
+
+def test_the_python_only_modules_keep_the_kernel_cache(tmp_path):
+    """An edit of fast.py (or of the other Python-side modules) does not recompile the kernels;
+    they hold no jitted code, so numba compiles nothing from them."""
+    from speedratio_pin.compiled.cache import HERE, PYTHON_ONLY, sources_digest
+
+    for name in PYTHON_ONLY:
+        text = (HERE / name).read_text()
+        assert "jit(" not in text.replace("cached_jit(**options)", "") or name == "cache.py"
+    (tmp_path / "step.py").write_text("x = 1\n")
+    (tmp_path / "fast.py").write_text("y = 1\n")
+    before = sources_digest(tmp_path)
+    (tmp_path / "fast.py").write_text("y = 2\n")
+    assert sources_digest(tmp_path) == before
+    (tmp_path / "step.py").write_text("x = 2\n")
+    assert sources_digest(tmp_path) != before
