@@ -359,8 +359,7 @@ class Tracker:
     def step(self, t: float, q, dq) -> Command:
         """Joint command at time t from the measured configuration q and velocity dq.
 
-        The compiled step gives it where it applies, else the general path (the same commands;
-        ``compiled_steps``, ``general_steps``, ``fallback_reasons`` count which ran).
+        The compiled step, else the general path (``compiled_steps``, ... count which ran).
 
         **Without** ``period=`` the period is learned from the times of the steps (:mod:`.period`:
         the second step's interval, then the median of the last 8, a change of the loop's rate
