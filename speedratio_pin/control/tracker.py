@@ -444,9 +444,30 @@ class Tracker:
         except (JointRangeError, StrategyChainError):
             raise  # the path pushes a joint into its range end; a chain that claims nothing
         except (LimitsError, SingularityError) as cause:
-            if not self._can_degrade():
-                raise
-            return self.degraded_step(t, q, dq, cause, getattr(cause, "exact", None))
+            if self._can_degrade():
+                return self.degraded_step(t, q, dq, cause, getattr(cause, "exact", None))
+            if self._period is None and not self._started:
+                return self._hold_first(t, q, dq, cause)  # the next step knows the period
+            raise
+
+    def _hold_first(self, t: float, q, dq, cause: Exception) -> Command:
+        """Hold still at the first step of a tracker that knows no period yet.
+
+        The exact step needs one there (Eq. 32's cubic case) or has no command, and degrading
+        needs one too; the next step, with the period learned, leaves (or degrades, or
+        raises). The clock is committed at rate 0, the start is not (it is checked again).
+        """
+        seen = self.observe(t, q, dq)
+        self.clock.commit(t, seen.clock, 0.0, 0.0)
+        zero = np.zeros(self.robot.nv)
+        lead = self.lead if self.lead is not None else 0
+        info = StepInfo(
+            lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
+            np.zeros(0), True, 0, False, seen.clock.time, seen.clock.delay, 0.0,
+            str(cause)[:120], Status.STOPPED,
+        )  # fmt: skip
+        return self._servo_command(seen.q, np.array([zero, zero, zero])[: self.order], info,
+                                   seen.clock.time, 0.0)  # fmt: skip
 
     def _can_degrade(self) -> bool:
         return bool(self.degrade and self._period and hasattr(self.limiter, "velocity_bounds"))

@@ -150,3 +150,25 @@ def test_reset_keeps_the_learned_period(lamina):
     tracker.reset()  # a restart from t_start: no negative interval is learned
     _loop(tracker, lamina, times[:2])
     assert tracker.period == pytest.approx(0.01)
+
+
+def test_a_singular_start_that_needs_the_period_holds_at_the_first_step():
+    """The Panda start (Eq. 32's cubic case needs h): step 1 holds, step 2 leaves."""
+    import warnings
+
+    from speedratio_pin.sim.scenarios import singular_start
+
+    start = singular_start("panda")
+    tracker = start.tracker(period=None)
+    robot, q, dq, h = start.robot, start.q0.copy(), np.zeros(start.robot.nv), 0.01
+    statuses, errors = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for k in range(int(round(start.duration / h))):
+            command = tracker.step(k * h, q, dq)
+            statuses.append(str(command.info.status))
+            errors.append(np.linalg.norm(command.info.errors, axis=1).max())
+            q = robot.integrate(q, command.dq * h + command.ddq * h * h / 2)
+            dq = command.dq + command.ddq * h
+    assert statuses[0] == "stopped" and tracker.period_source == "learned"
+    assert max(errors) <= 1e-3 and errors[-1] <= 1e-5  # the tolerance; back on the end pose
