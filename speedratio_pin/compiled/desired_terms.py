@@ -28,6 +28,7 @@ from .layout import (
     T_ONU,
     T_OTAU,
     V_TASK,
+    W_AIM,
     W_ARC,
     W_COR,
     W_DES,
@@ -86,8 +87,12 @@ def _desired(st, base, D, order):
 
 
 @jit
-def _errors(ip, fp, D, P, jac, dq, C, out, order):
-    """Errors e, ė (into ``out``) and the corrected derivatives P*^(k) (§7, feedback.py)."""
+def _errors(ip, fp, D, P, jac, dq, C, out, order, B):
+    """Errors e, ė (into ``out``) and the corrected derivatives P*^(k) (§7, feedback.py).
+
+    The feedback corrects the aimed error e - b (b: the servo's aim offset, servo.Servo.aim;
+    0 but for a balanced velocity or position servo), as Tracker.observe does.
+    """
     sc, law, nv = ip[P_O_SC], ip[I_LAW], dq.shape[0]
     k_e, kp, kv = fp[sc + S_DECAY], fp[sc + S_KP], fp[sc + S_KV]
     y_err, y_rate = ip[Y_ERR], ip[Y_ERATE]
@@ -99,6 +104,7 @@ def _errors(ip, fp, D, P, jac, dq, C, out, order):
             e = P[i, a] - D[4 * i, a]
             rate = acc - D[4 * i + 1, a]
             out[y_err + 3 * i + a], out[y_rate + 3 * i + a] = e, rate
+            e = e - B[i, a]
             C[4 * i, a] = D[4 * i, a]
             if law == 0:  # reference law: exponential decay of the error at k_e
                 C[4 * i + 1, a] = D[4 * i + 1, a] - k_e * e
@@ -178,7 +184,7 @@ def motion_terms(ip, fp, st, S, H, q, dq, t, base, out, W, lead):
     A = block(W, ip, W_ARC, 3 * k, 3)
     _desired(st, base, D, order)
     point_kinematics(ip, fp, S, H, P, jac)
-    _errors(ip, fp, D, P, jac, dq, C, out, order)
+    _errors(ip, fp, D, P, jac, dq, C, out, order, block(W, ip, W_AIM, k, 3))
     status = _arcs(D, C, A, order)
     if status:
         return status

@@ -31,6 +31,7 @@ from . import kernels
 from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO
 from .parameters import PARAMETERS, float_parameters, integer_parameters, settings, unsupported
+from .servo_terms import ServoMemory
 
 __all__ = ["FastStep", "CompiledTracker", "make_command", "unsupported"]
 
@@ -184,6 +185,7 @@ class FastStep:
         ip[IP["m_st"]], ip[IP["m_base"]] = n_fp, n_fp + n_st
         ip[IP["m_wk"]], ip[IP["m_end"]] = n_fp + n_st + n_base, mem.size
         self._ip, self._mem, self._fp = ip, mem, mem[:n_fp]
+        self._servo = ServoMemory(ip, mem, tracker.servo.holds_velocity)  # aim, held velocity
         self._sc = self._fp[: SC["n_sc"]]
         self._st = mem[n_fp : n_fp + n_st]
         self._base = mem[n_fp + n_st : n_fp + n_st + n_base].reshape(self._k, 4, 3)
@@ -231,7 +233,6 @@ class FastStep:
             self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
         eligible = (
             tracker._started and tracker._period is not None
-            and not tracker.servo.holds_velocity  # the aim and the held velocity: general path
             and not tracker.measurement_delay  # the prediction from unseen commands: general
         )  # fmt: skip
         self._key = key if eligible else None
@@ -263,6 +264,7 @@ class FastStep:
                 self._counts[status] += 1
                 return None
             self._base[:] = self._task.time_derivatives(float(self._st[8]), 3)
+            self._servo.task_positions(self._task, self._st)  # P(τ*) for a balanced aim
         out = _empty(self._out_size)
         status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
         if status:
@@ -292,6 +294,7 @@ class FastStep:
     def _command(self, tracker: Tracker, t: float, lead: int, out: np.ndarray) -> Command:
         """The tracker's state after a compiled step and its :class:`Command`."""
         self._compiled += 1
+        self._servo.push(tracker, out)  # the held velocity and the aim, as the general path
         tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
         point = int(point)
         tracker.clock._last = self._last_obj = (t, tau, committed_rate, alpha)
@@ -325,6 +328,7 @@ class FastStep:
             self._rate_obj = rate
         if lead != self._lead:
             st[7] = self._lead = lead
+        self._servo.pull(tracker)  # the aim and held velocity the general path left
 
     def refresh(self) -> None:
         """Read the tracker's settings again (after changing them in place on the tracker).

@@ -44,6 +44,10 @@ WORK_BLOCKS = (
     ("w_s", lambda nv, k, p, c: p),
     ("w_known", lambda nv, k, p, c: k),  # the known part of d^p R/dλ^p (Eq. 13)
     ("w_vec", lambda nv, k, p, c: 16),  # vectors: rows V_*
+    ("w_aim", lambda nv, k, p, c: k),  # the servo's memory: the aim offset b of point i
+    ("w_hold", lambda nv, k, p, c: 1),  # and the last dq_hold (st "has_hold" says if any)
+    ("w_tool", lambda nv, k, p, c: k),  # the points at the servo's peak instant s*
+    ("w_aimtask", lambda nv, k, p, c: k),  # P_i at τ + ν s* (filled here or by Python)
 )
 # rows of the w_vec block
 V_NULL, V_PREV, V_E, V_COL, V_Z0, V_Z1, V_Z2, V_ZERO, V_CUR, V_KT, V_JNULL, V_X, V_TOT = range(13)
@@ -53,7 +57,8 @@ V_INV, V_JINV = 14, 15  # 1 / diag of the factors of 𝕁 and J'
 _IP_NAMES = (
     "nv", "K", "order", "law", "temporal_point", "auto_lead", "count_jumps",
     "redundant", "task_mode", "task_rank", "timing_rows", "timing_cols", "has_pitch",
-    "has_period", "o_sc", "o_w", "o_vel", "o_acc", "o_lower", "o_upper", "o_ranged",
+    "has_period", "servo", "lag", "balance", "o_sc", "o_w", "o_vel", "o_acc", "o_lower",
+    "o_upper", "o_ranged",
     "o_points", "o_offsets", "o_cos", "o_sin", "o_center", "o_axis", "o_line_point",
     "o_line_dir", "o_timing", "o_speed_finite", "m_st", "m_base", "m_wk", "m_end",
     "w_rows", "w_width", "y_errors", "y_error_rates", "y_n", "y_u", "y_s", "y_curve",
@@ -66,7 +71,8 @@ SC = {
     name: i
     for i, name in enumerate((
         "kp", "kv", "decay", "h", "switch_ratio", "singular_tolerance", "max_joint_rate",
-        "t_start", "t_end", "catch_up", "max_rate", "timing_slack", "pitch", "n_sc",
+        "t_start", "t_end", "catch_up", "max_rate", "timing_slack", "pitch", "jump_share",
+        "reach", "peak_s", "peak_c", "n_sc",
     ))
 }  # fmt: skip
 #: Persistent and per-step scalars: slots of ``st``.
@@ -75,7 +81,7 @@ ST = {
     for i, name in enumerate((
         "has_last", "t_last", "tau_last", "nu_last", "alpha_last", "has_last_rate",
         "last_rate", "lead", "tau", "nu", "alpha", "delay", "point", "nu_committed",
-        "rate0", "n_st",
+        "rate0", "has_hold", "n_st",
     ))
 }  # fmt: skip
 #: Why the kernel left a step to the general path (status codes > 0).
@@ -89,6 +95,7 @@ STATUS = (
 # the slots as module constants (numba reads them as compile-time constants)
 I_NV, I_K, I_ORDER, I_LAW, I_TP, I_AUTO, I_JUMPS, I_RED, I_TASK, I_RANK = range(10)
 I_TROWS, I_TCOLS, I_PITCH, I_PERIOD = 10, 11, 12, 13
+I_SERVO, I_LAG, I_BALANCE = 14, 15, 16  # servo kind (SERVOS index), a lag T > 0, the aim
 P_O_SC, P_O_W, P_O_VEL, P_O_ACC = IP["o_sc"], IP["o_w"], IP["o_vel"], IP["o_acc"]
 P_O_LOWER, P_O_UPPER, P_O_RANGED = IP["o_lower"], IP["o_upper"], IP["o_ranged"]
 P_O_POINTS, P_O_OFFSETS = IP["o_points"], IP["o_offsets"]
@@ -108,10 +115,13 @@ W_JGRAM, W_JSHIFT, W_JLOW = IP["w_jgram"], IP["w_jshift"], IP["w_jlow"]
 W_N, W_X, W_RHS, W_PHI, W_CURVE = IP["w_n"], IP["w_x"], IP["w_rhs"], IP["w_phi"], IP["w_curve"]
 W_TERMS, W_JT, W_U, W_S = IP["w_terms"], IP["w_jt"], IP["w_u"], IP["w_s"]
 W_KNOWN, W_VEC = IP["w_known"], IP["w_vec"]
+W_AIM, W_HOLD, W_TOOL, W_AIMTASK = IP["w_aim"], IP["w_hold"], IP["w_tool"], IP["w_aimtask"]
 S_KP, S_KV, S_DECAY, S_H, S_SWITCH, S_SING, S_MAXRATE = range(7)
 S_T0, S_T1, S_CATCH, S_MAXCLOCK, S_SLACK, S_PITCH = 7, 8, 9, 10, 11, 12
+S_JUMP, S_REACH, S_PEAK_S, S_PEAK_C = 13, 14, 15, 16  # the servo's (servo.py, limits.py)
 T_HAS, T_T, T_TAU, T_NU, T_ALPHA, T_HASRATE, T_RATE, T_LEAD = range(8)
 T_OTAU, T_ONU, T_OALPHA, T_ODELAY, T_OPOINT = 8, 9, 10, 11, 12
+T_HASHOLD = 15
 
 #: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`).
 jit = cached_jit(boundscheck=False, nogil=True, error_model="numpy")

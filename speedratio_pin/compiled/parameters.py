@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.servo import SERVOS
 from ..maths.redundancy import range_metric
 from ..paths import Circle, Helix, Line
 from ..paths.task import ConstantOrientation, PolynomialTiming
@@ -47,22 +48,24 @@ def unsupported(tracker) -> str | None:
 
 
 #: How many leading entries of :func:`settings` the kernel's parameters are built from.
-PARAMETERS = 11
+PARAMETERS = 15
 
 
 def settings(tracker) -> tuple:
     """What the compiled step depends on, read at every step to notice changes in place.
 
     The first :data:`PARAMETERS` entries are what the kernel's parameters are built from,
-    beyond the gains and the period; then the start, the period, the servo kind, the
-    measurement delay and the feedback law (the path's eligibility and k_e).
+    beyond the gains and the period (the servo's kind, lag and balance too: ``simulate`` sets
+    the lag in place); then the start, the period, the servo kind, the measurement delay and
+    the feedback law (the path's eligibility and k_e).
     """
-    scaler = tracker.limiter
+    scaler, servo = tracker.limiter, tracker.servo
     return (
         tracker.order, tracker.temporal_point, tracker.auto_lead, tracker.singular_tolerance,
         tracker.max_joint_rate, tracker.selector.switch_ratio, scaler.count_jumps,
         id(scaler.velocity), id(scaler.acceleration), tracker.task, tracker.clock.catch_up,
-        tracker._started, tracker._period, tracker.servo.kind, tracker.measurement_delay,
+        servo.kind, servo.time_constant, servo.balance, scaler.jump_share, tracker._started,
+        tracker._period, tracker.servo.kind, tracker.measurement_delay,
         tracker.feedback,
     )  # fmt: skip
 
@@ -138,6 +141,7 @@ def float_parameters(tracker, task) -> tuple[np.ndarray, dict[str, int], tuple]:
     if mode:
         sc[SC["timing_slack"]] = 1e-9 * max(1.0, abs(task.timing.t_end))
     sc[SC["pitch"]] = pitch
+    sc[SC["jump_share"]] = scaler.jump_share
     return fp, {name: int(s) for name, s in zip(blocks, starts)}, (mode, rows, cols, pitch)
 
 
@@ -157,4 +161,8 @@ def integer_parameters(tracker, offsets: dict, mode, rows, cols, pitch) -> np.nd
     ip[IP["task_mode"]], ip[IP["timing_rows"]], ip[IP["timing_cols"]] = mode, rows, cols
     ip[IP["has_pitch"]] = int(bool(pitch))
     ip[IP["has_period"]] = 1
+    servo = tracker.servo
+    lag = servo.kind == "position" and bool(servo.time_constant)
+    ip[IP["servo"]], ip[IP["lag"]] = SERVOS.index(servo.kind), int(lag)
+    ip[IP["balance"]] = int(servo.balance and (servo.kind == "velocity" or lag))  # Servo.peak
     return ip

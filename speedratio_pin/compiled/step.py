@@ -43,11 +43,13 @@ from .layout import (
     P_W_ROWS,
     P_W_WIDTH,
     S_H,
+    S_JUMP,
     S_MAXRATE,
     S_SING,
     S_SWITCH,
     T_ALPHA,
     T_HAS,
+    T_HASHOLD,
     T_HASRATE,
     T_LEAD,
     T_NU,
@@ -60,6 +62,7 @@ from .layout import (
     T_TAU,
     W_COR,
     W_CURVE,
+    W_HOLD,
     W_JAC,
     W_MAT,
     W_N,
@@ -68,10 +71,8 @@ from .layout import (
     W_U,
     W_X,
     Y_CURVE,
-    Y_DQHOLD,
     Y_MAT,
     Y_N,
-    Y_QNEXT,
     Y_RATES,
     Y_RES,
     Y_S,
@@ -81,6 +82,7 @@ from .layout import (
     near,
     pipeline,
 )  # fmt: skip
+from .servo_terms import servo_commit
 from .solves import factor, rule_setup, solve_orders
 
 __all__ = ["step_kernel", "step_entry"]
@@ -211,8 +213,13 @@ def _dwell(ip, st, C, n, best, point, rate1, norm_sq):
 
 @jit
 def _limits_far(ip, fp, n, rates, q, dq, h, order):
-    """12 unless every limit is at most half used (TimeScaler._far_from_limits, a margin)."""
+    """12 unless every limit is at most half used (TimeScaler._far_from_limits, a margin).
+
+    ``dq``: the velocity the jump starts from (the last dq_hold when there is one, as
+    Tracker.plan gives it); the jump gets ``jump_share`` of a_max h (TimeScaler.for_servo).
+    """
     ov, oa = ip[P_O_VEL], ip[P_O_ACC]
+    share = fp[ip[P_O_SC] + S_JUMP]
     olo, oup, orng = ip[P_O_LOWER], ip[P_O_UPPER], ip[P_O_RANGED]
     keep = 1.0 - MARGIN
     for j in range(n.shape[1]):
@@ -230,7 +237,7 @@ def _limits_far(ip, fp, n, rates, q, dq, h, order):
             return 12
         if ip[I_JUMPS] and h:
             jump = abs(n[0, j] * rates[0] - dq[j])
-            if not jump <= 0.5 * amax * h * keep:
+            if not jump <= 0.5 * share * amax * h * keep:
                 return 12
         if fp[orng + j] != 0.0:
             room = min(fp[oup + j] - q[j], q[j] - fp[olo + j])
@@ -263,26 +270,13 @@ def _joint_command(ip, fp, n, rates, out, order):
 
 
 @jit
-def _commit(ip, st, t, q, out, rates, point, h, nv, order):
-    """The clock commits (ν, α) nominal (§8); the servo targets (servo.Servo.targets, §11).
-
-    q_next = q + Σ q^(k) h^k / k!, dq_hold = step / h (1-DOF joints only: q ⊕ v = q + v).
-    """
+def _commit(st, t, rates, point):
+    """The clock commits (ν, α) nominal (§8), the lead rate and the temporal point."""
     st[T_OPOINT] = point
     st[T_HAS], st[T_T], st[T_TAU] = 1.0, t, st[T_OTAU]
     st[T_NU], st[T_ALPHA] = max(st[T_ONU], 0.0), st[T_OALPHA]
     st[T_HASRATE], st[T_RATE] = 1.0, rates[0]
     st[T_OPOINT + 1], st[T_OPOINT + 2] = st[T_NU], rates[0]
-    if h:
-        y_next, y_hold = ip[Y_QNEXT], ip[Y_DQHOLD]
-        for j in range(nv):
-            step = out[j] * h
-            if order >= 2:
-                step += out[nv + j] * (h * h / 2)
-            if order >= 3:
-                step += out[2 * nv + j] * (h * h * h / 6)
-            out[y_next + j] = q[j] + step
-            out[y_hold + j] = step / h
 
 
 @jit
@@ -305,7 +299,7 @@ def _copy_outputs(ip, W, out, k, nv, cols, order):
 
 
 @pipeline
-def _finish(ip, fp, st, q, dq, t, out, W, lead):
+def _finish(ip, fp, st, S, q, dq, t, out, W, lead):
     """After the solves: singular tests, lead, temporal point, rates, dwell, limits, command."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
     cols = nv - 1 + k
@@ -327,13 +321,15 @@ def _finish(ip, fp, st, q, dq, t, out, W, lead):
     if status:
         return status
     h = fp[ip[P_O_SC] + S_H] if ip[I_PERIOD] else 0.0
-    status = _limits_far(ip, fp, n, rates, q, dq, h, order)
+    start = W[ip[W_HOLD], :nv] if st[T_HASHOLD] != 0.0 else dq  # Tracker.plan's servo_dq
+    status = _limits_far(ip, fp, n, rates, q, start, h, order)
     if status:
         return status
     status = _joint_command(ip, fp, n, rates, out, order)
     if status:
         return status
-    _commit(ip, st, t, q, out, rates, point, h, nv, order)
+    _commit(st, t, rates, point)
+    servo_commit(ip, fp, st, S, W, q, out, h, nv, order)
     _copy_outputs(ip, W, out, k, nv, cols, order)
     return 0
 
@@ -383,7 +379,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
         if status:
             return status
     solve_orders(ip, fp, S, W, lead, solve)
-    return _finish(ip, fp, st, q, dq, t, out, W, lead)
+    return _finish(ip, fp, st, S, q, dq, t, out, W, lead)
 
 
 @jit

@@ -41,7 +41,7 @@ from .layout import (
     near,
 )  # fmt: skip
 
-__all__ = ["clock_at", "task_base"]
+__all__ = ["clock_at", "task_base", "task_positions"]
 
 
 @jit
@@ -102,6 +102,18 @@ def task_base(fp, ip, tau, base, scratch):
             base[i, 1, c] = c11 * d1
             base[i, 2, c] = c21 * d1 + c22 * d2
             base[i, 3, c] = c31 * d1 + c32 * d2 + c33 * d3
+
+
+@jit
+def task_positions(fp, ip, tau, rows, scratch):
+    """(K, 3) P_i(τ) of a compiled task into ``rows`` (task.Task.positions; row 0 of task_base)."""
+    sigma, derivs = scratch[:4], scratch[4:16]
+    _timing(fp, ip, tau, sigma)
+    _curve_derivatives(fp, ip, sigma[0], derivs)
+    oo = ip[P_O_OFFSETS]
+    for i in range(rows.shape[0]):
+        for c in range(3):
+            rows[i, c] = derivs[c] + fp[oo + 3 * i + c]
 
 
 @jit
