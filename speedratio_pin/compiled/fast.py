@@ -52,8 +52,6 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
                    "a look-ahead plan: once per run, after reset() too"),
     "no period": (False, "no period known yet (period= not given, not learned from the steps: "
                   "Tracker.step learns it at the second step)"),
-    "velocity or position servo": (True, "the held velocity, q_next and the balanced aim are "
-                                   "not in the kernel"),
     "measurement delay": (True, "the prediction from the commands the measurement has not "
                           "seen is not in the kernel"),
     "unsupported": (True, "what the kernel cannot express (parameters.unsupported): multi-DOF "
@@ -421,9 +419,7 @@ def _ineligible(tracker: Tracker) -> str:
         return "first step"
     if tracker._period is None:
         return "no period"
-    if tracker.measurement_delay:
-        return "measurement delay"
-    return "velocity or position servo"
+    return "measurement delay"
 
 
 def _as_time(t) -> float | None:
