@@ -4,6 +4,8 @@ own rounding sensitivity where it is ill-conditioned), with every fallback case.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -25,8 +27,10 @@ from speedratio_pin.control.tracker import Tracker
 from speedratio_pin.exceptions import StateError, TimeDomainError
 from speedratio_pin.maths.redundancy import SelfMotion
 from speedratio_pin.method.singular import Singularity
+from speedratio_pin.paths.curves import Circle
 from speedratio_pin.sim import scenarios
 
+DATA = Path(__file__).resolve().parents[1] / "data"
 TIGHT = 1e-10  # relative agreement asked for
 SENSITIVITY_FACTOR = 10.0  # where looser: at most this many times the step's own sensitivity
 
@@ -227,8 +231,32 @@ def _panda_line():
     )  # fmt: skip
 
 
+def _short_chain(n):
+    """A 1-DOF (an arc) or 2-DOF (an in-plane line) chain: tests/data's planar 5R, joints locked."""
+    locked = {f"joint{i}": 0.4 for i in range(n + 1, 6)}
+    robot = Robot.from_urdf(DATA / "planar5r.urdf", points=[[0.0, 0.0, 0.0]], locked=locked)
+    q0 = robot.configuration([0.3, -0.5][:n])
+    start = robot.positions(q0)[0]
+    if n == 1:  # the tool turns about joint1's axis: an arc of the circle through it
+        center = np.array([0.0, 0.0, start[2]])
+        curve = Circle(center, float(np.linalg.norm(start - center)))
+        offset = start - center
+        s0 = float(np.arctan2(offset @ curve.v, offset @ curve.u))  # σ is the angle
+        lengths = (s0, s0 + 0.2)
+    else:
+        curve, lengths = Line(start, np.array([-0.6, -0.8, 0.0])), (0.0, 0.05)
+    task = Task(curve, PolynomialTiming.rest_to_rest(1.0, *lengths), robot.points)
+    scenario = paper_example()
+    return type(scenario)(
+        robot=robot, task=task, q0=q0, lead="joint1", kp=250.0, kv=70.0, rate=100.0,
+        duration=1.0, limits=Limits(velocity=3.0, acceleration=15.0), name=f"chain{n}",
+    )  # fmt: skip
+
+
 SCENARIOS = {
     "lamina": paper_example,
+    "one_dof_arc": lambda: _short_chain(1),
+    "two_dof_line": lambda: _short_chain(2),
     "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
     "panda_singular_start": lambda: scenarios.singular_start("panda"),
     "panda_line": _panda_line,
