@@ -284,3 +284,31 @@ def convert_lead(n, new_lead: int) -> np.ndarray:
         b = series.bell(g, p)
         inverse[p - 1] = -sum(inverse[j - 1] * b[p, j] for j in range(1, p)) / g[0] ** p
     return series.compose(n, inverse)
+
+
+def kinova_line():
+    """Kinova Jaco2 (example-robot-data), three continuous joints (nq 9, nv 6): a 20 cm line.
+
+    Joint 1 starts 0.01 rad from π, so its angle atan2(sin, cos) wraps during the run.
+    """
+    from speedratio_pin import (
+        ConstantOrientation,
+        Limits,
+        Line,
+        PolynomialTiming,
+        Task,
+        paper_example,
+    )
+
+    robot = Robot.from_example("kinova")
+    q0 = robot.configuration([np.pi - 0.01, 2.9, 1.3, -2.07, 1.4, 0.0])
+    pose = robot.tip_pose(q0)
+    direction = np.array([0.3, 0.5, -0.4]) / np.linalg.norm([0.3, 0.5, -0.4])
+    task = Task(
+        Line(pose.translation, direction), PolynomialTiming.rest_to_rest(2.0, 0.0, 0.2),
+        robot.points, ConstantOrientation(pose.rotation),
+    )  # fmt: skip
+    return type(paper_example())(
+        robot=robot, task=task, q0=q0, lead="j2s6s200_joint_1", kp=250.0, kv=70.0, rate=90.0,
+        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name="kinova_line",
+    )  # fmt: skip

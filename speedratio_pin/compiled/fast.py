@@ -28,6 +28,7 @@ from ..control.commands import Command, StepInfo
 from ..control.feedback import Feedback
 from ..control.tracker import Tracker
 from . import kernels
+from .angles import AngleMap
 from .kernels import IP, SC, ST, STATUS
 from .lazy import LazyStepInfo as _LAZY_INFO
 from .parameters import PARAMETERS, float_parameters, integer_parameters, settings, unsupported
@@ -55,7 +56,7 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
     "measurement delay": (True, "the prediction from the commands the measurement has not "
                           "seen is not in the kernel"),
     "unsupported": (True, "what the kernel cannot express (parameters.unsupported): multi-DOF "
-                    "or mimic joints, continuous joints, joints off the points' chain, more "
+                    "or mimic joints, joints off the points' chain, more "
                     "than one self-motion, an order other than 2 or 3"),
     "a stage of the user's own": (True, "a LeadPolicy, Limiter or SingularityStrategy chain "
                                   "other than the package's: Python code the kernel cannot run"),
@@ -146,6 +147,7 @@ class FastStep:
         self._model, self._data = robot.model, robot.model.createData()
         self._nq, self._nv, self._k = robot.nq, robot.nv, robot.num_points
         self._q_shape, self._v_shape = (robot.nq,), (robot.nv,)
+        self._angles = AngleMap(robot) if robot.nq != robot.nv else None  # continuous joints
         self._names = list(tracker.joints.names)
         self._compute = pin.computeJointJacobians
         self._jacobian = _jacobian_view(self._data, robot.nv)  # filled in place by Pinocchio
@@ -204,7 +206,8 @@ class FastStep:
         out = _empty(self._out_size)
         kernels.clock_at(self._fp.copy(), self._ip.copy(), self._st.copy(), 0.0)
         pose = self._H if self._H is not None else self._pose.homogeneous
-        self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, pose, q,
+        angles = q if self._angles is None else self._angles.angles(q)
+        self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, pose, angles,
                      np.zeros(self._nv), 0.0, out)  # fmt: skip
 
     # -- parameters -------------------------------------------------------------------------
@@ -305,6 +308,10 @@ class FastStep:
         if t is None or lead is None:
             self._decline("input types" if t is None else "no lead")
             return None
+        angles = q if self._angles is None else self._angles.angles(q)
+        if angles is None:  # a (cos, sin) pair off unit norm: the general path's StateError
+            self._decline("input types")
+            return None
         if self._planned_slow(tracker, t):
             self._decline("limits near")
             return None
@@ -320,7 +327,7 @@ class FastStep:
             self._base[:] = self._task.time_derivatives(float(self._st[8]), 3)
             self._servo.task_positions(self._task, self._st)  # P(τ*) for a balanced aim
         out = _empty(self._out_size)
-        status = self._kernel(self._ip, self._mem, self._jacobian, pose, q, dq, t, out)
+        status = self._kernel(self._ip, self._mem, self._jacobian, pose, angles, dq, t, out)
         if status:
             self._counts[status] += 1
             self._decline(STATUS[status])
@@ -361,11 +368,12 @@ class FastStep:
         ))  # fmt: skip
         first, second, top, q_next, dq_hold = self._slices
         third = out[top] if top is not None else None
+        target = out[q_next] if self._angles is None else self._angles.configuration(out[q_next])
         if not self.lazy:
             plain = info.materialize()
             plain = plain._replace(coordination=info.coordination.materialize())
-            return _new(Command, (out[first], out[second], third, plain, out[q_next], out[dq_hold]))
-        return _new(Command, (out[first], out[second], third, info, out[q_next], out[dq_hold]))
+            return _new(Command, (out[first], out[second], third, plain, target, out[dq_hold]))
+        return _new(Command, (out[first], out[second], third, info, target, out[dq_hold]))
 
     def _sync_state(self, tracker: Tracker, lead: int) -> None:
         """Copy the tracker's clock, last lead rate and lead into the kernel's state."""

@@ -14,6 +14,7 @@ from ..control.servo import SERVOS
 from ..maths.redundancy import range_metric
 from ..paths import Circle, Helix, Line
 from ..paths.task import ConstantOrientation, PolynomialTiming
+from .angles import CONTINUOUS
 from .layout import IP, SC
 
 __all__ = [
@@ -32,12 +33,10 @@ def unsupported(tracker) -> str | None:
     model = robot.model
     if robot._multi_dof or robot._has_mimic:
         return "multi-DOF or mimic joints"
-    if robot.nq != robot.nv:
-        return "continuous joints (nq != nv)"
     for j in range(1, model.njoints):
-        joint = model.joints[j]
-        if joint.shortname() not in _ONE_DOF or joint.idx_q != joint.idx_v:
-            return f"joint kind {joint.shortname()}"
+        kind = model.joints[j].shortname()
+        if kind not in _ONE_DOF and kind not in CONTINUOUS:  # continuous: compiled.angles
+            return f"joint kind {kind}"
     if list(model.supports[robot.tip_joint])[1:] != list(range(1, model.njoints)):
         return "the points' joint is not the end of one chain"
     if tracker.order not in (2, 3):

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import random_configuration
+from helpers import kinova_line, random_configuration
 
 from speedratio_pin import (
     ConstantOrientation,
@@ -260,6 +260,7 @@ SCENARIOS = {
     "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
     "panda_singular_start": lambda: scenarios.singular_start("panda"),
     "panda_line": _panda_line,
+    "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
 }
 
 
@@ -361,6 +362,24 @@ def test_bad_input_raises_like_the_general_path():
     assert tracker._fast.counts[0] == 1
     with pytest.raises(TimeDomainError):
         tracker.step(run.times[4], run.q[4], run.dq[4])  # time went backwards
+
+
+@pytest.mark.parametrize("bad_value", [1.01, np.nan])
+def test_a_cos_sin_pair_off_unit_norm_raises_like_the_general_path(bad_value):
+    """Continuous joints: a (cos, sin) pair off unit norm (or NaN) is the general path's
+    StateError, never a compiled command from atan2 of it."""
+    scenario = kinova_line()
+    tracker = _fast_tracker(scenario)
+    assert tracker._fast.reason is None  # continuous joints take the compiled path
+    q, dq = scenario.q0.copy(), np.zeros(scenario.robot.nv)
+    tracker.step(0.0, q, dq)
+    assert tracker.step(0.01, q, dq) is not None and tracker._fast.counts[0] == 1
+    bad = q.copy()
+    bad[0] *= bad_value  # joint 1's cos
+    assert tracker._fast.step(0.02, bad, dq) is None
+    assert tracker._fast.declined == "input types"
+    with pytest.raises(StateError):
+        tracker.step(0.02, bad, dq)
 
 
 def test_unsupported_robots_never_take_the_compiled_path():

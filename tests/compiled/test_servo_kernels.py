@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import kinova_line
 
 from speedratio_pin import (
     ConstantOrientation,
@@ -48,6 +49,7 @@ SCENARIOS = {
     "lamina": paper_example,
     "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
     "panda_line": _panda_line,
+    "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
 }
 #: (servo, time constant in periods, balance)
 SERVOS = {
@@ -217,7 +219,7 @@ def test_reset_and_copies_start_the_servo_memory_again(servo):
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
 def test_screw_points_are_the_forward_kinematics(name):
-    """Π exp([S_j] δ_j) of data.J's twists at q moves the points to r(q + δ) (Pinocchio)."""
+    """Π exp([S_j] δ_j) of data.J's twists at q moves the points to r(q ⊕ δ) (Pinocchio)."""
     robot = SCENARIOS[name]().robot
     rng = np.random.default_rng(3)
     data = robot.model.createData()
@@ -229,7 +231,7 @@ def test_screw_points_are_the_forward_kinematics(name):
         for scale in (1e-3, 0.05, 0.7):
             moved = points.copy()
             screw_points(S, hold, scale, moved)
-            expected = robot.positions(q + hold * scale)
+            expected = robot.positions(pin.integrate(robot.model, q, hold * scale))
             assert np.abs(moved - expected).max() <= 1e-14 * (1 + np.abs(expected).max())
 
 
