@@ -53,8 +53,6 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
                    "a look-ahead plan: once per run, after reset() too"),
     "no period": (False, "no period known yet (period= not given, not learned from the steps: "
                   "Tracker.step learns it at the second step)"),
-    "measurement delay": (True, "the prediction from the commands the measurement has not "
-                          "seen is not in the kernel"),
     "unsupported": (True, "what the kernel cannot express (parameters.unsupported): multi-DOF "
                     "or mimic joints, joints off the points' chain, more "
                     "than one self-motion, an order other than 2 or 3"),
@@ -274,10 +272,7 @@ class FastStep:
             self.refresh()
         if tracker.feedback is not self._feedback or tracker._period != self._period:
             self._sync_feedback(tracker)  # new gains or period (k_e depends on both only)
-        eligible = (
-            tracker._started and tracker._period is not None
-            and not tracker.measurement_delay  # the prediction from unseen commands: general
-        )  # fmt: skip
+        eligible = tracker._started and tracker._period is not None
         self._key = key if eligible else None
 
         if not eligible:
@@ -304,6 +299,8 @@ class FastStep:
             return None
         if type(t) is not float:
             t = _as_time(t)
+        if tracker.measurement_delay:  # the present state, as the general path predicts it
+            q, dq = tracker._unseen.predict(q, dq)
         lead = tracker.lead
         if t is None or lead is None:
             self._decline("input types" if t is None else "no lead")
@@ -368,6 +365,9 @@ class FastStep:
         ))  # fmt: skip
         first, second, top, q_next, dq_hold = self._slices
         third = out[top] if top is not None else None
+        if tracker.measurement_delay:
+            joint = (out[first], out[second], third)
+            tracker.remember_unseen(joint, out[dq_hold])
         target = out[q_next] if self._angles is None else self._angles.configuration(out[q_next])
         if not self.lazy:
             plain = info.materialize()
@@ -423,11 +423,7 @@ class FastStep:
 
 def _ineligible(tracker: Tracker) -> str:
     """Why :meth:`FastStep._admit` does not admit the tracker's step (a GENERAL_PATH reason)."""
-    if not tracker._started:
-        return "first step"
-    if tracker._period is None:
-        return "no period"
-    return "measurement delay"
+    return "first step" if not tracker._started else "no period"
 
 
 def _as_time(t) -> float | None:

@@ -650,13 +650,23 @@ class Tracker:
             return Command(joint[0], joint[1], jerk, info, np.array(q, dtype=float), dq_hold)
         q_next, dq_hold = servo.targets(self.robot, q, (joint[0], joint[1], jerk), h)
         if h is not None and dq_hold is not None:
-            self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else
-                                  end_velocity(joint, h, self.order))  # fmt: skip
+            self.remember_unseen(joint, dq_hold)
         if servo.holds_velocity:
             self._last_hold = dq_hold
             self._aim = servo.aim(self.robot, self.task, q, dq_hold, info.errors, self._aim, h,
                                   time, rate)  # fmt: skip
         return Command(joint[0], joint[1], jerk, info, q_next, dq_hold)
+
+    def remember_unseen(self, joint, dq_hold: np.ndarray) -> None:
+        """Keep a command for a delayed measurement's prediction (``measurement_delay``).
+
+        Its step over the period, dq_hold h, and the velocity it ends at: the held one on a
+        velocity or position servo, the polynomial's end on the acceleration servo. The
+        general and the compiled step both call this (``compiled/fast.py``).
+        """
+        h, servo = self._period, self.servo
+        self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else
+                              end_velocity(joint, h, self.order))  # fmt: skip
 
     def _rates_function(self, strategy, situation, curve, base, error, velocity, nominal_rate):
         """(ν, α) ↦ λ̇, λ̈ (, λ⃛) of the temporal point for the task timed by the clock.

@@ -53,6 +53,7 @@ SCENARIOS = {
 }
 #: (servo, time constant in periods, balance)
 SERVOS = {
+    "acceleration": ("acceleration", None, True),
     "velocity": ("velocity", None, True),
     "velocity_unbalanced": ("velocity", None, False),
     "position_ideal": ("position", 0.0, True),
@@ -82,12 +83,14 @@ def _parts(command, order):
 
 def _state(tracker):
     return (tracker.clock._last, tracker._last_rate, tracker.lead, getattr(tracker, "_point", 0),
-            tracker._aim, tracker._last_hold)  # fmt: skip
+            tracker._aim, tracker._last_hold, list(tracker._unseen._steps))  # fmt: skip
 
 
 def _restore(tracker, state):
     (tracker.clock._last, tracker._last_rate, tracker.lead, tracker._point, tracker._aim,
-     tracker._last_hold) = state  # fmt: skip
+     tracker._last_hold, unseen) = state  # fmt: skip
+    tracker._unseen._steps.clear()
+    tracker._unseen._steps.extend(unseen)  # the commands a delayed measurement has not seen
 
 
 def _sensitivity(tracker, saved, t, q, dq, reference, order, rng) -> np.ndarray:
@@ -127,7 +130,7 @@ def _compare_state(plain, fast, a, b, h):
     assert np.abs(plain._aim - fast._aim).max() <= tolerance
 
 
-def _lockstep(scenario, order, servo, general_every=0, same_state=True):
+def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0):
     """Step a Tracker and a CompiledTracker on the measured states of one run; compare.
 
     ``same_state``: each step starts the compiled tracker from copies of the general one's aim
@@ -135,18 +138,22 @@ def _lockstep(scenario, order, servo, general_every=0, same_state=True):
     the lamina's θ2 dwell amplifies it a thousandfold); False lets both run on their own.
     ``general_every``: every so many steps the compiled tracker takes its general path
     (its state then comes from the general path, and the next compiled step starts from it).
+    ``delay``: the measurement is this many periods old (the run's and both trackers').
     """
     settings = _settings(scenario, order, servo)
+    if delay:
+        settings["measurement_delay"] = delay
     robot, task = scenario.robot, scenario.task
     lagged = dict(settings, servo_time_constant=settings["servo_time_constant"] or None)
     run = simulate(Tracker(robot, task, compiled=False, **lagged), scenario.q0,
-                   rate=scenario.rate)  # the ideal position servo's run: a plant with a lag
+                   rate=scenario.rate, delay=delay)  # the ideal position servo's: with a lag
     plain = Tracker(robot, task, compiled=False, **settings)
     fast = CompiledTracker(robot, task, **settings)
     rng = np.random.default_rng(0)
     report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0}
     for k in range(len(run.lead)):
-        t, q, dq = run.times[k], run.q[k], run.dq[k]
+        seen = max(k - delay, 0)  # the measurement the sensor gives (simulate's Sensor)
+        t, q, dq = run.times[k], run.q[seen], run.dq[seen]
         saved = _state(plain)
         if same_state:
             fast._aim = plain._aim.copy()
@@ -182,6 +189,17 @@ def test_servo_commands_equal_general(name, order, servo):
     assert report["compiled"] >= 0.9 * report["steps"], fast.summary
     if order == 2:  # as on the acceleration servo: the rest are ill-conditioned steps
         assert report["tight"] >= 0.9 * report["steps"], report
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+@pytest.mark.parametrize("servo", ["acceleration", "velocity", "position_lag"])
+@pytest.mark.parametrize("name", ["panda_line", "kinova_line"])
+def test_a_measurement_delay_is_predicted_in_the_kernel(name, servo, delay):
+    """The prediction from the commands a delayed measurement has not seen (UnseenCommands):
+    compiled, with the same commands and the same remembered steps as the general path."""
+    report, fast = _lockstep(SCENARIOS[name](), 2, servo, delay=delay)
+    assert report["compiled"] >= 0.9 * report["steps"], fast.summary
+    assert report["tight"] >= 0.9 * report["steps"], report
 
 
 @pytest.mark.parametrize("servo", ["velocity", "position_lag"])
@@ -236,11 +254,18 @@ def test_screw_points_are_the_forward_kinematics(name):
 
 
 @pytest.mark.parametrize("servo", ["velocity", "position_lag"])
-def test_simulate_takes_the_compiled_path_on_the_servo(servo):
-    """A run on the servo's own plant: at least 95 % of the steps compiled."""
+@pytest.mark.parametrize("delay", [0, 2])
+def test_simulate_takes_the_compiled_path_on_the_servo(servo, delay):
+    """A run on the servo's own plant (a measurement 2 periods old too): at least 95 % of the
+    steps compiled, and the run is the general path's."""
     scenario = SCENARIOS["panda_line"]()
     settings = _settings(scenario, 2, servo)
     kind = SERVOS[servo][0]
-    tracker = Tracker(scenario.robot, scenario.task, **settings)
-    run = simulate(tracker, scenario.q0, rate=scenario.rate, plant=kind)
-    assert tracker._fast.counts[0] >= 0.95 * len(run.lead), tracker._fast.summary
+    runs = []
+    for compiled in (True, False):
+        tracker = Tracker(scenario.robot, scenario.task, compiled=compiled, **settings)
+        runs.append(simulate(tracker, scenario.q0, rate=scenario.rate, plant=kind, delay=delay))
+        if compiled:
+            assert tracker._fast.counts[0] >= 0.95 * len(runs[0].lead), tracker._fast.summary
+    assert tracker.measurement_delay is None  # simulate told it the delay for the run only
+    assert np.abs(runs[0].positions - runs[1].positions).max() <= 1e-8  # as test_compiled.py
