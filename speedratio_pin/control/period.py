@@ -54,6 +54,7 @@ class PeriodLearner:
         self.last: float | None = None  # the time of the last step
         self.period: float | None = None  # the period learned (set on the tracker)
         self._pending: tuple[float, float | None, bool] | None = None
+        self._steady = 0  # trailing intervals within DEADBAND of the period (the fast path)
 
     def forget_time(self) -> None:
         """Forget the last step's time (a restart: the next interval starts from the next step).
@@ -77,11 +78,19 @@ class PeriodLearner:
         dt = t - last
         if not dt > _SHORTEST:
             return None
+        period = self.period
+        if (
+            period is not None and self._steady >= len(self.intervals)
+            and abs(dt - period) <= DEADBAND * period
+        ):  # fmt: skip
+            # the window and dt all within DEADBAND of the period: so is their median, and no
+            # interval is off by CHANGE (> DEADBAND); the period stays (the common step)
+            self._pending = (t, dt, False)
+            return None
         restart = self._changed(dt)
         window = list(self.intervals)[-(CHANGE_STEPS - 1):] if restart else list(self.intervals)
         window = (window + [dt])[-self.intervals.maxlen:]  # type: ignore[operator]
         median = _median(window)
-        period = self.period
         self._pending = (t, dt, restart)
         if period is None or abs(median - period) > DEADBAND * period:
             return median
@@ -109,6 +118,12 @@ class PeriodLearner:
             self.intervals.extend(kept)
         if dt is not None:
             self.intervals.append(dt)
+        if restart or period != self.period:
+            self._steady = _trailing_steady(self.intervals, period)
+        elif dt is not None and period is not None and abs(dt - period) <= DEADBAND * period:
+            self._steady = min(self._steady + 1, len(self.intervals))
+        elif dt is not None:
+            self._steady = 0
         self.last, self.period = t, period
 
 
@@ -116,6 +131,18 @@ def _real(t) -> bool:
     """A real number that is not a bool (what the task clock takes as a time)."""
     return not isinstance(t, (bool, np.bool_)) and isinstance(t, (int, float, np.integer,
                                                                    np.floating))  # fmt: skip
+
+
+def _trailing_steady(intervals, period: float | None) -> int:
+    """How many of the last intervals lie within DEADBAND of ``period`` (none without one)."""
+    if period is None:
+        return 0
+    count = 0
+    for dt in reversed(intervals):
+        if abs(dt - period) > DEADBAND * period:
+            break
+        count += 1
+    return count
 
 
 def _median(values: list[float]) -> float:

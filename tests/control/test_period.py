@@ -172,3 +172,36 @@ def test_a_singular_start_that_needs_the_period_holds_at_the_first_step():
             dq = command.dq + command.ddq * h
     assert statuses[0] == "stopped" and tracker.period_source == "learned"
     assert max(errors) <= 1e-3 and errors[-1] <= 1e-5  # the tolerance; back on the end pose
+
+
+class _SlowLearner(PeriodLearner):
+    """The learner without its fast path: every step takes the window's median."""
+
+    def commit(self, period):
+        super().commit(period)
+        self._steady = -1  # never >= len(intervals): the fast path is never taken
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_fast_path_proposes_what_the_median_rule_does(seed):
+    """Jitter within and beyond the dead band, late steps, repeated times and rate changes."""
+    rng = np.random.default_rng(seed)
+    fast, slow, t = PeriodLearner(), _SlowLearner(), 0.0
+    base, steady = 0.01, 0
+    for k in range(600):
+        if k % 150 == 149:
+            base *= rng.choice([0.5, 0.75, 1.5, 2.0])  # the loop's rate changes
+        kind = rng.uniform()
+        dt = base * (1 + rng.uniform(-1, 1) * (0.3 * DEADBAND if kind < 0.7 else 2 * DEADBAND))
+        if kind > 0.97:
+            dt = 3 * base  # a late step
+        if kind > 0.99:
+            dt = 0.0  # a repeated time
+        t += dt
+        steady += fast.period is not None and fast._steady >= len(fast.intervals)
+        a, b = fast.propose(t), slow.propose(t)
+        assert a == b, (k, a, b)
+        fast.commit(a or fast.period)
+        slow.commit(b or slow.period)
+        assert fast.period == slow.period
+    assert steady > 100  # the fast path was open on many of the steps
