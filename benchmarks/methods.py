@@ -67,13 +67,15 @@ class SpeedRatio:
     """Ours: :class:`speedratio_pin.Tracker` (order 2 with hold 2, or order 3 with hold 3).
 
     The tracker knows the feedback period, as ``speedratio_pin.sim.simulate`` tells it, so its
-    limits also bound the velocity reached at the end of each interval. ``statuses`` counts
+    limits also bound the velocity reached at the end of each interval (``learn_period``: built
+    without it, the tracker learns it from the step times). ``statuses`` counts
     the run's steps per ``command.info.status`` (empty where the tracker has no such field).
     """
 
-    def __init__(self, scene: Scene, order: int = 2, servo: Servo = ACCELERATION):
+    def __init__(self, scene: Scene, order: int = 2, servo: Servo = ACCELERATION,
+                 learn_period: bool = False):  # fmt: skip
         self.tracker = scene.tracker(
-            order=order, period=1.0 / scene.rate, servo=servo.command,
+            order=order, period=None if learn_period else 1.0 / scene.rate, servo=servo.command,
             servo_time_constant=servo.lag(scene.rate), measurement_delay=servo.delay,
             limits=replace(scene.limits, count_jumps=True) if servo.count_jumps else scene.limits,
         )  # fmt: skip
