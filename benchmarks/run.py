@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 import plant
 import scenes
+import servo_costs
 import timing
 from progress import Progress
 from report import markdown, median
@@ -226,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         bar.set(f"timing {name}")
         tim[name] = time_scene(built[name], cfg, bar.tick)
     bar.close()
+    bar.set("timing per servo")
+    needed = {n: built.get(n) or scenes.build(n) for n in servo_costs.SCENES}
+    per_servo = servo_costs.servo_costs(needed, cfg["repeats"], cfg["warmup"])
     fractions = timing.fraction_table({n: built[n] for n in accuracy_names}, servos)
     latency = timing.first_call_latency()
     for by_servo in acc.values():
@@ -236,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         "accuracy": acc,
         "timing": tim,
         "compiled_fraction": fractions,
+        "servo_costs": per_servo,
         "plots": plots,
         "skipped": skipped,
         "settings": {"quick": args.quick, **cfg, "sweeps": _grids(args.quick)},
@@ -251,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "latest.json").write_text(json.dumps(report, indent=2, default=float))
-    text = markdown(report) + "\n\n" + timing.fraction_markdown(fractions)
+    text = "\n\n".join([markdown(report), servo_costs.costs_markdown(per_servo),
+                          timing.fraction_markdown(fractions)])  # fmt: skip
     (out_dir / "latest.md").write_text(text + "\n")  # every table, as printed
     if args.json:
         print(json.dumps({**report["headline"], **report}, indent=2, default=float))
