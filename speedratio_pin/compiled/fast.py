@@ -60,8 +60,9 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
                                   "other than the package's: Python code the kernel cannot run"),
     "compiled=False": (False, "the user asked for the general path (no warning)"),
     "no compiled step registered": (False, "register_fast_step(None): the user turned it off"),
-    "degraded episode": (False, "a degraded episode's steps (Tracker.degraded_step) until the "
-                         "exact step takes over again"),
+    "degraded episode": (False, "a degraded step (Tracker.degraded_step, BVLS in scipy) and the "
+                         "first exact step after it; the recovering exact steps that follow "
+                         "are compiled"),
     "input types": (False, "t not a float, q or dq not float64 arrays of the model's sizes: the "
                     "general path converts them or raises its typed error"),
     "no lead": (False, "no leading joint chosen yet"),

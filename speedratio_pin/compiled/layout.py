@@ -129,6 +129,10 @@ jit = cached_jit(boundscheck=False, nogil=True, error_model="numpy")
 #: IR level, which saves the calls' argument passing (measured: 8 % of the kernel); the stages
 #: themselves stay separate functions (inlining them too made the kernel slower).
 pipeline = cached_jit(boundscheck=False, nogil=True, error_model="numpy", inline="always")
+#: The block accessors (one slice each), inlined too: called with a constant slot (a literal
+#: int to numba), a separate function would be compiled once per slot (25 and 14 of them,
+#: measured), each a compile of its own at start-up.
+accessor = pipeline
 
 
 def work_layout(nv: int, k_points: int, order: int) -> tuple[dict[str, int], int, int]:
@@ -158,7 +162,7 @@ def near(value, threshold):
     return abs(value - threshold) <= MARGIN * (abs(value) + abs(threshold)) + 1e-300
 
 
-@jit
+@accessor
 def block(W, ip, slot, rows, width):
     """The block of W whose first row is ``ip[slot]``: W[row : row + rows, :width] (a view)."""
     row = ip[slot]

@@ -53,6 +53,7 @@ from .layout import (
     W_U,
     W_VEC,
     W_X,
+    accessor,
     block,
     jit,
     pipeline,
@@ -75,7 +76,7 @@ __all__ = ["factor", "rule_setup", "solve_orders"]
 _CONDITION = 1e8 * (1.0 - 1e-3)
 
 
-@jit
+@accessor
 def _vec(W, ip, row, n):
     """Row ``row`` of the vectors' block of W, first n entries."""
     return W[ip[W_VEC] + row, :n]
@@ -174,10 +175,11 @@ def _rhs(p, S, W, ip, k, nv, order):
     phi, rhs = block(W, ip, W_PHI, order * k, 3), block(W, ip, W_RHS, order, 3 * k)
     known, known_t = block(W, ip, W_KNOWN, k, 3), _vec(W, ip, V_KT, k)
     zeros = _vec(W, ip, V_ZERO, nv)
+    # the order passed as p, not as a constant: numba compiles a callee once per literal
     if p == 2:
-        curve_rows(S, P, N[0], zeros, zeros, 2, terms)
+        curve_rows(S, P, N[0], zeros, zeros, p, terms)
     else:
-        curve_rows(S, P, N[0], N[1], zeros, 3, terms)
+        curve_rows(S, P, N[0], N[1], zeros, p, terms)
     for i in range(k):
         s1, row = s[0, i], (p - 1) * k + i
         for a in range(3):
@@ -230,10 +232,10 @@ def _self_motion(p, S, fp, W, ip, lead, solve, x):
     if p > 1:  # Z^(1) = -J'⁺ J'^(1) Z^(0); Z^(2) = -J'⁺ (J'^(2) Z^(0) + 2 J'^(1) Z^(1))
         P, curve = block(W, ip, W_PTS, k, 3), block(W, ip, W_CURVE, order * k, 3)
         jt, jac = block(W, ip, W_JT, 2 * rows3, nv), block(W, ip, W_JAC, rows3, nv)
-        if p == 2:
-            jacobian_rows(S, P, N[0], _vec(W, ip, V_ZERO, nv), curve[:k], curve[:k], 1, jt)
+        if p == 2:  # the order as p - 1, not a constant (one compile of jacobian_rows)
+            jacobian_rows(S, P, N[0], _vec(W, ip, V_ZERO, nv), curve[:k], curve[:k], p - 1, jt)
         else:
-            jacobian_rows(S, P, N[0], N[1], curve[:k], curve[k : 2 * k], 2, jt)
+            jacobian_rows(S, P, N[0], N[1], curve[:k], curve[k : 2 * k], p - 1, jt)
         _basis_next(
             jac, block(W, ip, W_JLOW, nv, nv), _vec(W, ip, V_JINV, nv), z0,
             jt[(p - 2) * rows3 : (p - 1) * rows3],

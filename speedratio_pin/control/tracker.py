@@ -391,10 +391,12 @@ class Tracker:
             if period is not None:
                 self._apply_period(period)
         fast = self._fast
-        if fast is not None and not self.recovery.episode:
+        if fast is not None and not self.recovery.degrading:
             command = fast.step(t, q, dq)  # the common step, compiled; None: general path
             if command is not None:
                 self.compiled_steps += 1
+                if self.recovery.episode:
+                    command = self._recovering(t, command)
                 if learner is not None:
                     learner.commit(self._period)
                 return command
@@ -406,6 +408,21 @@ class Tracker:
         if learner is not None:
             learner.commit(self._period)
         return command
+
+    def _recovering(self, t: float, command: Command) -> Command:
+        """A compiled exact step inside an episode: the general path's bookkeeping and status.
+
+        As :meth:`command` and :meth:`_exact_status` leave them for an exact step that is not
+        stopped (a compiled step never is: the kernel leaves steps near a limit to the general
+        path): the stall forgotten, and "recovering" until the error and the delay are back.
+        """
+        self.recovery.stalled(t, False)
+        info = command.info
+        error = float(np.linalg.norm(info.errors, axis=1).max())
+        if self.recovery.recovered(error, info.delay, self._period):
+            return command
+        plain = info.materialize() if hasattr(info, "materialize") else info
+        return command._replace(info=plain._replace(status=Status.RECOVERING))
 
     def _count_general(self, reason: str, persists: bool) -> None:
         """Count a general step by its reason; name a persistent one once (PerformanceWarning)."""

@@ -102,3 +102,39 @@ def test_the_python_only_modules_keep_the_kernel_cache(tmp_path):
     assert sources_digest(tmp_path) == before
     (tmp_path / "step.py").write_text("x = 2\n")
     assert sources_digest(tmp_path) != before
+
+
+def _knocked(compiled: bool):
+    """Issue 22's knock (lamina, limits 15/15, θ4 -0.2 rad at 1 s): statuses and commands."""
+    scene = scenarios.get("lamina")
+    tracker = scene.tracker(limits=srp.Limits(15.0, 15.0), compiled=compiled)
+    robot, h = scene.robot, 1 / 90
+    q, dq, statuses, commands = scene.q0.copy(), np.zeros(robot.nv), [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for k in range(int(round(scene.task.timing.duration * 90))):
+            if k == 90:
+                q[3] -= 0.2
+            command = tracker.step(k * h, q, dq)
+            statuses.append(str(command.info.status))
+            commands.append(np.concatenate([command.dq, command.ddq]))
+            q = robot.integrate(q, command.dq * h + command.ddq * h * h / 2)
+            dq = command.dq + command.ddq * h
+    return tracker, statuses, np.array(commands)
+
+
+def test_recovering_exact_steps_are_compiled_with_the_general_paths_status():
+    """After the degraded steps of a knock, the exact steps of the episode ("recovering") take
+    the compiled path; the run is the general path's, status by status."""
+    fast, fast_statuses, fast_commands = _knocked(True)
+    plain, plain_statuses, plain_commands = _knocked(False)
+    assert fast_statuses == plain_statuses
+    assert "degraded" in fast_statuses and "recovering" in fast_statuses
+    scale = np.abs(plain_commands).max()
+    # through the lamina's θ2 dwell (n up to 1e3) a step's rounding difference grows to 1e-6
+    # of the command scale in closed loop (test_compiled.py::test_simulate_compiled_against_plain)
+    assert np.abs(fast_commands - plain_commands).max() <= 1e-5 * scale
+    degraded = fast_statuses.count("degraded")
+    # the episode holds the general path for its degraded steps (and at most the first exact
+    # one after them), not for its recovering ones (12 here, and the exact ones until recovered)
+    assert degraded <= fast.fallback_reasons["degraded episode"] <= degraded + 1
