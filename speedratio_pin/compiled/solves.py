@@ -78,8 +78,13 @@ _CONDITION = 1e8 * (1.0 - 1e-3)
 
 @accessor
 def _vec(W, ip, row, n):
-    """Row ``row`` of the vectors' block of W, first n entries."""
-    return W[ip[W_VEC] + row, :n]
+    """Row ``row`` of the vectors' block of W, first n entries.
+
+    A strided view (numba's layout "A", as a row of a :func:`block` is): a callee given both a
+    vector of this block and a block's row is then compiled once, not once per layout.
+    """
+    first = ip[W_VEC] + row
+    return W[first : first + 1, :n][0]
 
 
 @pipeline
