@@ -395,16 +395,13 @@ class Tracker:
             command = fast.step(t, q, dq)  # the common step, compiled; None: general path
             if command is not None:
                 self.compiled_steps += 1
-                if self.recovery.episode:
-                    command = self._recovering(t, command)
-                if learner is not None:
-                    learner.commit(self._period)
-                return command
+                command = self._recovering(t, command) if self.recovery.episode else command
             reason = fast.declined, fast.declined_persists
         else:
-            reason = self._no_fast or ("degraded episode", False)
-        command = self.general_step(t, q, dq)
-        self._count_general(*reason)
+            command, reason = None, self._no_fast or ("degraded episode", False)
+        if command is None:
+            command = self.general_step(t, q, dq)
+            self._count_general(*reason)
         if learner is not None:
             learner.commit(self._period)
         return command
@@ -421,7 +418,8 @@ class Tracker:
         error = float(np.linalg.norm(info.errors, axis=1).max())
         if self.recovery.recovered(error, info.delay, self._period):
             return command
-        plain = info.materialize() if hasattr(info, "materialize") else info
+        materialize = getattr(info, "materialize", None)  # a compiled step's lazy info
+        plain = materialize() if materialize is not None else info
         return command._replace(info=plain._replace(status=Status.RECOVERING))
 
     def _count_general(self, reason: str, persists: bool) -> None:
@@ -682,6 +680,8 @@ class Tracker:
         general and the compiled step both call this (``compiled/fast.py``).
         """
         h, servo = self._period, self.servo
+        if h is None:  # nothing to predict from without a period (the first step)
+            return
         self._unseen.remember(dq_hold * h, dq_hold if servo.holds_velocity else
                               end_velocity(joint, h, self.order))  # fmt: skip
 
