@@ -46,12 +46,16 @@ def _tracker(scene: Scene, kind: str, order: int, learned: bool):
     return tracker
 
 
-def servo_costs(built: dict[str, Scene], repeats: int, warmup: int) -> dict:
-    """Per scene: the median step [µs], ratios and compiled fraction of each tracker."""
+def servo_costs(built: dict[str, Scene], repeats: int, warmup: int, names=SCENES,
+                states_at_most: int | None = None) -> dict:  # fmt: skip
+    """Per scene: the median step [µs], ratios and compiled fraction of each tracker.
+
+    ``states_at_most``: time only the first so many replayed states (a smoke test).
+    """
     table = {}
-    for name in SCENES:
+    for name in names:
         scene = built[name]
-        inputs = states(scene)[1:]
+        inputs = states(scene)[1:][:states_at_most]
         functions, trackers = {}, {}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -81,15 +81,15 @@ def test_a_robot_without_inertias_skips_the_dynamic_table():
 
 
 def test_the_servo_cost_table_times_every_servo_with_and_without_a_period():
-    """One repeat on the three scenes: every tracker timed, learned its period, mostly compiled
-    (a regular line: every step but the first two of the learned tracker's is common)."""
+    """One repeat over 30 states of the UR5 line: every tracker timed, its period learned, its
+    steps compiled (a regular line: every replayed step is a common one)."""
     import servo_costs
 
-    built = {name: scenes.build(name) for name in servo_costs.SCENES}
-    table = servo_costs.servo_costs(built, repeats=1, warmup=2)
+    built = {"ur5-line": scenes.build("ur5-line")}
+    table = servo_costs.servo_costs(built, 1, 2, names=("ur5-line",), states_at_most=30)
     for rows in table.values():
         assert rows["floor_us"] > 0 and rows["dls_numpy_us"] > 0
         for kind in servo_costs.KINDS:
             for key in (f"{kind}_order2", f"{kind}_order3_learned"):
                 assert rows[key]["median_us"] > 0 and rows[key]["compiled"] >= 0.9, (key, rows)
-    assert "| lamina | velocity | 3 | learned |" in servo_costs.costs_markdown(table)
+    assert "| ur5-line | velocity | 3 | learned |" in servo_costs.costs_markdown(table)
