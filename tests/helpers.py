@@ -286,11 +286,9 @@ def convert_lead(n, new_lead: int) -> np.ndarray:
     return series.compose(n, inverse)
 
 
-def kinova_line():
-    """Kinova Jaco2 (example-robot-data), three continuous joints (nq 9, nv 6): a 20 cm line.
-
-    Joint 1 starts 0.01 rad from π, so its angle atan2(sin, cos) wraps during the run.
-    """
+def line_scenario(robot: Robot, q0, lead: str, name: str):
+    """A 20 cm line of the tool along (0.3, 0.5, -0.4) in 2 s from q0, orientation held, 90 Hz,
+    the paper's gains, limits 15/15: the compiled step's test scenario on a 6- or 7-DOF arm."""
     from speedratio_pin import (
         ConstantOrientation,
         Limits,
@@ -300,8 +298,6 @@ def kinova_line():
         paper_example,
     )
 
-    robot = Robot.from_example("kinova")
-    q0 = robot.configuration([np.pi - 0.01, 2.9, 1.3, -2.07, 1.4, 0.0])
     pose = robot.tip_pose(q0)
     direction = np.array([0.3, 0.5, -0.4]) / np.linalg.norm([0.3, 0.5, -0.4])
     task = Task(
@@ -309,6 +305,22 @@ def kinova_line():
         robot.points, ConstantOrientation(pose.rotation),
     )  # fmt: skip
     return type(paper_example())(
-        robot=robot, task=task, q0=q0, lead="j2s6s200_joint_1", kp=250.0, kv=70.0, rate=90.0,
-        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name="kinova_line",
+        robot=robot, task=task, q0=q0, lead=lead, kp=250.0, kv=70.0, rate=90.0,
+        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name=name,
     )  # fmt: skip
+
+
+def panda_line():
+    """The Panda from its ready pose (:func:`line_scenario`)."""
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    return line_scenario(Robot.from_example("panda"), q0, "panda_joint1", "panda_line")
+
+
+def kinova_line():
+    """Kinova Jaco2 (example-robot-data), 3 continuous joints (nq 9, nv 6): :func:`line_scenario`.
+
+    Joint 1 starts 0.01 rad from π, so its angle atan2(sin, cos) wraps during the run.
+    """
+    robot = Robot.from_example("kinova")
+    q0 = robot.configuration([np.pi - 0.01, 2.9, 1.3, -2.07, 1.4, 0.0])
+    return line_scenario(robot, q0, "j2s6s200_joint_1", "kinova_line")

@@ -9,10 +9,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import kinova_line, random_configuration
+from helpers import kinova_line, panda_line, random_configuration
 
 from speedratio_pin import (
-    ConstantOrientation,
     Limits,
     Line,
     PolynomialTiming,
@@ -215,22 +214,6 @@ def _lockstep(scenario, order, **overrides):
     return report, fast._fast
 
 
-def _panda_line():
-    robot = ROBOTS["panda"]
-    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-    pose = robot.tip_pose(q0)
-    direction = np.array([0.3, 0.5, -0.4]) / np.linalg.norm([0.3, 0.5, -0.4])
-    task = Task(
-        Line(pose.translation, direction), PolynomialTiming.rest_to_rest(2.0, 0.0, 0.2),
-        robot.points, ConstantOrientation(pose.rotation),
-    )  # fmt: skip
-    scenario = paper_example()
-    return type(scenario)(
-        robot=robot, task=task, q0=q0, lead="panda_joint1", kp=250.0, kv=70.0, rate=90.0,
-        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name="panda_line",
-    )  # fmt: skip
-
-
 def _short_chain(n):
     """A 1-DOF (an arc) or 2-DOF (an in-plane line) chain: tests/data's planar 5R, joints locked."""
     locked = {f"joint{i}": 0.4 for i in range(n + 1, 6)}
@@ -259,7 +242,7 @@ SCENARIOS = {
     "two_dof_line": lambda: _short_chain(2),
     "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
     "panda_singular_start": lambda: scenarios.singular_start("panda"),
-    "panda_line": _panda_line,
+    "panda_line": panda_line,
     "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
 }
 

@@ -9,15 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import kinova_line
+from helpers import kinova_line, panda_line
 
 from speedratio_pin import (
-    ConstantOrientation,
-    Limits,
-    Line,
-    PolynomialTiming,
-    Robot,
-    Task,
     paper_example,
     simulate,
 )
@@ -30,25 +24,10 @@ TIGHT = 1e-10  # relative agreement asked for (as tests/compiled/test_compiled.p
 SENSITIVITY_FACTOR = 10.0  # where looser: at most this many times the step's own sensitivity
 
 
-def _panda_line():
-    robot = Robot.from_example("panda")
-    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-    pose = robot.tip_pose(q0)
-    direction = np.array([0.3, 0.5, -0.4]) / np.linalg.norm([0.3, 0.5, -0.4])
-    task = Task(
-        Line(pose.translation, direction), PolynomialTiming.rest_to_rest(2.0, 0.0, 0.2),
-        robot.points, ConstantOrientation(pose.rotation),
-    )  # fmt: skip
-    return type(paper_example())(
-        robot=robot, task=task, q0=q0, lead="panda_joint1", kp=250.0, kv=70.0, rate=90.0,
-        duration=2.0, limits=Limits(velocity=15.0, acceleration=15.0), name="panda_line",
-    )  # fmt: skip
-
-
 SCENARIOS = {
     "lamina": paper_example,
     "ur5_singular_start": lambda: scenarios.singular_start("ur5"),
-    "panda_line": _panda_line,
+    "panda_line": panda_line,
     "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
 }
 #: (servo, time constant in periods, balance)
