@@ -10,6 +10,6 @@ tracker never imports it: :func:`..control.tracker.register_fast_step`).
 from .cache import drop_stale
 
 drop_stale()  # before the kernels load: a cache compiled from other stage sources goes
-from .fast import CompiledTracker, FastStep, make_command, unsupported  # noqa: E402
+from .fast import CompiledTracker, FastStep, unsupported  # noqa: E402
 
-__all__ = ["CompiledTracker", "FastStep", "make_command", "unsupported"]
+__all__ = ["CompiledTracker", "FastStep", "unsupported"]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..control.commands import Command, StepInfo
+from ..control.commands import Command
 from ..control.feedback import Feedback
 from ..control.tracker import Tracker
 from . import kernels
@@ -34,7 +34,7 @@ from .lazy import LazyStepInfo as _LAZY_INFO
 from .parameters import PARAMETERS, float_parameters, integer_parameters, settings, unsupported
 from .servo_terms import ServoMemory
 
-__all__ = ["FastStep", "CompiledTracker", "GENERAL_PATH", "PERSISTENT", "make_command",
+__all__ = ["FastStep", "CompiledTracker", "GENERAL_PATH", "PERSISTENT",
            "unsupported"]  # fmt: skip
 
 _KERNEL_WHY = (
@@ -77,17 +77,6 @@ _new = tuple.__new__  # a named tuple without its Python-level __new__
 _empty = np.empty
 _OUT = ("joint", "errors", "error_rates", "n", "u", "s", "curve", "residual", "stacked",
         "rates", "q_next", "dq_hold")  # fmt: skip
-
-
-def make_command(tracker: Tracker, joint: np.ndarray, nv: int, info: StepInfo) -> Command:
-    """The :class:`Command` of a step from the kernel's output (one place).
-
-    ``joint`` holds q̇, q̈ (, q⃛) one after the other from index 0 (order × nv values) and
-    ends with q_next and dq_hold, the acceleration servo's :meth:`.servo.Servo.targets`.
-    """
-    third = joint[2 * nv : 3 * nv] if tracker.order == 3 else None
-    q_next, dq_hold = joint[-2 * nv : -nv], joint[-nv:]
-    return _new(Command, (joint[:nv], joint[nv : 2 * nv], third, info, q_next, dq_hold))
 
 
 def _pose_view(pose) -> np.ndarray | None:
