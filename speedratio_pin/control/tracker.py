@@ -579,12 +579,7 @@ class Tracker:
         """
         seen = self.observe(t, q, dq)
         h = float(self._period or 0.0)
-        start = self._last_hold if self._last_hold is not None else seen.dq
-        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
-        rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
-        box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
-        omega = min(self.feedback.decay_rate, 0.25 / h)  # critically damped, k_v h <= 1/2
-        target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
+        start, box, omega, target = self._degraded_problem(seen, h)
         warm = None
         if exact is not None:
             coordination, rates = exact
@@ -618,6 +613,21 @@ class Tracker:
             worst,
         )  # fmt: skip
         return self._servo_command(seen.q, joint, info, seen.clock.time, seen.clock.rate)
+
+    def _degraded_problem(self, seen, h: float):
+        """(start velocity, acceleration box, ω, target P̈*) of a degraded step (§14).
+
+        The servo's held velocity (no jump), the time scaler's box per joint (and |q̇| below
+        ``max_joint_rate`` at the period's end), the critically damped rate ω = min(k_e,
+        1/(4h)) (k_v h <= 1/2) and P̈* = P̈ - 2ω ė - ω² e.
+        """
+        start = self._last_hold if self._last_hold is not None else seen.dq
+        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
+        rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
+        box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
+        omega = min(self.feedback.decay_rate, 0.25 / h)
+        target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
+        return start, box, omega, target
 
     def command(self, plan: StepPlan) -> Command:
         """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.
