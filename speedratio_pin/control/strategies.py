@@ -23,6 +23,7 @@ import numpy as np
 
 from ..maths.geometry import PathGeometry
 from ..method.coordination import Coordination, solve
+from ..method.lead import singular_motion_lead
 from ..method.singular import (
     Singularity,
     body_motion,
@@ -132,8 +133,19 @@ class Ordinary:
         return c.singular or (c.deficient and situation.rank_class is Singularity.ORDINARY)
 
     def coordinate(self, situation: Situation) -> Coordination:
-        """The ratios to third order: Eq. 33 needs u_3."""
+        """The ratios to third order: Eq. 33 needs u_3.
+
+        Claimed at a rank-deficient 𝕁 with u_1 != 0 (the points' own tangents fit a motion, but
+        not the body's, Eq. 37): led by the joint that moves most in null J, with the points
+        still at first order (``solve(still=True)``), so that r_λ = 0 as Eqs. 32-33 assume.
+        """
         c = situation.coordination
+        if c.deficient and not c.singular:
+            lead = singular_motion_lead(situation.state, situation.singular_tolerance, c.lead)
+            still = solve(situation.state, situation.arcs, c.lead if lead is None else lead, 3,
+                          still=True)  # fmt: skip
+            if still.singular:
+                return still
         if c.order >= 3:
             return c
         return solve(situation.state, situation.arcs, c.lead, 3)

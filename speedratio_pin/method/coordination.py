@@ -116,7 +116,8 @@ def coordinate(
     return solve(state, arcs, lead, order)
 
 
-def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coordination:
+def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int,
+          still: bool = False) -> Coordination:  # fmt: skip
     """:func:`coordinate` on arrays, without input checks (the tracker's hot path).
 
     Args:
@@ -124,6 +125,9 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         arcs: (K, >= order, 3) arc-length derivatives d^jR_i/ds^j of the point paths.
         lead: leading joint index.
         order: highest order p.
+        still: at a rank-deficient 𝕁, take the first-order solution with the points still,
+            u_1 = 0 where null 𝕁 holds one (:func:`_still`): the lead then moves in null J,
+            the singular motion of Sec. 2.5, and the path leaves at second order (Eq. 32).
 
     A redundant arm's ratios follow :mod:`.redundancy` (metric ``robot.speed_scale`` and the
     joint ranges); no state is kept between calls: that rule is continuous along the path by
@@ -154,11 +158,19 @@ def solve(state: KinematicState, arcs: np.ndarray, lead: int, order: int) -> Coo
         else:
             known_t = 0.0
         x[p - 1] = pinv @ rhs[p - 1]
+        if still and p == 1 and solver.deficient:
+            x[0] = _still(x[0], solver.null, split)
         if resolver is not None and resolver.active:  # the self-motion rule (R_p), .redundancy
             x[p - 1] = resolver.adjust(x[p - 1], n, p)
         n[p - 1, others] = x[p - 1, :split]
         s[p - 1] = x[p - 1, split:] - known_t
     return _result(solver, jac, lead, n, s, x, phi, rhs)
+
+
+def _still(x: np.ndarray, null: np.ndarray, split: int) -> np.ndarray:
+    """X + zᵀβ along null 𝕁 (rows z) with the least |u| = |x[split:]|: u = 0 where it can be."""
+    beta = np.linalg.lstsq(null[:, split:].T, -x[split:], rcond=None)[0]
+    return x + beta @ null
 
 
 def _result(solver, jac, lead, n, s, x, phi, rhs) -> Coordination:
@@ -235,9 +247,10 @@ class _StackedSolver:
                 inverse = np.linalg.inv(normal)
             except np.linalg.LinAlgError:
                 inverse = None
-            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²
+            # trace(M) trace(M⁻¹) bounds cond(M) = cond(𝕁)² within a factor cols²; M is
+            # positive semi-definite, so a trace(M⁻¹) <= 0 is rounding noise of a singular M
             condition = normal.trace() * inverse.trace() if inverse is not None else math.inf
-            if condition < NORMAL_EQUATIONS_CONDITION:
+            if 0.0 < condition < NORMAL_EQUATIONS_CONDITION:
                 pinv = inverse @ matrix.T
         rank = cols
         self.null = np.zeros((0, cols))

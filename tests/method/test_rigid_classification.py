@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 
 import speedratio_pin as srp
+from speedratio_pin.method.coordination import solve
 from speedratio_pin.method.singular import (
     Singularity,
     body_motion,
@@ -193,3 +194,62 @@ def test_one_point_app_c_start_stays_non_ordinary():
         line = srp.Line(wrist, tangent / np.linalg.norm(tangent))
         motion = body_motion(srp.Task.point(line, timing).time_derivatives(0.0, 3))
         assert classify(arm3, Q_ELBOW, motion) is _oracle(jac, motion) is expected
+
+
+# -- the stacked matrix at the wrist singularity: rank, and the still first-order motion --------
+
+
+def _arcs(task):
+    return np.array([g.arc_derivatives[:3] for g in task.path_geometries(0.0, 3)])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_rank_deficient_stacked_matrix_is_found_deficient(ur5, seed):
+    """With the wrist straight 𝕁 (Eq. 39) loses rank for every lead and task, and the solve says
+    so (the SVD oracle decides), however the rounding of an inverse of its singular normal
+    matrix comes out: a trace(M⁻¹) <= 0 is no condition number (issue 22: it was taken for
+    one at half of these configurations, and the inverse's garbage for the ratios)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(10):
+        angles = rng.uniform(-2.0, 2.0, 6)
+        angles[4] = rng.choice([0.0, -6.7e-17, 1e-16])  # wrist_2_joint straight, to rounding
+        q = ur5.configuration(angles)
+        state = ur5.state(q)
+        for task in _tasks(ur5, q).values():
+            arcs = _arcs(task)
+            for lead in range(ur5.nv):
+                c = solve(state, arcs, lead, 1)
+                assert c.deficient is (_rank(c.stacked) < c.stacked.shape[1])
+
+
+@pytest.mark.parametrize("name", ["+z", "-z", "screw"])
+def test_the_still_solution_moves_no_point_at_first_order(wrist, name):
+    """Led by a joint of null J', ``still=True`` takes the member of the solutions of Eq. 39 with
+    u_1 = 0: r_λ = 0 at every point (the singular motion of Sec. 2.5), an exact solution."""
+    robot, q, tasks = wrist
+    state = robot.state(q)
+    null = np.linalg.svd(state.jacobians.reshape(9, 6))[2][-1]
+    scale = np.linalg.norm(state.jacobians.reshape(9, 6), 2)
+    for lead in np.flatnonzero(np.abs(null) > 1e-3):
+        c = solve(state, _arcs(tasks[name]), int(lead), 3, still=True)
+        assert c.singular
+        assert np.abs(c.u[0]).max() <= 1e-12 * scale
+        assert np.linalg.norm(c.curve[0], axis=1).max() <= 1e-12 * scale
+        assert c.residual[0] <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("limits", [None, srp.Limits(3.0, 15.0, count_jumps=True)])
+@pytest.mark.parametrize("name", ["+z", "-z", "screw"])
+def test_an_ordinary_wrist_start_from_rest_does_not_move_the_tool_at_first_order(
+    wrist, name, limits
+):
+    """The task is at rest at t = 0, so the first command moves no control point at first order
+    (J' q̇ = 0): it leaves along r_λλ (Eq. 32) or degrades. With the lead the points' own
+    tangents chose (u_1 != 0, not the body's motion) the tool left at 0.5 m/s (issue 22)."""
+    robot, q, tasks = wrist
+    tracker = srp.Tracker(robot, tasks[name], period=0.01, limits=limits)
+    command = tracker.step(0.0, q, np.zeros(robot.nv))
+    jac = robot.state(q).jacobians
+    speed = np.linalg.norm(jac @ command.dq, axis=1).max()
+    scale = np.linalg.norm(jac.reshape(9, 6), 2) * (1.0 + np.linalg.norm(command.dq))
+    assert speed <= 1e-12 * scale
