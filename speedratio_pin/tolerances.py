@@ -121,3 +121,6 @@ MAX_STALL = 0.25
 #: Default largest predicted deviation a degraded step accepts before it raises the exact
 #: step's error (``Tracker(max_deviation=...)``) [m]: ten times the tracking tolerance.
 MAX_DEVIATION = 1e-2
+#: Default largest lag behind the task's timing that keeping the path may cost [m]
+#: (``Tracker(max_lag=...)``): half the tracking tolerance (docs/design.md §14).
+MAX_LAG = 5e-4

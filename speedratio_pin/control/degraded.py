@@ -70,7 +70,7 @@ def acceleration_box(limiter, q: np.ndarray, dq: np.ndarray, h: float):
 
 
 def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, kv, h,
-                    warm=None):  # fmt: skip
+                    warm=None, weight=WARM):  # fmt: skip
     """The :class:`Deviation` of one step (the module docstring's problem).
 
     Args:
@@ -87,6 +87,8 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
             second term is :data:`WARM`² σ_max² |q̈ - warm|²: where J cannot tell (its singular
             directions: the motion that leaves an ordinary singularity, Eq. 32, lies there)
             the command follows the exact one as far as the box allows.
+        weight: that weight relative to σ_max, :data:`WARM` (the steps of an episode that keeps
+            the timing take :data:`DAMPING`: the path's term decides, docs/design.md §14).
     """
     jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
     drift = np.asarray(state.curve_derivative([dq, np.zeros_like(dq)]), dtype=float)
@@ -99,7 +101,7 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
         warm = np.asarray(warm, dtype=float)
         lo, hi = box
         room = np.where(warm > 0, hi, np.where(warm < 0, lo, np.inf)) / np.where(warm, warm, 1)
-        mu, reference = WARM * sigma, warm * float(np.clip(np.min(room), 0.0, 1.0))
+        mu, reference = weight * sigma, warm * float(np.clip(np.min(room), 0.0, 1.0))
     matrix = np.vstack([jac, mu * np.eye(nv)])
     vector = np.concatenate([rhs, mu * reference])
     lo, hi = box

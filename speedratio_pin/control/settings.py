@@ -73,6 +73,8 @@ def check_settings(robot, task, given: dict) -> dict:
         ),
         "max_deviation": None if given["max_deviation"] is None
         else positive("max_deviation", given["max_deviation"], TaskError, inf=True),
+        "max_lag": None if given["max_lag"] is None
+        else positive("max_lag", given["max_lag"], TaskError, inf=True),
         "max_stall": positive("max_stall", given["max_stall"], TaskError, zero=True, inf=True),
     }
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import warnings
 from collections import Counter
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -57,6 +57,7 @@ from ..model.robot import KinematicState, Robot
 from ..paths.task import Task
 from ..tolerances import (
     MAX_DEVIATION,
+    MAX_LAG,
     MAX_STALL,
     NEAR_SINGULAR_TOLERANCE,
     START_TOLERANCE,
@@ -65,7 +66,7 @@ from ..tolerances import (
 from .branching import leaving_branch
 from .clock import CATCH_UP, ClockState, TaskClock
 from .commands import Command, Status, StepInfo, StepPlan
-from .degraded import Recovery, acceleration_box, least_deviation
+from .degraded import DAMPING, WARM, Recovery, acceleration_box, least_deviation
 from .feedback import Feedback, Stability, default_gains
 from .limits import Limits, TimeScaler
 from .period import PeriodLearner
@@ -94,6 +95,10 @@ class _Observation(NamedTuple):
 #: After a degraded step, the exact one takes over again when its clock runs at least this
 #: fraction of the nominal rate (a stopped or crawling exact step would degrade again).
 RESUME_RATE = 0.5
+#: ``info.binding`` of a degraded step taken for a stopped or crawling exact step, and for one
+#: that keeps the timing (``max_lag``).
+_STALLED = "the exact step's clock stopped or crawling"
+_KEEPING_TIME = "the exact step's clock lags more than max_lag: the timing kept"
 
 #: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
 #: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
@@ -173,6 +178,9 @@ class Tracker:
             the limits follows the path there: out of reach, too fast). None: never.
         max_stall: the longest the task clock may stay stopped by a limit [s] before the tracker
             degrades instead of waiting (``info.status == "stopped"`` until then).
+        max_lag: where keeping the path would leave a point more than this behind its timed
+            position [m], keep the timing instead with the least-deviation step, if its steady
+            deviation stays within it too (docs/design.md §14). None: always keep the path.
         lookahead: plan the task clock's timing ahead at the first step (:mod:`.lookahead`,
             TOPP-RA on the exact joint path; the ``[lookahead]`` extra): True, "auto" (when a
             velocity or acceleration limit is finite) or False (default: per-step scaling).
@@ -219,6 +227,7 @@ class Tracker:
         degrade: bool = True,
         max_deviation: float | None = MAX_DEVIATION,
         max_stall: float = MAX_STALL,
+        max_lag: float | None = MAX_LAG,
         lookahead: bool | str = False,
     ):
         settings = check_settings(robot, task, locals())
@@ -261,6 +270,7 @@ class Tracker:
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = given["temporal_point"]
         self.degrade, self.max_deviation = given["degrade"], settings["max_deviation"]
+        self.max_lag = settings["max_lag"]
         self.recovery = Recovery(settings["max_stall"])
         self.lookahead = given["lookahead"]
         self.servo = Servo(given["servo"], given["servo_time_constant"], given["servo_balance"],
@@ -352,6 +362,7 @@ class Tracker:
         self.clock.reset()
         self.recovery.reset()
         self._branch_choice: int | None = None
+        self._keeping_time = False  # degraded steps that keep the timing (max_lag)
         self.clock.plan = None
         if self._learner is not None:
             self._learner.forget_time()
@@ -444,17 +455,28 @@ class Tracker:
         step (:meth:`degraded_step`) when ``degrade`` is on. After a degraded step the exact one
         takes over again once its command fits the limits with the clock at least
         :data:`RESUME_RATE` of its nominal rate: a crawling exact step at a singularity would
-        stop the clock again. A :class:`JointRangeError` (the path pushes a joint stopped at its
-        range end) is raised: no method follows it there.
+        stop the clock again. Where a time-scaled exact step lags ``max_lag`` behind the timing
+        (:meth:`_lagging`), the least-deviation step keeps the timing instead if its steady
+        deviation stays within ``max_lag``, and goes on until the exact step is no longer
+        time-scaled. A :class:`JointRangeError` (the path pushes a joint stopped at its range
+        end) is raised: no method follows it there.
         """
         try:
             plan = self.plan(t, q, dq)
             stopped = plan.scaling.saturated and plan.scaling.clock_rate <= STOPPED_FRACTION
             stalled = self.recovery.stalled(t, stopped)
             slow = plan.scaling.clock_rate < RESUME_RATE * plan.clock.rate
+            exact = (plan.coordination, plan.nominal_rates)
             if (stalled or self.recovery.degrading and slow) and self._can_degrade():
                 # a degraded episode ends with an exact command that fits at RESUME_RATE
-                return self.degraded_step(t, q, dq, exact=(plan.coordination, plan.nominal_rates))
+                return self.degraded_step(t, q, dq, exact=exact)
+            keeping = self._keeping_time and plan.scaling.saturated
+            if (keeping or self._lagging(plan)) and self._can_degrade():
+                command = self._degraded(t, q, dq, None, exact, self.max_lag)
+                if command is not None:
+                    self._keeping_time = True
+                    return command
+            self._keeping_time = False
             return self.command(plan)
         except (JointRangeError, StrategyChainError):
             raise  # the path pushes a joint into its range end; a chain that claims nothing
@@ -464,6 +486,25 @@ class Tracker:
             if self._period is None and not self._started:
                 return self._hold_first(t, q, dq, cause)  # the next step knows the period
             raise
+
+    def _lagging(self, plan: StepPlan) -> bool:
+        """True when the time-scaled ``plan`` leaves a point ``max_lag`` behind its timing.
+
+        Behind: its position at the clock's next time τ + ν h is further than ``max_lag`` from
+        its timed one P(t + h) (both within the task's end). Only the package's time scaler's
+        slowing counts: a :class:`~.stages.Limiter` of one's own decides the timing itself.
+        """
+        if self.max_lag is None or not plan.scaling.saturated or not self._period:
+            return False
+        if type(self.limiter) is not TimeScaler:  # a limiter of one's own times the task itself
+            return False
+        task, h = self.task, self._period
+        timed = min(plan.t + h, task.t_end)
+        kept = min(plan.clock.time + plan.scaling.clock_rate * h, task.t_end)
+        if kept >= timed:
+            return False
+        gap = task.positions(timed) - task.positions(kept)
+        return float(np.linalg.norm(gap, axis=1).max()) > self.max_lag
 
     def _hold_first(self, t: float, q, dq, cause: Exception) -> Command:
         """Hold still at the first step of a tracker that knows no period yet.
@@ -573,6 +614,18 @@ class Tracker:
         is one: the command is warm-started from it (its end-of-period velocity).
 
         Raises:
+            LimitsError: as :meth:`_degraded`.
+        """
+        return cast(Command, self._degraded(t, q, dq, cause, exact, None))
+
+    def _degraded(self, t: float, q, dq, cause: Exception | None, exact: tuple | None,
+                  within: float | None) -> Command | None:  # fmt: skip
+        """:meth:`degraded_step`, or None (nothing committed) where ``within`` is given.
+
+        None when the step's steady deviation is above ``within``: its residual acceleration a
+        over ω², what a persistent a leaves under the critically damped correction.
+
+        Raises:
             LimitsError: degraded steps held the error above ``max_deviation`` for
                 ``max_stall`` without bringing it down (chained from ``cause``): no command
                 within the limits follows the path there.
@@ -587,18 +640,11 @@ class Tracker:
             warm = (joint[0] + joint[1] * h - start) / h  # towards its velocity at t + h
         step = least_deviation(
             seen.state, start, target, seen.errors, seen.error_rates, seen.desired[:, 2], box,
-            2 * omega, h, warm,
+            2 * omega, h, warm, DAMPING if self._keeping_time or within is not None else WARM,
         )  # fmt: skip
-        worst = float(step.deviation.max())
-        now = float(np.linalg.norm(seen.errors, axis=1).max())
-        if self.recovery.diverging(t, now, self.max_deviation):
-            raise LimitsError(
-                f"no command within the limits brings the error back at t = {t:.4g} s: it "
-                f"stayed above max_deviation ({self.max_deviation:g} m) for "
-                f"{self.recovery.max_stall:g} s, {now:.3g} m now (the path is out of reach or "
-                f"faster than the limits allow there); the exact step: {cause}",
-                now,
-            ) from cause
+        if within is not None and float(step.residual.max()) > within * omega**2:
+            return None
+        self._check_diverging(t, seen, cause)
         joint = np.array([start, step.ddq, np.zeros_like(start)])[: self.order]
         if not np.all(np.isfinite(joint)):
             raise SingularityError(f"non-finite degraded command at t = {t}", t) from cause
@@ -609,10 +655,22 @@ class Tracker:
         info = StepInfo(
             lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
             np.zeros(0), True, 0, False, seen.clock.time, seen.clock.delay, seen.clock.rate,
-            str(cause or "the exact step's clock stopped or crawling")[:120], Status.DEGRADED,
-            worst,
+            str(cause or (_KEEPING_TIME if within is not None else _STALLED))[:120],
+            Status.DEGRADED, float(step.deviation.max()),
         )  # fmt: skip
         return self._servo_command(seen.q, joint, info, seen.clock.time, seen.clock.rate)
+
+    def _check_diverging(self, t: float, seen, cause: Exception | None) -> None:
+        """The :class:`LimitsError` of :meth:`degraded_step` once the error stays up."""
+        now = float(np.linalg.norm(seen.errors, axis=1).max())
+        if self.recovery.diverging(t, now, self.max_deviation):
+            raise LimitsError(
+                f"no command within the limits brings the error back at t = {t:.4g} s: it "
+                f"stayed above max_deviation ({self.max_deviation:g} m) for "
+                f"{self.recovery.max_stall:g} s, {now:.3g} m now (the path is out of reach or "
+                f"faster than the limits allow there); the exact step: {cause}",
+                now,
+            ) from cause
 
     def _degraded_problem(self, seen, h: float):
         """(start velocity, acceleration box, ω, target P̈*) of a degraded step (§14).

@@ -1,11 +1,17 @@
 """The least-deviation fallback (control/degraded.py) and the step status (issue 22)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 import speedratio_pin as srp
 from speedratio_pin.control.degraded import least_deviation
 from speedratio_pin.sim import scenarios
+from speedratio_pin.sweep.campaign import plan
+from speedratio_pin.sweep.runner import task_text
+from speedratio_pin.taskfiles.taskfile import load_task_text
+from speedratio_pin.tolerances import MAX_LAG, TRACKING_TOLERANCE
 
 LIMIT = 15.0  # rad/s and rad/s², the knock case of issue 22
 
@@ -95,6 +101,11 @@ def test_bad_fallback_settings_are_typed(example):
         example.tracker(max_stall=-1.0)
     with pytest.raises(srp.TaskError, match="max_deviation"):
         example.tracker(max_deviation=0.0)
+    for bad in (0.0, -1e-3, float("nan")):
+        with pytest.raises(srp.TaskError, match="max_lag"):
+            example.tracker(max_lag=bad)
+    with pytest.raises(srp.TaskTypeError, match="max_lag"):
+        example.tracker(max_lag="1 mm")
 
 
 def test_a_joint_held_to_one_value_is_solved():
@@ -106,3 +117,29 @@ def test_a_joint_held_to_one_value_is_solved():
     lo[2] = hi[2] = -2.0
     got = least_deviation(state, dq, target, zero, zero, target, (lo, hi), 0.0, 0.01).ddq
     assert got[2] == -2.0 and np.all(got >= lo) and np.all(got <= hi)
+
+
+def _campaign_task(robot: str, index: int):
+    """Task ``index`` of the package's campaign, seed 0 (``speedratio-pin campaign``'s own)."""
+    spec = plan([robot], index + 1, 0)[index]
+    return load_task_text(task_text(spec["task"]), f"{robot}{index}")
+
+
+@pytest.mark.parametrize("servo", ["velocity", "acceleration"])
+def test_a_lagging_singular_start_keeps_the_timing(servo):
+    """The campaign's panda#276, a singular rest start with Δq̇/h counted: keeping the path
+    (``max_lag=None``) the clock ramps up over 0.4 s and the tool runs mm behind the task (a
+    damped method cuts across within 1 mm); with ``max_lag`` the least-deviation step keeps
+    the timing where the lag would pass it (docs/design.md §14). Both stay within the limits."""
+    scenario = _campaign_task("panda", 276)
+    limits = replace(scenario.limits, count_jumps=True)
+    runs = {}
+    for lag in (None, MAX_LAG):
+        tracker = scenario.tracker(servo=servo, limits=limits, max_lag=lag)
+        runs[lag] = srp.simulate(tracker, scenario.q0, rate=scenario.rate)
+        assert not any(runs[lag].meta["violations"].values())
+    kept, timed = runs[None], runs[MAX_LAG]
+    assert kept.max_path_error <= 1e-5  # the path kept, as the exact step does
+    assert kept.max_position_error > TRACKING_TOLERANCE  # and the timing lost
+    assert timed.status_counts().get("degraded", 0) > 0
+    assert timed.max_position_error <= 0.5 * kept.max_position_error

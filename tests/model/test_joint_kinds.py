@@ -27,14 +27,15 @@ def _robot(path, tip=None, points=None) -> Robot:
     return Robot.from_urdf(path, tip=tip, points=points)
 
 
-def _line_run(robot, angles, direction, order=2, length=0.15):
+def _line_run(robot, angles, direction, order=2, length=0.15, **settings):
     q0 = robot.configuration(angles)
     pose = robot.tip_pose(q0)
     d = np.asarray(direction, float) / np.linalg.norm(direction)
     timing = PolynomialTiming.rest_to_rest(2.0, 0.0, length)
     task = Task(Line(pose.translation, d), timing, robot.points, ConstantOrientation(pose.rotation))
     limits = Limits(velocity=robot.velocity_limit, acceleration=ACCELERATION)
-    tracker = Tracker(robot, task, lead="auto", order=order, limits=limits, period=1 / RATE)
+    tracker = Tracker(robot, task, lead="auto", order=order, limits=limits, period=1 / RATE,
+                      **settings)  # fmt: skip
     return simulate(tracker, q0, rate=RATE, hold=order)
 
 
@@ -78,11 +79,12 @@ def test_pr2_arm_on_its_torso_tracks_a_line_on_time(order, direction):
 
 
 def test_without_the_metric_the_pr2_torso_slows_the_task():
-    """Unweighted speed ratios lean on the torso: the limits then slow the task (the figure
-    of issue 11: 0.13 m behind); the speed-scale metric is what keeps it on time."""
+    """Unweighted speed ratios lean on the torso: the limits then slow the exact motion (the
+    figure of issue 11: 0.13 m behind; ``max_lag=None``, the path kept however late); the
+    speed-scale metric is what keeps it on time."""
     robot = _robot(*PR2)
     robot.speed_scale = np.ones(robot.nv)
-    run = _line_run(robot, PR2_ANGLES, [0, 0, 1])
+    run = _line_run(robot, PR2_ANGLES, [0, 0, 1], max_lag=None)
     assert run.max_delay > 1.0 and run.max_position_error > 0.05
 
 
