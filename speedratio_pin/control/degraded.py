@@ -84,7 +84,7 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
         kv: the velocity gain that damps the unneeded joint velocity [1/s].
         h: the feedback period [s].
         warm: (nv,) the exact step's q̈ (towards its velocity at t + h), or None. Given, the
-            second term is :data:`WARM`² σ_max² |q̈ - warm|²: where J cannot tell (its singular
+            second term is ``weight``² σ_max² |q̈ - warm|²: where J cannot tell (its singular
             directions: the motion that leaves an ordinary singularity, Eq. 32, lies there)
             the command follows the exact one as far as the box allows.
         weight: that weight relative to σ_max, :data:`WARM` (the steps of an episode that keeps
