@@ -45,6 +45,7 @@ from .layout import (
     S_H,
     S_JUMP,
     S_MAXRATE,
+    S_REACH,
     S_SING,
     S_SWITCH,
     T_ALPHA,
@@ -216,10 +217,11 @@ def _limits_far(ip, fp, n, rates, q, dq, h, order):
     """12 unless every limit is at most half used (TimeScaler._far_from_limits, a margin).
 
     ``dq``: the velocity the jump starts from (the last dq_hold when there is one, as
-    Tracker.plan gives it); the jump gets ``jump_share`` of a_max h (TimeScaler.for_servo).
+    Tracker.plan gives it); the jump gets ``jump_share`` of a_max h, a lag's set-point
+    lies 1 / reach steps ahead (TimeScaler.for_servo).
     """
     ov, oa = ip[P_O_VEL], ip[P_O_ACC]
-    share = fp[ip[P_O_SC] + S_JUMP]
+    share, lead = fp[ip[P_O_SC] + S_JUMP], 1.0 / fp[ip[P_O_SC] + S_REACH]
     olo, oup, orng = ip[P_O_LOWER], ip[P_O_UPPER], ip[P_O_RANGED]
     keep = 1.0 - MARGIN
     for j in range(n.shape[1]):
@@ -241,7 +243,7 @@ def _limits_far(ip, fp, n, rates, q, dq, h, order):
                 return 12
         if fp[orng + j] != 0.0:
             room = min(fp[oup + j] - q[j], q[j] - fp[olo + j])
-            stop = 2 * (reach * h + reach * reach / (2 * amax)) + 1e-6
+            stop = 2 * (reach * h * lead + reach * reach / (2 * amax)) + 1e-6
             if not room * keep >= stop:
                 return 12
     return 0

@@ -52,14 +52,19 @@ class Deviation(NamedTuple):
     deviation: np.ndarray
 
 
-def acceleration_box(limiter, q: np.ndarray, dq: np.ndarray, h: float):
+def acceleration_box(limiter, q: np.ndarray, dq: np.ndarray, h: float, holds: bool = False):
     """(lo, hi): per joint, the q̈ that keeps |q̈| <= a_max and the end velocity in its bounds.
 
-    Where they cannot both hold (a velocity already beyond its bound, e.g. after a knock), the
-    box is the one q̈ within a_max nearest to them: the joint brakes as hard as it may.
+    The end velocity is dq + q̈ h. On the acceleration servo it is reached near q + dq h, where
+    its bounds (the braking bound of a range end) are taken. On a servo that holds one velocity
+    over the period (``holds``: velocity, position) it is the held velocity itself, from q on:
+    its change over the period is q̈ h (the limits' |Δ dq_hold| / h <= a_max), and the joint
+    leaves q at it, so its bounds are those at q. Where they cannot both hold (a velocity
+    already beyond its bound, e.g. after a knock), the box is the one q̈ within a_max nearest to
+    them: the joint brakes as hard as it may.
     """
     a = limiter.acceleration
-    end = limiter.velocity_bounds(q + dq * h)
+    end = limiter.velocity_bounds(q if holds else q + dq * h)
     lo = np.maximum(-a, (end.low - dq) / h)
     hi = np.minimum(a, (end.high - dq) / h)
     empty = lo > hi
@@ -70,7 +75,7 @@ def acceleration_box(limiter, q: np.ndarray, dq: np.ndarray, h: float):
 
 
 def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, kv, h,
-                    warm=None, weight=WARM):  # fmt: skip
+                    warm=None, weight=WARM, holds=False):  # fmt: skip
     """The :class:`Deviation` of one step (the module docstring's problem).
 
     Args:
@@ -89,6 +94,8 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
             the command follows the exact one as far as the box allows.
         weight: that weight relative to σ_max, :data:`WARM` (the steps of an episode that keeps
             the timing take :data:`DAMPING`: the path's term decides, docs/design.md §14).
+        holds: the servo holds one velocity over the period, dq + q̈ h (:func:`acceleration_box`):
+            the predicted deviation counts q̈ h² of motion, not q̈ h²/2.
     """
     jac = state.jacobians.reshape(-1, state.jacobians.shape[-1])
     drift = np.asarray(state.curve_derivative([dq, np.zeros_like(dq)]), dtype=float)
@@ -115,7 +122,7 @@ def least_deviation(state, dq, target, errors, error_rates, desired_accel, box, 
     ddq = np.clip(ddq, lo, hi)
     made = (jac @ ddq).reshape(target.shape) + drift
     residual = np.linalg.norm(made - target, axis=1)
-    ahead = errors + error_rates * h + (made - desired_accel) * (h * h / 2)
+    ahead = errors + error_rates * h + (made - desired_accel) * (h * h / (1 if holds else 2))
     return Deviation(ddq, residual, np.linalg.norm(ahead, axis=1))
 
 

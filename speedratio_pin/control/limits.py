@@ -137,19 +137,24 @@ class TimeScaler:
         self.count_jumps = bool(limits.count_jumps)
         self.velocity_limit = self.velocity  # the given one; ``velocity``: what q̇ is held to
         self.jump_share = 1.0  # the share of a_max h the start jump may use
+        self.setpoint_lead = 1.0  # how far ahead of the landing point a set-point lies, in steps
         self.period, self.max_rate = period, float(max_rate)
         self._ranged = np.isfinite(self.upper) & np.isfinite(self.lower)
         self._braking_accel = self.acceleration[self._ranged & np.isfinite(self.acceleration)]
 
-    def for_servo(self, speed_factor: float, holds_velocity: bool) -> None:
+    def for_servo(self, speed_factor: float, holds_velocity: bool,
+                  setpoint_lead: float = 1.0) -> None:  # fmt: skip
         """Bound the command for a servo (:mod:`.servo`).
 
         ``speed_factor``: the servo's peak over mean speed; ``holds_velocity``: it holds one
         velocity per period, so the jump gets half of a_max h and the polynomial's own
-        acceleration the other half (|Δ dq_hold| / h <= a_max).
+        acceleration the other half (|Δ dq_hold| / h <= a_max); ``setpoint_lead``: a lagging
+        position servo's set-point lies 1 / (1 - e^(-h/T)) steps ahead of where it lands, and
+        stays within the range too (the braking bound's first period counts that many).
         """
         self.velocity = self.velocity_limit / speed_factor
         self.jump_share = 0.5 if holds_velocity else 1.0
+        self.setpoint_lead = float(setpoint_lead)
 
     def velocity_bounds(self, q: np.ndarray, dq: np.ndarray | None = None) -> _Bounds:
         """Bounds on q̇ at joint positions q; with the measured ``dq``, the jump bound too."""
@@ -159,8 +164,9 @@ class TimeScaler:
         ranged = self._ranged
         if ranged.any() and (h or self._braking_accel.size):
             a_r = a[ranged]
-            brake_up = _braking(self.upper[ranged] - q[ranged], a_r, h)
-            brake_down = _braking(q[ranged] - self.lower[ranged], a_r, h)
+            ahead = h * self.setpoint_lead
+            brake_up = _braking(self.upper[ranged] - q[ranged], a_r, ahead)
+            brake_down = _braking(q[ranged] - self.lower[ranged], a_r, ahead)
             kind[ranged] = np.where(brake_up < high[ranged], 1, 0)
             high[ranged] = np.minimum(high[ranged], brake_up)
             low[ranged] = np.maximum(low[ranged], -brake_down)
@@ -245,7 +251,8 @@ class TimeScaler:
         if ranged.any():
             room = np.minimum(self.upper[ranged] - q[ranged], q[ranged] - self.lower[ranged])
             v = reach[ranged]
-            stop = 2 * (v * h + v * v / (2 * self.acceleration[ranged])) + RANGE_TOLERANCE
+            stop = v * h * self.setpoint_lead + v * v / (2 * self.acceleration[ranged])
+            stop = 2 * stop + RANGE_TOLERANCE
             if np.any(room < stop):
                 return False
         return True
@@ -364,7 +371,8 @@ class TimeScaler:
 def _braking(room: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
     """Largest speed towards a range end ``room`` away that can still stop before it.
 
-    Moving one period at v and then braking at a: v h + v²/(2a) <= room.
+    Moving one period at v and then braking at a: v h + v²/(2a) <= room (``h`` times the
+    set-point lead for a lagging position servo: its set-point lies that far ahead).
     """
     room = np.maximum(room, 0.0)  # finite: only joints with a range come here
     finite = np.isfinite(accel)

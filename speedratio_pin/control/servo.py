@@ -44,7 +44,7 @@ from .settings import positive
 
 __all__ = [
     "MAX_LAG_PERIODS", "SERVOS", "Servo", "UnseenCommands", "check_lag", "end_velocity",
-    "lag_setpoint", "lag_speed_factor",
+    "held_velocity", "lag_setpoint", "lag_speed_factor",
 ]  # fmt: skip
 
 SERVOS = ("acceleration", "velocity", "position")
@@ -144,6 +144,12 @@ class Servo:
         """Peak speed over the period divided by dq_hold (1 but for a lagging position servo)."""
         return lag_speed_factor(period, self.time_constant or 0.0) if self.kind == "position" else 1
 
+    def setpoint_lead(self, period: float) -> float:
+        """How far ahead of its landing point q_next lies, in steps: 1 / (1 - e^(-h/T)), or 1."""
+        if self.kind != "position" or not self.time_constant:
+            return 1.0
+        return 1.0 / -math.expm1(-period / self.time_constant)
+
     def targets(self, robot, q, joint, period: float | None):
         """(q_next, dq_hold) from the measured q and the joint command (q̇, q̈ [, q⃛]).
 
@@ -151,14 +157,11 @@ class Servo:
         """
         if period is None:
             return None, None
-        h = period
-        step = joint[0] * h + joint[1] * (h * h / 2)
-        if len(joint) > 2 and joint[2] is not None:
-            step = step + joint[2] * (h**3 / 6)
+        step = held_velocity(joint, period) * period
         target = robot.integrate(q, step)
         if self.kind == "position" and self.time_constant:
-            target = lag_setpoint(robot, q, target, h, self.time_constant)
-        return target, np.asarray(step / h)
+            target = lag_setpoint(robot, q, target, period, self.time_constant)
+        return target, np.asarray(step / period)
 
     def peak(self, period: float) -> tuple[float, float] | None:
         """(s*, c*): when the servo's error inside the period peaks, and the step's share done.
@@ -221,6 +224,14 @@ class UnseenCommands:
         """Keep one command: its step (tangent) over the period and the velocity it ends at."""
         if self._steps.maxlen:
             self._steps.append((step, end_velocity))
+
+
+def held_velocity(joint, h: float) -> np.ndarray:
+    """The mean of q̇ over the period under the polynomial (q̇, q̈ [, q⃛]): what a servo holds."""
+    held = joint[0] + joint[1] * (h / 2)
+    if len(joint) > 2 and joint[2] is not None:
+        held = held + joint[2] * (h * h / 6)
+    return np.asarray(held)
 
 
 def end_velocity(joint, h: float, order: int) -> np.ndarray:

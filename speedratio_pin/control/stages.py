@@ -107,8 +107,13 @@ class Limiter(Protocol):
     upper: np.ndarray
     count_jumps: bool
 
-    def for_servo(self, speed_factor: float, holds_velocity: bool) -> None:
-        """Bound the command for the servo (its peak-to-mean speed, a held velocity)."""
+    def for_servo(self, speed_factor: float, holds_velocity: bool,
+                  setpoint_lead: float = 1.0) -> None:  # fmt: skip
+        """Bound the command for the servo.
+
+        Its peak-to-mean speed, whether it holds a velocity, and how many steps ahead of its
+        landing point a position servo's set-point lies.
+        """
         ...
 
     def apply(

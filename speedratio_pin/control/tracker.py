@@ -70,7 +70,7 @@ from .degraded import DAMPING, WARM, Recovery, acceleration_box, least_deviation
 from .feedback import Feedback, Stability, default_gains
 from .limits import Limits, TimeScaler
 from .period import PeriodLearner
-from .servo import Servo, UnseenCommands, end_velocity
+from .servo import Servo, UnseenCommands, end_velocity, held_velocity
 from .settings import check_settings, positive
 from .stages import LeadPolicy, Limiter, SingularityStrategy
 from .strategies import DEFAULT_STRATEGIES, Ordinary, Situation, select
@@ -345,7 +345,8 @@ class Tracker:
         self.stability = self._loop_stability(period)
         self.clock.catch_up = min(max(self.feedback.decay_rate, CATCH_UP), 1.0 / period)
         self._period = self.limiter.period = period
-        self.limiter.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity)
+        self.limiter.for_servo(self.servo.speed_factor(period), self.servo.holds_velocity,
+                               self.servo.setpoint_lead(period))  # fmt: skip
 
     def _loop_stability(self, period: float) -> Stability:
         """The error loop at ``period`` (docs/design.md §7); a GainsError when unstable."""
@@ -633,19 +634,25 @@ class Tracker:
         seen = self.observe(t, q, dq)
         h = float(self._period or 0.0)
         start, box, omega, target = self._degraded_problem(seen, h)
+        holds = self.servo.holds_velocity
         warm = None
         if exact is not None:
             coordination, rates = exact
             joint = checked_joint_derivatives(coordination.n[: len(rates)], rates, t, np.inf)
-            warm = (joint[0] + joint[1] * h - start) / h  # towards its velocity at t + h
+            warm = (held_velocity(joint, h) if holds else joint[0] + joint[1] * h) - start
+            warm = warm / h  # towards its velocity at t + h (its held one)
         step = least_deviation(
             seen.state, start, target, seen.errors, seen.error_rates, seen.desired[:, 2], box,
             2 * omega, h, warm, DAMPING if self._keeping_time or within is not None else WARM,
+            holds,
         )  # fmt: skip
         if within is not None and float(step.residual.max()) > within * omega**2:
             return None
         self._check_diverging(t, seen, cause)
-        joint = np.array([start, step.ddq, np.zeros_like(start)])[: self.order]
+        # a held velocity start + q̈ h: the polynomial from start + q̈ h/2 (a jump within the
+        # jump share) at q̈, whose mean it is
+        first = start + step.ddq * (h / 2) if holds else start
+        joint = np.array([first, step.ddq, np.zeros_like(start)])[: self.order]
         if not np.all(np.isfinite(joint)):
             raise SingularityError(f"non-finite degraded command at t = {t}", t) from cause
         self._started, self._last_rate = True, None
@@ -680,7 +687,8 @@ class Tracker:
         1/(4h)) (k_v h <= 1/2) and P̈* = P̈ - 2ω ė - ω² e.
         """
         start = self._last_hold if self._last_hold is not None else seen.dq
-        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h)
+        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h,
+                                     self.servo.holds_velocity)  # fmt: skip
         rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
         box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
         omega = min(self.feedback.decay_rate, 0.25 / h)

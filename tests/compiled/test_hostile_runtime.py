@@ -31,7 +31,7 @@ from speedratio_pin import (
     simulate,
 )
 from speedratio_pin.compiled import CompiledTracker, cache, kernels
-from speedratio_pin.control.servo import MAX_LAG_PERIODS
+from speedratio_pin.control.servo import MAX_LAG_PERIODS, Servo
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -281,9 +281,11 @@ def _position_run(lag: float, upper_first: float):
     return tracker, simulate(tracker, scenario.q0, rate=scenario.rate)
 
 
-def test_setpoints_outside_the_joint_range_are_violations():
-    """A lag of 0.3 s (27 periods) puts q_next about T q̇ ahead: joint 1 stops at 0.348 rad, its
-    set-points pass 0.35; they were not checked, and the run said succeeded."""
+def test_setpoints_outside_the_joint_range_are_violations(monkeypatch):
+    """A lag of 0.3 s (27 periods) puts q_next about T q̇ ahead: joint 1 stops at 0.348 rad, and
+    set-points placed without that lead pass 0.35; they were not checked, and the run said
+    succeeded. Here the tracker is made to forget the lead (Servo.setpoint_lead = 1)."""
+    monkeypatch.setattr(Servo, "setpoint_lead", lambda self, period: 1.0)
     tracker, run = _position_run(0.3, 0.35)
     motion = np.array([tracker.joints.positions(q) for q in run.q])
     assert motion[:, 0].max() < 0.35  # the motion itself stays in the range
@@ -291,6 +293,19 @@ def test_setpoints_outside_the_joint_range_are_violations():
     assert "left the limits" in run.failure
     _, roomy = _position_run(0.3, 0.4)  # set-points inside the range: nothing counted
     assert roomy.meta["violations"]["position"] == 0 and roomy.status == "succeeded"
+
+
+def test_a_lagging_servos_setpoints_stay_inside_the_joint_range():
+    """The same run with the lead counted: the braking bound counts the set-point's 1 / (1 -
+    e^(-h/T)) steps ahead, so no set-point leaves the range. Joint 1 must then crawl near 0.35
+    (q̇ <= room / T): the path needs more, the steps degrade, and the run fails on its error,
+    not on a limit. With room to spare it succeeds as before."""
+    tracker, run = _position_run(0.3, 0.35)
+    assert not any(run.meta["violations"].values())
+    assert run.status == "failed" and "max error" in run.failure
+    assert run.status_counts().get("degraded", 0) > 0
+    _, roomy = _position_run(0.3, 0.4)
+    assert not any(roomy.meta["violations"].values()) and roomy.status == "succeeded"
 
 
 def test_absurd_servo_lags_are_refused():

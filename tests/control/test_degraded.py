@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import speedratio_pin as srp
-from speedratio_pin.control.degraded import least_deviation
+from speedratio_pin.control.degraded import acceleration_box, least_deviation
 from speedratio_pin.sim import scenarios
 from speedratio_pin.sweep.campaign import plan
 from speedratio_pin.sweep.runner import task_text
@@ -143,3 +143,44 @@ def test_a_lagging_singular_start_keeps_the_timing(servo):
     assert kept.max_position_error > TRACKING_TOLERANCE  # and the timing lost
     assert timed.status_counts().get("degraded", 0) > 0
     assert timed.max_position_error <= 0.5 * kept.max_position_error
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("lag", [None, 0.02])
+def test_a_held_velocity_can_always_brake_before_the_range_end(seed, lag):
+    """On a servo that holds one velocity per period, the box of every step leaves a next box
+    that is not empty, however hard each step drives towards a range end: the held velocity
+    v <= sqrt((aLh)² + 2a·room) - aLh stops within room at decrements of a h, and a lagging
+    position servo's set-point, L = 1/(1 - e^(-h/T)) steps ahead, stays within it too."""
+    scenario, h = scenarios.get("lamina"), 0.01
+    kind = {"servo": "velocity"}
+    if lag is not None:
+        kind = {"servo": "position", "servo_time_constant": lag}
+    limiter = scenario.tracker(period=h, **kind).limiter
+    lead = 1.0 if lag is None else 1.0 / -np.expm1(-h / lag)
+    lower, upper = limiter.lower, limiter.upper
+    rng = np.random.default_rng(seed)
+    ranged = np.isfinite(lower) & np.isfinite(upper)
+    assert ranged.any()
+    for _ in range(20):
+        q = np.where(ranged, upper - rng.uniform(0.0, 0.05, len(upper)), 0.0)
+        dq = np.minimum(rng.uniform(0.0, 3.0, len(q)), limiter.velocity_bounds(q).high)
+        for _ in range(200):  # always the held velocity the box allows nearest the range end
+            lo, hi = acceleration_box(limiter, q, dq, h, holds=True)
+            assert np.all(lo <= hi)
+            dq = dq + hi * h
+            assert np.all((q + dq * h * lead)[ranged] <= upper[ranged] + 1e-12)  # set-point
+            q = q + dq * h
+
+
+@pytest.mark.parametrize("servo", ["velocity", "position"])
+def test_degraded_steps_on_a_holding_servo_keep_the_joint_ranges(servo):
+    """The campaign's sixr#241, a singular start whose degraded steps drive theta6 at its range
+    end -pi: on the servos that hold a velocity they brake within it and within a_max (they
+    left it by 1 mm rad when the held velocity changed by only half the box's q̈ h)."""
+    scenario = _campaign_task("sixr", 241)
+    limits = replace(scenario.limits, count_jumps=True)
+    tracker = scenario.tracker(servo=servo, limits=limits)
+    run = srp.simulate(tracker, scenario.q0, rate=100.0)
+    assert run.status_counts().get("degraded", 0) > 0
+    assert not any(run.meta["violations"].values()), run.meta["violations"]
