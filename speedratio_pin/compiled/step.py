@@ -7,7 +7,8 @@ Eq. 39), :func:`.solves.factor`, :func:`.solves.rule_setup` (a redundant arm; st
 joint is in a range zone of the metric, :class:`.redundancy.RangeMetric`),
 :func:`.solves.solve_orders` (Eqs. 9-16), then here the singular tests (Sec. 2.5), the lead
 switch and the temporal point (Sec. 2.6), the lead rates (Eqs. 20-22), the dwell, the
-limiter's fast exit (§8) and the joint command (Eqs. 23-25) with the servo's targets.
+limiter's stage (:mod:`.limit_terms`, §8) and the joint command (Eqs. 23-25) with the servo's
+targets.
 
 Every decision the general path takes by a threshold is taken with a margin: when a value is
 near a threshold (or the step needs anything but the common path), the kernel returns a
@@ -21,31 +22,22 @@ import math
 from .desired_terms import motion_terms
 from .layout import (
     I_AUTO,
-    I_JUMPS,
     I_K,
     I_NV,
     I_ORDER,
     I_PERIOD,
     I_RED,
     I_TP,
-    MARGIN,
     P_M_BASE,
     P_M_END,
     P_M_ST,
     P_M_WK,
-    P_O_ACC,
-    P_O_LOWER,
-    P_O_RANGED,
     P_O_SC,
-    P_O_UPPER,
-    P_O_VEL,
     P_O_W,
     P_W_ROWS,
     P_W_WIDTH,
     S_H,
-    S_JUMP,
     S_MAXRATE,
-    S_REACH,
     S_SING,
     S_SWITCH,
     T_ALPHA,
@@ -83,6 +75,7 @@ from .layout import (
     near,
     pipeline,
 )  # fmt: skip
+from .limit_terms import limits_status
 from .servo_terms import servo_commit
 from .solves import factor, rule_setup, solve_orders
 
@@ -213,43 +206,6 @@ def _dwell(ip, st, C, n, best, point, rate1, norm_sq):
 
 
 @jit
-def _limits_far(ip, fp, n, rates, q, dq, h, order):
-    """12 unless every limit is at most half used (TimeScaler._far_from_limits, a margin).
-
-    ``dq``: the velocity the jump starts from (the last dq_hold when there is one, as
-    Tracker.plan gives it); the jump gets ``jump_share`` of a_max h, a lag's set-point
-    lies 1 / reach steps ahead (TimeScaler.for_servo).
-    """
-    ov, oa = ip[P_O_VEL], ip[P_O_ACC]
-    share, lead = fp[ip[P_O_SC] + S_JUMP], 1.0 / fp[ip[P_O_SC] + S_REACH]
-    olo, oup, orng = ip[P_O_LOWER], ip[P_O_UPPER], ip[P_O_RANGED]
-    keep = 1.0 - MARGIN
-    for j in range(n.shape[1]):
-        speed = abs(n[0, j] * rates[0])
-        accel = abs(n[1, j] * rates[0] ** 2 + n[0, j] * rates[1]) if order > 1 else 0.0
-        reach = speed + accel * h
-        if order > 2:
-            jerk = abs(
-                n[0, j] * rates[2] + 3 * n[1, j] * rates[0] * rates[1] + n[2, j] * rates[0] ** 3
-            )
-            accel = accel + jerk * h
-            reach = reach + jerk * h * h / 2
-        vmax, amax = fp[ov + j], fp[oa + j]
-        if not reach <= 0.5 * vmax * keep or not accel <= 0.5 * amax * keep:
-            return 12
-        if ip[I_JUMPS] and h:
-            jump = abs(n[0, j] * rates[0] - dq[j])
-            if not jump <= 0.5 * share * amax * h * keep:
-                return 12
-        if fp[orng + j] != 0.0:
-            room = min(fp[oup + j] - q[j], q[j] - fp[olo + j])
-            stop = 2 * (reach * h * lead + reach * reach / (2 * amax)) + 1e-6
-            if not room * keep >= stop:
-                return 12
-    return 0
-
-
-@jit
 def _joint_command(ip, fp, n, rates, out, order):
     """q̇, q̈ (, q⃛) = Faà di Bruno of n̄ and the lead rates (Eqs. 23-25): 13 if not finite/fast."""
     nv = n.shape[1]
@@ -324,7 +280,7 @@ def _finish(ip, fp, st, S, q, dq, t, out, W, lead):
         return status
     h = fp[ip[P_O_SC] + S_H] if ip[I_PERIOD] else 0.0
     start = W[ip[W_HOLD], :nv] if st[T_HASHOLD] != 0.0 else dq  # Tracker.plan's servo_dq
-    status = _limits_far(ip, fp, n, rates, q, start, h, order)
+    status = limits_status(ip, fp, n, rates, q, start, h, order)
     if status:
         return status
     status = _joint_command(ip, fp, n, rates, out, order)

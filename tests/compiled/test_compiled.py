@@ -324,6 +324,23 @@ def test_binding_limits_fall_back_and_agree():
     assert report["worst"] <= 1e-6
 
 
+@pytest.mark.parametrize("order", [2, 3])
+def test_limits_near_but_not_binding_take_the_compiled_path(order):
+    """A velocity limit 1.25 times the run's peak joint speed: more than half of it used on many
+    steps (the time scaler's fast exit fails there) and never binding (at most 80 % used). The
+    kernel's exact fit (compiled/limit_terms.py) compiles those steps with the same commands:
+    no step is left as "limits near"."""
+    scenario = paper_example()
+    free = simulate(scenario.tracker(order=order), scenario.q0, rate=scenario.rate, hold=order)
+    peak = float(np.abs(free.dq).max())
+    limits = Limits(velocity=1.25 * peak, count_jumps=False)
+    report, fast = _lockstep(scenario, order, limits=limits)
+    assert report["worst"] <= 1e-6
+    assert fast.counts[12] == 0, fast.summary  # "limits near"
+    assert np.sum(np.abs(free.dq).max(axis=1) > 0.5 * 1.25 * peak) > 0.2 * len(free.dq)
+    assert report["compiled"] >= report["steps"] - 5  # the start's few general steps
+
+
 def test_lead_switch_falls_back():
     scenario = scenarios.singular_end("ur5")
     report, fast = _lockstep(scenario, 2, lead="auto", switch_ratio=1.05)
