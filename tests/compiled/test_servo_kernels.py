@@ -17,6 +17,7 @@ from speedratio_pin import (
 )
 from speedratio_pin.compiled import CompiledTracker
 from speedratio_pin.compiled.servo_terms import screw_points
+from speedratio_pin.control.servo import lag_speed_factor
 from speedratio_pin.control.tracker import Tracker
 from speedratio_pin.sim import scenarios
 
@@ -129,7 +130,7 @@ def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0)
     plain = Tracker(robot, task, compiled=False, **settings)
     fast = CompiledTracker(robot, task, **settings)
     rng = np.random.default_rng(0)
-    report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0}
+    report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0, "scaled": 0}
     for k in range(len(run.lead)):
         seen = max(k - delay, 0)  # the measurement the sensor gives (simulate's Sensor)
         t, q, dq = run.times[k], run.q[seen], run.dq[seen]
@@ -144,6 +145,7 @@ def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0)
             b.info.lead, b.info.temporal_point, b.info.saturated, b.info.dwell,
         )  # fmt: skip
         _compare_state(plain, fast, a, b, 1.0 / scenario.rate)
+        report["scaled"] += bool(a.info.saturated)
         diffs = np.array([_rel(x, y) for x, y in zip(_parts(a, order), _parts(b, order))])
         report["steps"] += 1
         report["worst"] = max(report["worst"], float(diffs.max()))
@@ -168,6 +170,65 @@ def test_servo_commands_equal_general(name, order, servo):
     assert report["compiled"] >= 0.9 * report["steps"], fast.summary
     if order == 2:  # as on the acceleration servo: the rest are ill-conditioned steps
         assert report["tight"] >= 0.9 * report["steps"], report
+
+
+def _near_limits(scenario, servo):
+    """``scenario`` with every joint's velocity and acceleration limit 1.25 times what its
+    commands on ``servo`` use (at least 0.05 rad/s and 0.5 rad/s²), jumps counted: more than
+    half used on many steps, so the time scaler's fast exit fails there, and none binding.
+
+    Used: |q̇| at the period's start and end and |dq_hold| (times a lag's peak-to-mean speed),
+    |q̈|, and the jump from the last held velocity, which may take half of a_max h.
+    """
+    from dataclasses import replace
+
+    from speedratio_pin import Limits
+
+    settings = _settings(scenario, 2, servo)
+    settings["servo_time_constant"] = settings["servo_time_constant"] or None
+    tracker = Tracker(scenario.robot, scenario.task, compiled=False, **settings)
+    h, commands = 1.0 / scenario.rate, []
+    step = tracker.step
+    tracker.step = lambda t, q, dq: commands.append(step(t, q, dq)) or commands[-1]
+    simulate(tracker, scenario.q0, rate=scenario.rate)
+    factor = lag_speed_factor(h, settings["servo_time_constant"] or 0.0)
+    speed = np.max([np.maximum.reduce([np.abs(c.dq), np.abs(c.dq + c.ddq * h),
+                                       np.abs(c.dq_hold) * factor]) for c in commands], axis=0)
+    holds = np.array([c.dq_hold for c in commands])
+    starts = np.array([c.dq for c in commands])
+    jumps = np.abs(starts[1:] - holds[:-1]) * (2 / h) if servo != "acceleration" else 0.0 * holds
+    accel = np.maximum(np.abs([c.ddq for c in commands]).max(axis=0), np.max(jumps, axis=0))
+    limits = Limits(velocity=np.maximum(1.25 * speed, 0.05),
+                    acceleration=np.maximum(1.25 * accel, 0.5), count_jumps=True)  # fmt: skip
+    return replace(scenario, limits=limits), speed
+
+
+@pytest.mark.parametrize("servo", ["acceleration", "velocity", "position_lag"])
+def test_limits_more_than_half_used_are_compiled_with_the_same_commands(servo):
+    """The Panda's line with limits 1.25 times what it uses (compiled/limit_terms.py): the
+    kernel compiles the steps the time scaler leaves unscaled, with the general path's
+    commands; the only steps it leaves as "limits near" are ones the time scaler scales."""
+    scenario, speed = _near_limits(SCENARIOS["panda_line"](), servo)
+    report, fast = _lockstep(scenario, 2, servo)
+    assert report["tight"] >= 0.9 * report["steps"], report
+    assert fast.counts[12] <= report["scaled"], (fast.summary, report)
+    assert report["compiled"] >= 0.9 * report["steps"], fast.summary
+
+
+def test_a_lagging_servo_near_its_range_end_is_compiled_with_the_same_commands():
+    """The lamina on a lagging position servo, joint 1 ranged to 0.4 rad (it reaches 0.348):
+    the braking bound with the set-point lead of the kernel and of the general path agree."""
+    from dataclasses import replace
+
+    from speedratio_pin import Limits
+
+    scenario = SCENARIOS["lamina"]()
+    upper = np.full(6, np.pi)
+    upper[0] = 0.4
+    limits = Limits(velocity=15.0, acceleration=15.0, lower=-np.full(6, np.pi), upper=upper)
+    report, fast = _lockstep(replace(scenario, limits=limits), 2, "position_lag")
+    assert report["tight"] >= 0.9 * report["steps"], report
+    assert fast.counts[12] <= report["scaled"], (fast.summary, report)
 
 
 @pytest.mark.parametrize("delay", [1, 3])
