@@ -9,7 +9,9 @@ advances the clock by the arc length the limited command covers:
 
 - velocity: |q̇| <= v_max, and braking: a joint at distance d from its range end moves towards
   it no faster than it can stop within d at a_max (this keeps the position limits);
-- the velocity jump from the measured to the commanded q̇ counts as acceleration, Δq̇/h;
+- the velocity jump from the measured to the commanded q̇ counts as acceleration, Δq̇/h (with
+  no period known yet, at a tracker's first step, a joint with an acceleration limit may not
+  jump at all);
 - acceleration: |q̈| <= a_max, and the velocity (and braking bound) at the end of the period;
 - with order 3: the acceleration and velocity at the end of the period under the jerk.
 
@@ -170,8 +172,13 @@ class TimeScaler:
             kind[ranged] = np.where(brake_up < high[ranged], 1, 0)
             high[ranged] = np.minimum(high[ranged], brake_up)
             low[ranged] = np.maximum(low[ranged], -brake_down)
-        if self.count_jumps and h and dq is not None:
-            jump_high, jump_low = dq + a * (h * self.jump_share), dq - a * (h * self.jump_share)
+        if self.count_jumps and dq is not None:
+            if h:
+                jump_high, jump_low = dq + a * (h * self.jump_share), dq - a * (h * self.jump_share)
+            else:  # no period yet: Δq̇/h is unbounded as h → 0, so a limited joint may not jump
+                jump_high, jump_low = np.where(np.isfinite(a), dq, np.inf), np.where(
+                    np.isfinite(a), dq, -np.inf
+                )
             kind[jump_high < high] = 2
             high, low = np.minimum(high, jump_high), np.maximum(low, jump_low)
         return _Bounds(low, high, kind)
@@ -245,8 +252,8 @@ class TimeScaler:
         if np.any(reach > 0.5 * self.velocity) or np.any(accel > 0.5 * self.acceleration):
             return False
         jump = np.abs(n[0] * rates[0] - dq)
-        if self.count_jumps and h and np.any(jump > 0.5 * self.jump_share * self.acceleration * h):
-            return False
+        if self.count_jumps and np.any(jump > 0.5 * self.jump_share * self.acceleration * h):
+            return False  # with no period yet (h = 0) any jump of a limited joint
         ranged = self._ranged
         if ranged.any():
             room = np.minimum(self.upper[ranged] - q[ranged], q[ranged] - self.lower[ranged])

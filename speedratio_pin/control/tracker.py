@@ -381,9 +381,11 @@ class Tracker:
         (a velocity servo, 0 from rest); the acceleration servo's q̇, q̈ do not depend on h.
         Its feedback is the gains given, or none with default gains (kp = kv = 0: the start is
         on the path within ``start_tolerance``, there is nothing to correct yet); only the
-        instant's limits are checked. At the second step the period is set before anything
-        else: the default gains, the gain check (a ``GainsError`` before any command), the
-        limits over the period and the compiled step apply from there, as in ``simulate``.
+        instant's limits are checked, and with jumps counted no velocity jump is allowed (Δq̇/h
+        has no bound as h → 0): a start that needs one holds the measured velocity. At the
+        second step the period is set before anything else: the default gains, the gain check
+        (a ``GainsError`` before any command), the limits over the period and the compiled step
+        apply from there, as in ``simulate``.
 
         Raises:
             StateError: q or dq of the wrong shape or not finite.
@@ -508,22 +510,25 @@ class Tracker:
         return float(np.linalg.norm(gap, axis=1).max()) > self.max_lag
 
     def _hold_first(self, t: float, q, dq, cause: Exception) -> Command:
-        """Hold still at the first step of a tracker that knows no period yet.
+        """Hold the measured velocity at the first step of a tracker that knows no period yet.
 
-        The exact step needs one there (Eq. 32's cubic case) or has no command, and degrading
-        needs one too; the next step, with the period learned, leaves (or degrades, or
-        raises). The clock is committed at rate 0, the start is not (it is checked again).
+        The exact step needs one there (Eq. 32's cubic case, a velocity jump Δq̇/h counted) or
+        has no command, and degrading needs one too; the next step, with the period learned,
+        leaves (or degrades, or raises). The command is q̇ = the measured velocity, q̈ = 0:
+        no jump (still from rest). The clock is committed at rate 0, the start is not (it is
+        checked again).
         """
         seen = self.observe(t, q, dq)
         self.clock.commit(t, seen.clock, 0.0, 0.0)
         zero = np.zeros(self.robot.nv)
+        held = np.array(seen.dq, dtype=float)
         lead = self.lead if self.lead is not None else 0
         info = StepInfo(
             lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
             np.zeros(0), True, 0, False, seen.clock.time, seen.clock.delay, 0.0,
             str(cause)[:120], Status.STOPPED,
         )  # fmt: skip
-        return self._servo_command(seen.q, np.array([zero, zero, zero])[: self.order], info,
+        return self._servo_command(seen.q, np.array([held, zero, zero])[: self.order], info,
                                    seen.clock.time, 0.0)  # fmt: skip
 
     def _can_degrade(self) -> bool:

@@ -205,3 +205,26 @@ def test_the_fast_path_proposes_what_the_median_rule_does(seed):
         slow.commit(b or slow.period)
         assert fast.period == slow.period
     assert steady > 100  # the fast path was open on many of the steps
+
+
+@pytest.mark.filterwarnings("ignore::speedratio_pin.PerformanceWarning")
+@pytest.mark.parametrize("servo", ["acceleration", "velocity"])
+def test_without_a_period_the_first_step_does_not_jump(servo):
+    """The UR5 singular start with Δq̇/h counted, in a loop of one's own without period=: the
+    exact first step jumps the joints to 0.86 rad/s, which no period bounds (h unknown). It
+    holds the measured velocity instead, and from the second step on, with the period
+    learned, every jump is within a_max h (the start then ramps as with period=)."""
+    from dataclasses import replace
+
+    start = scenarios.singular_start("ur5")
+    limits = replace(start.limits, count_jumps=True)
+    tracker = start.tracker(period=None, servo=servo, limits=limits)
+    h = 0.01
+    commands = _loop(tracker, start, start.task.t_start + h * np.arange(40), servo)
+    np.testing.assert_array_equal(commands[0].dq, np.zeros(start.robot.nv))
+    a = tracker.limiter.acceleration
+    for before, after in zip(commands, commands[1:]):
+        reached = before.dq_hold if servo == "velocity" else before.dq + before.ddq * h
+        assert np.all(np.abs(after.dq - reached) <= a * h * (1 + 1e-9)), (before.info, after.info)
+    assert tracker.period == pytest.approx(h)
+    assert max(np.linalg.norm(c.info.errors, axis=1).max() for c in commands) <= 1e-3
