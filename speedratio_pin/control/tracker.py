@@ -484,7 +484,6 @@ class Tracker:
         except (JointRangeError, StrategyChainError):
             raise  # the path pushes a joint into its range end; a chain that claims nothing
         except (LimitsError, SingularityError) as cause:
-            self._keeping_time = False  # no exact step to keep the timing of: a forced one
             if self._can_degrade():
                 return self.degraded_step(t, q, dq, cause, getattr(cause, "exact", None))
             if self._period is None and not self._started:

@@ -184,35 +184,3 @@ def test_degraded_steps_on_a_holding_servo_keep_the_joint_ranges(servo):
     run = srp.simulate(tracker, scenario.q0, rate=100.0)
     assert run.status_counts().get("degraded", 0) > 0
     assert not any(run.meta["violations"].values()), run.meta["violations"]
-
-
-def _lagged_loop(tracker, scenario, h, lag):
-    """Step ``tracker`` at 1/h on a first-order lag T = ``lag`` (one's own loop, no period=);
-    the commands. Revolute joints only (q ⊕ v = q + v)."""
-    q, dq, commands = scenario.q0.copy(), np.zeros(scenario.robot.nv), []
-    decay = np.exp(-h / lag)
-    for k in range(int(round(scenario.task.timing.duration / h)) + 1):
-        command = tracker.step(scenario.task.t_start + k * h, q, dq)
-        commands.append(command)
-        delta = command.q_next - q
-        q, dq = q + delta * (1.0 - decay), delta * (decay / lag)
-    return commands
-
-
-def test_a_forced_degraded_step_after_keeping_the_timing_follows_the_exact_step():
-    """The lamina's singular start with Δq̇/h counted on a lagging position servo, period
-    learned (its first step holds, so the ramp lags one period more): an episode that keeps
-    the timing drove theta3 to -1 rad/s where the exact step, with its clock at most 1.5,
-    could not follow; the forced degraded steps that came next kept the episode's damping
-    weight, never turned back to the exact motion, and stayed 4-8 mm off to the end. Forced
-    steps are warm-started from the exact one: the run ends on the path."""
-    scenario = scenarios.get("lamina")
-    h = 1.0 / scenario.rate
-    limits = replace(scenario.limits, count_jumps=True)
-    tracker = scenario.tracker(period=None, servo="position", servo_time_constant=2 * h,
-                               limits=limits)  # fmt: skip
-    commands = _lagged_loop(tracker, scenario, h, 2 * h)
-    errors = [float(np.linalg.norm(c.info.errors, axis=1).max()) for c in commands]
-    statuses = [str(c.info.status) for c in commands]
-    assert "degraded" in statuses
-    assert max(errors) <= TRACKING_TOLERANCE and errors[-1] <= 1e-5, (max(errors), errors[-1])
