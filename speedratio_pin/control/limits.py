@@ -173,12 +173,9 @@ class TimeScaler:
             high[ranged] = np.minimum(high[ranged], brake_up)
             low[ranged] = np.maximum(low[ranged], -brake_down)
         if self.count_jumps and dq is not None:
-            if h:
-                jump_high, jump_low = dq + a * (h * self.jump_share), dq - a * (h * self.jump_share)
-            else:  # no period yet: Δq̇/h is unbounded as h → 0, so a limited joint may not jump
-                jump_high, jump_low = np.where(np.isfinite(a), dq, np.inf), np.where(
-                    np.isfinite(a), dq, -np.inf
-                )
+            # no period yet: Δq̇/h is unbounded as h → 0, so a limited joint may not jump
+            jump = a * (h * self.jump_share) if h else np.where(np.isfinite(a), 0.0, np.inf)
+            jump_high, jump_low = dq + jump, dq - jump
             kind[jump_high < high] = 2
             high, low = np.minimum(high, jump_high), np.maximum(low, jump_low)
         return _Bounds(low, high, kind)

@@ -379,13 +379,11 @@ class Tracker:
         it commands the h → 0 limit of the servo's targets, a hold where nothing moves yet:
         ``q_next = q`` (a position servo stays where it is), ``dq_hold`` = the commanded q̇ at t
         (a velocity servo, 0 from rest); the acceleration servo's q̇, q̈ do not depend on h.
-        Its feedback is the gains given, or none with default gains (kp = kv = 0: the start is
-        on the path within ``start_tolerance``, there is nothing to correct yet); only the
-        instant's limits are checked, and with jumps counted no velocity jump is allowed (Δq̇/h
-        has no bound as h → 0): a start that needs one holds the measured velocity. At the
-        second step the period is set before anything else: the default gains, the gain check
-        (a ``GainsError`` before any command), the limits over the period and the compiled step
-        apply from there, as in ``simulate``.
+        Its feedback is the gains given, or none with default gains (the start is on the path);
+        only the instant's limits are checked, and with jumps counted no joint may jump (Δq̇/h
+        is unbounded as h → 0): a start that needs a jump holds the measured velocity. The
+        second step sets the period first: the default gains, the gain check (``GainsError``
+        before any command), the limits over the period and the compiled step, as ``simulate``.
 
         Raises:
             StateError: q or dq of the wrong shape or not finite.
