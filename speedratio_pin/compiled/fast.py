@@ -54,8 +54,8 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
     "no period": (False, "no period known yet (period= not given, not learned from the steps: "
                   "Tracker.step learns it at the second step)"),
     "unsupported": (True, "what the kernel cannot express (parameters.unsupported): multi-DOF "
-                    "or mimic joints, joints off the points' chain, more "
-                    "than one self-motion, an order other than 2 or 3"),
+                    "or mimic joints, joints off the points' chain, an "
+                    "order other than 2 or 3"),
     "a stage of the user's own": (True, "a LeadPolicy, Limiter or SingularityStrategy chain "
                                   "other than the package's: Python code the kernel cannot run"),
     "compiled=False": (False, "the user asked for the general path (no warning)"),
@@ -205,7 +205,8 @@ class FastStep:
         fp, offsets, (mode, rows, cols, pitch) = float_parameters(tracker, self._task)
         self.task_mode, self._order = mode, tracker.order
         ip = integer_parameters(tracker, offsets, mode, rows, cols, pitch)
-        blocks, n_rows, width = kernels.work_layout(self._nv, self._k, self._order)
+        motions = self._nv - tracker.robot.task_rank  # self-motions (blocks of one row if none)
+        blocks, n_rows, width = kernels.work_layout(self._nv, self._k, self._order, motions)
         for name, row in blocks.items():
             ip[IP[name]] = row
         ip[IP["w_rows"]], ip[IP["w_width"]] = n_rows, width

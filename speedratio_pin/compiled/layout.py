@@ -19,40 +19,46 @@ __all__ = ["IP", "SC", "ST", "STATUS", "MARGIN", "WORK_BLOCKS", "work_layout", "
 #: Relative margin kept from every threshold of the general path.
 MARGIN = 1e-6
 
-#: Blocks of the work matrix W, in order: (name, rows) as a function of (nv, K, order, cols).
+#: Blocks of the work matrix W, in order: (name, rows) as a function of (nv, K, order, cols, d),
+#: d the number of self-motions (at least 1: the blocks of the rule are then unused).
 WORK_BLOCKS = (
-    ("w_des", lambda nv, k, p, c: 4 * k),  # desired P, Ṗ, P̈, P⃛ of point i: rows 4i..4i+3
-    ("w_cor", lambda nv, k, p, c: 4 * k),  # corrected ones (feedback), the same rows
-    ("w_pts", lambda nv, k, p, c: k),  # the points r_i
-    ("w_jac", lambda nv, k, p, c: 3 * k),  # J' (3K × nv), the stacked point Jacobians
-    ("w_arc", lambda nv, k, p, c: 3 * k),  # T, dT/ds, d²T/ds² of point i: rows 3i..3i+2
-    ("w_mat", lambda nv, k, p, c: 3 * k),  # 𝕁 (3K × cols)
-    ("w_gram", lambda nv, k, p, c: c),  # 𝕁ᵀ𝕁 and its factor
-    ("w_shift", lambda nv, k, p, c: c),
-    ("w_low", lambda nv, k, p, c: c),
-    ("w_jgram", lambda nv, k, p, c: nv),  # J'ᵀJ' and its factor (the self-motion rule)
-    ("w_jshift", lambda nv, k, p, c: nv),
-    ("w_jlow", lambda nv, k, p, c: nv),
-    ("w_n", lambda nv, k, p, c: p),  # n̄_p, the joint-curve derivatives
-    ("w_x", lambda nv, k, p, c: p),  # the solutions of 𝕁 x = Ψ_p
-    ("w_rhs", lambda nv, k, p, c: p),  # Ψ_p
-    ("w_phi", lambda nv, k, p, c: p * k),  # Φ_{p-1} of point i: row (p-1)K + i
-    ("w_curve", lambda nv, k, p, c: p * k),  # r_λ^(p) of point i: row (p-1)K + i
-    ("w_terms", lambda nv, k, p, c: 3 * k),  # curve_terms' rows
-    ("w_jt", lambda nv, k, p, c: 6 * k),  # J'^(1), J'^(2): rows d·3K + row
-    ("w_u", lambda nv, k, p, c: p),  # u_p (the points' arc rates) and s_p
-    ("w_s", lambda nv, k, p, c: p),
-    ("w_known", lambda nv, k, p, c: k),  # the known part of d^p R/dλ^p (Eq. 13)
-    ("w_vec", lambda nv, k, p, c: 16),  # vectors: rows V_*
-    ("w_aim", lambda nv, k, p, c: k),  # the servo's memory: the aim offset b of point i
-    ("w_hold", lambda nv, k, p, c: 1),  # and the last dq_hold (st "has_hold" says if any)
-    ("w_tool", lambda nv, k, p, c: k),  # the points at the servo's peak instant s*
-    ("w_aimtask", lambda nv, k, p, c: k),  # P_i at τ + ν s* (filled here or by Python)
+    ("w_des", lambda nv, k, p, c, d: 4 * k),  # desired P, Ṗ, P̈, P⃛ of point i: rows 4i..4i+3
+    ("w_cor", lambda nv, k, p, c, d: 4 * k),  # corrected ones (feedback), the same rows
+    ("w_pts", lambda nv, k, p, c, d: k),  # the points r_i
+    ("w_jac", lambda nv, k, p, c, d: 3 * k),  # J' (3K × nv), the stacked point Jacobians
+    ("w_arc", lambda nv, k, p, c, d: 3 * k),  # T, dT/ds, d²T/ds² of point i: rows 3i..3i+2
+    ("w_mat", lambda nv, k, p, c, d: 3 * k),  # 𝕁 (3K × cols)
+    ("w_gram", lambda nv, k, p, c, d: c),  # 𝕁ᵀ𝕁 and its factor
+    ("w_shift", lambda nv, k, p, c, d: c),
+    ("w_low", lambda nv, k, p, c, d: c),
+    ("w_jgram", lambda nv, k, p, c, d: nv),  # J'ᵀJ' and its factor (the self-motion rule)
+    ("w_jshift", lambda nv, k, p, c, d: nv),
+    ("w_jlow", lambda nv, k, p, c, d: nv),
+    ("w_null", lambda nv, k, p, c, d: d),  # null 𝕁: an orthonormal basis, one row per self-motion
+    ("w_jnull", lambda nv, k, p, c, d: d),  # its rows as joint motions (the lead's entry 0)
+    ("w_z", lambda nv, k, p, c, d: 3 * d),  # Z^(0), Z^(1), Z^(2): rows i·d + self-motion
+    ("w_prev", lambda nv, k, p, c, d: d),  # scratch of the null bases' iteration
+    ("w_rule", lambda nv, k, p, c, d: 2 * d),  # the rule's d × d conditions Zᵀ W N, its inverse
+    ("w_n", lambda nv, k, p, c, d: p),  # n̄_p, the joint-curve derivatives
+    ("w_x", lambda nv, k, p, c, d: p),  # the solutions of 𝕁 x = Ψ_p
+    ("w_rhs", lambda nv, k, p, c, d: p),  # Ψ_p
+    ("w_phi", lambda nv, k, p, c, d: p * k),  # Φ_{p-1} of point i: row (p-1)K + i
+    ("w_curve", lambda nv, k, p, c, d: p * k),  # r_λ^(p) of point i: row (p-1)K + i
+    ("w_terms", lambda nv, k, p, c, d: 3 * k),  # curve_terms' rows
+    ("w_jt", lambda nv, k, p, c, d: 6 * k),  # J'^(1), J'^(2): rows d·3K + row
+    ("w_u", lambda nv, k, p, c, d: p),  # u_p (the points' arc rates) and s_p
+    ("w_s", lambda nv, k, p, c, d: p),
+    ("w_known", lambda nv, k, p, c, d: k),  # the known part of d^p R/dλ^p (Eq. 13)
+    ("w_vec", lambda nv, k, p, c, d: 11),  # vectors: rows V_*
+    ("w_aim", lambda nv, k, p, c, d: k),  # the servo's memory: the aim offset b of point i
+    ("w_hold", lambda nv, k, p, c, d: 1),  # and the last dq_hold (st "has_hold" says if any)
+    ("w_tool", lambda nv, k, p, c, d: k),  # the points at the servo's peak instant s*
+    ("w_aimtask", lambda nv, k, p, c, d: k),  # P_i at τ + ν s* (filled here or by Python)
 )
 # rows of the w_vec block
-V_NULL, V_PREV, V_E, V_COL, V_Z0, V_Z1, V_Z2, V_ZERO, V_CUR, V_KT, V_JNULL, V_X, V_TOT = range(13)
-V_TASK = 13  # 16 floats: the task's scratch
-V_INV, V_JINV = 14, 15  # 1 / diag of the factors of 𝕁 and J'
+V_WANT, V_STEP, V_E, V_ZERO, V_CUR, V_KT, V_X, V_TOT = range(8)
+V_TASK = 8  # 16 floats: the task's scratch
+V_INV, V_JINV = 9, 10  # 1 / diag of the factors of 𝕁 and J'
 
 _IP_NAMES = (
     "nv", "K", "order", "law", "temporal_point", "auto_lead", "count_jumps",
@@ -112,6 +118,9 @@ W_DES, W_COR, W_PTS = IP["w_des"], IP["w_cor"], IP["w_pts"]
 W_JAC, W_ARC, W_MAT = IP["w_jac"], IP["w_arc"], IP["w_mat"]
 W_GRAM, W_SHIFT, W_LOW = IP["w_gram"], IP["w_shift"], IP["w_low"]
 W_JGRAM, W_JSHIFT, W_JLOW = IP["w_jgram"], IP["w_jshift"], IP["w_jlow"]
+W_NULL, W_JNULL, W_Z, W_PREV, W_RULE = (
+    IP["w_null"], IP["w_jnull"], IP["w_z"], IP["w_prev"], IP["w_rule"]
+)
 W_N, W_X, W_RHS, W_PHI, W_CURVE = IP["w_n"], IP["w_x"], IP["w_rhs"], IP["w_phi"], IP["w_curve"]
 W_TERMS, W_JT, W_U, W_S = IP["w_terms"], IP["w_jt"], IP["w_u"], IP["w_s"]
 W_KNOWN, W_VEC = IP["w_known"], IP["w_vec"]
@@ -135,20 +144,22 @@ pipeline = cached_jit(boundscheck=False, nogil=True, error_model="numpy", inline
 accessor = pipeline
 
 
-def work_layout(nv: int, k_points: int, order: int) -> tuple[dict[str, int], int, int]:
-    """(first row of each block of W, rows of W, width of W) for a robot and order."""
-    cols = nv - 1 + k_points
+def work_layout(
+    nv: int, k_points: int, order: int, motions: int = 1
+) -> tuple[dict[str, int], int, int]:
+    """(first row of each block of W, rows of W, width of W) for a robot, order, self-motions."""
+    cols, d = nv - 1 + k_points, max(1, motions)
     rows: dict[str, int] = {}
     row = 0
     for name, size in WORK_BLOCKS:
         rows[name] = row
-        row += size(nv, k_points, order, cols)
+        row += size(nv, k_points, order, cols, d)
     return rows, row, max(cols, 3 * k_points, nv, 16)
 
 
-def work_size(nv: int, k_points: int, order: int) -> int:
+def work_size(nv: int, k_points: int, order: int, motions: int = 1) -> int:
     """Floats of the work matrix W the step needs (the work part of ``mem``)."""
-    _, rows, width = work_layout(nv, k_points, order)
+    _, rows, width = work_layout(nv, k_points, order, motions)
     return rows * width
 
 

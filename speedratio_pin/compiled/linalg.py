@@ -1,8 +1,8 @@
 """Small dense linear algebra of the compiled step: Cholesky, and 𝕁⁺ or J'⁺ by their factors.
 
 The general path solves Eq. 39 by the pseudoinverse (``coordination._StackedSolver``); here
-a full-column-rank 𝕁 is solved by the Cholesky factor of 𝕁ᵀ𝕁, and a rank-deficient one (one
-self-motion) by the factor of :func:`truncated_factor`, applied per right-hand side by
+a full-column-rank 𝕁 is solved by the Cholesky factor of 𝕁ᵀ𝕁, and a rank-deficient one (d
+self-motions) by the factor of :func:`truncated_factor`, applied per right-hand side by
 :func:`pinv_apply`: no pseudoinverse matrix is formed. Every routine works on preallocated
 blocks (no allocation) and leaves the conditioning product trace(M) trace(M⁻¹) (>= the
 condition number of M) for the general path's conditioning test.
@@ -17,7 +17,8 @@ import numpy as np
 from .layout import jit
 
 __all__ = [
-    "cholesky", "cholesky_solve", "deflated_solve", "gram", "inverse_trace", "pinv_apply",
+    "cholesky", "cholesky_solve", "deflated_solve", "gram", "inverse", "inverse_trace",
+    "pinv_apply",
     "stacked_gram", "stacked_t_apply", "truncated_factor",
 ]  # fmt: skip
 
@@ -96,47 +97,80 @@ def inverse_trace(lower, inv, e):
 
 
 @jit
-def _unit(v):
-    """Scale v to unit length (in place)."""
-    acc = 0.0
-    for i in range(v.shape[0]):
-        acc += v[i] * v[i]
-    norm = math.sqrt(acc)
-    for i in range(v.shape[0]):
-        v[i] /= norm
+def _orthonormalize(basis):
+    """Modified Gram-Schmidt on the rows of ``basis`` (in place)."""
+    d, n = basis.shape
+    for a in range(d):
+        for b in range(a):
+            along = 0.0
+            for i in range(n):
+                along += basis[a, i] * basis[b, i]
+            for i in range(n):
+                basis[a, i] -= along * basis[b, i]
+        acc = 0.0
+        for i in range(n):
+            acc += basis[a, i] * basis[a, i]
+        norm = math.sqrt(acc)
+        for i in range(n):
+            basis[a, i] /= norm
 
 
 @jit
-def _null_vector(lower, inv, v, previous):
-    """The smallest eigenvector of G by inverse iteration on the factor of G + δI: into v."""
-    n = v.shape[0]
-    for i in range(n):
-        v[i] = 1.0 + 0.37 * i - 0.11 * i * i  # a fixed start, not orthogonal to v in practice
-    _unit(v)
-    for _ in range(8):
+def _moved(basis, previous, e):
+    """The largest |v - P v| of a row v of ``basis``, P the projector on ``previous``'s rows."""
+    d, n = basis.shape
+    change = 0.0
+    for a in range(d):
         for i in range(n):
-            previous[i] = v[i]
-        cholesky_solve(lower, inv, v, v)
-        _unit(v)
-        change = 0.0
+            e[i] = basis[a, i]
+        for b in range(d):
+            along = 0.0
+            for i in range(n):
+                along += basis[a, i] * previous[b, i]
+            for i in range(n):
+                e[i] -= along * previous[b, i]
         for i in range(n):
-            change = max(change, abs(v[i] - previous[i]))
-        if change < 1e-15:
+            change = max(change, abs(e[i]))
+    return change
+
+
+@jit
+def _null_basis(lower, inv, basis, previous, e):
+    """The d smallest eigenvectors of G, by subspace inverse iteration on the factor of G + δI.
+
+    The rows of ``basis`` (d, n) end as an orthonormal basis of that subspace; they converge
+    by the factor δ / (λ + δ) per iteration, λ the smallest eigenvalue of G off the subspace,
+    and stop when no row moves off the last iterate's subspace by more than 1e-15.
+    """
+    d, n = basis.shape
+    for a in range(d):  # a fixed start, not orthogonal to the null space in practice
+        for i in range(n):
+            first = 1.0 + 0.37 * i - 0.11 * i * i
+            basis[a, i] = first if a == 0 else math.cos(0.7 * a * (i + 1))
+    _orthonormalize(basis)
+    for _ in range(12):
+        for a in range(d):
+            for i in range(n):
+                previous[a, i] = basis[a, i]
+            cholesky_solve(lower, inv, basis[a], basis[a])
+        _orthonormalize(basis)
+        if _moved(basis, previous, e) < 1e-15:
             break
 
 
 @jit
-def truncated_factor(g, trace, shifted, lower, inv, v, previous, e):
-    """The factor of a⁺ (a: m × n of rank n - 1) truncated at rank n - 1, and its null vector.
+def truncated_factor(g, trace, shifted, lower, inv, basis, previous, e):
+    """The factor of a⁺ (a: m × n of rank n - d) truncated at rank n - d, and null a.
 
-    ``g`` = G = aᵀa and ``trace`` its trace (:func:`gram`). The smallest right singular vector
-    v of ``a`` is the smallest eigenvector of G, found by inverse iteration on G + δI; then
-    a⁺ = (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ, which is the truncated SVD pseudoinverse (G + s vvᵀ has the
-    eigenvalues σ_1², ..., σ_{n-1}², s + σ_n²): ``lower`` and ``inv`` are left holding the
-    factor of M = G + s vvᵀ for :func:`deflated_solve`. Returns trace(M) trace(M⁻¹) (>= its
-    condition number), or inf when a factorization fails.
+    ``g`` = G = aᵀa and ``trace`` its trace (:func:`gram`); d = the rows of ``basis``. The d
+    smallest right singular vectors V of ``a`` are the smallest eigenvectors of G, found by
+    :func:`_null_basis`; then a⁺ = (I - VᵀV)(G + s VᵀV)⁻¹ aᵀ, the truncated SVD pseudoinverse
+    (G + s VᵀV has the eigenvalues σ_1², ..., σ_{n-d}², s + σ_{n-d+1}², ...): ``lower`` and
+    ``inv`` are left holding the factor of M = G + s VᵀV for :func:`deflated_solve`. Returns
+    trace(M) trace(M⁻¹) (>= its condition number), or inf when a factorization fails.
+    ``previous`` (d, n) and ``e`` (n) are scratch.
     """
-    n = g.shape[0]
+    n, d = g.shape[0], basis.shape[0]
     if not trace > 0.0:
         return np.inf
     for i in range(n):
@@ -145,37 +179,80 @@ def truncated_factor(g, trace, shifted, lower, inv, v, previous, e):
         shifted[i, i] += 1e-12 * trace
     if not cholesky(shifted, lower, inv):
         return np.inf
-    _null_vector(lower, inv, v, previous)
+    _null_basis(lower, inv, basis, previous, e)
     s = trace / n
     for i in range(n):
         for j in range(n):
-            shifted[i, j] = g[i, j] + s * v[i] * v[j]
+            acc = g[i, j]
+            for a in range(d):
+                acc += s * basis[a, i] * basis[a, j]
+            shifted[i, j] = acc
     if not cholesky(shifted, lower, inv):
         return np.inf
-    return (trace + s) * inverse_trace(lower, inv, e)
+    return (trace + d * s) * inverse_trace(lower, inv, e)
 
 
 @jit
-def deflated_solve(lower, inv, v, x):
-    """Set x = (I - vvᵀ)(G + s vvᵀ)⁻¹ x with the factor of :func:`truncated_factor`."""
+def deflated_solve(lower, inv, basis, x):
+    """Set x = (I - VᵀV)(G + s VᵀV)⁻¹ x with the factor of :func:`truncated_factor`."""
     cholesky_solve(lower, inv, x, x)
-    along = 0.0
-    for i in range(x.shape[0]):
-        along += v[i] * x[i]
-    for i in range(x.shape[0]):
-        x[i] -= along * v[i]
+    for a in range(basis.shape[0]):
+        along = 0.0
+        for i in range(x.shape[0]):
+            along += basis[a, i] * x[i]
+        for i in range(x.shape[0]):
+            x[i] -= along * basis[a, i]
 
 
 @jit
-def pinv_apply(a, lower, inv, v, y, x):
-    """Set x = a⁺ y with the factor of :func:`truncated_factor`: (I - vvᵀ)(G + s vvᵀ)⁻¹ aᵀ y."""
+def pinv_apply(a, lower, inv, basis, y, x):
+    """Set x = a⁺ y with the factor of :func:`truncated_factor`: (I - VᵀV)(G + s VᵀV)⁻¹ aᵀ y."""
     m, n = a.shape
     for i in range(n):
         acc = 0.0
         for r in range(m):
             acc += a[r, i] * y[r]
         x[i] = acc
-    deflated_solve(lower, inv, v, x)
+    deflated_solve(lower, inv, basis, x)
+
+
+@jit
+def inverse(a, out):
+    """Set out = a⁻¹ (a: d × d, overwritten) by Gauss-Jordan with partial pivoting.
+
+    Returns |a|_F |a⁻¹|_F (>= the condition number of a), or inf where a pivot vanishes.
+    """
+    d = a.shape[0]
+    size = 0.0
+    for i in range(d):
+        for j in range(d):
+            size += a[i, j] * a[i, j]
+            out[i, j] = 1.0 if i == j else 0.0
+    for c in range(d):
+        pivot = c
+        for r in range(c + 1, d):
+            if abs(a[r, c]) > abs(a[pivot, c]):
+                pivot = r
+        if not abs(a[pivot, c]) > 0.0:
+            return np.inf
+        for j in range(d):
+            a[c, j], a[pivot, j] = a[pivot, j], a[c, j]
+            out[c, j], out[pivot, j] = out[pivot, j], out[c, j]
+        scale = 1.0 / a[c, c]
+        for j in range(d):
+            a[c, j] *= scale
+            out[c, j] *= scale
+        for r in range(d):
+            if r != c and a[r, c] != 0.0:
+                f = a[r, c]
+                for j in range(d):
+                    a[r, j] -= f * a[c, j]
+                    out[r, j] -= f * out[c, j]
+    inverse_size = 0.0
+    for i in range(d):
+        for j in range(d):
+            inverse_size += out[i, j] * out[i, j]
+    return math.sqrt(size * inverse_size)
 
 
 @jit

@@ -41,8 +41,6 @@ def unsupported(tracker) -> str | None:
         return "the points' joint is not the end of one chain"
     if tracker.order not in (2, 3):
         return f"order {tracker.order}"
-    if robot.nv - robot.task_rank > 1 or 3 * robot.num_points < robot.nv - 1 + robot.num_points:
-        return "more than one self-motion (the kernel solves one self-motion only)"
     return None
 
 

@@ -1,15 +1,14 @@
 """Stages of the compiled step that solve Eq. 39 for orders 1..p (coordination.py, Eqs. 9-16).
 
 :func:`factor` factors 𝕁 once; :func:`rule_setup` prepares the self-motion rule of a redundant
-arm with one self-motion (redundancy.SelfMotion); :func:`solve_orders` forms the known terms
-Ψ_p (Eqs. 10-14), solves 𝕁 x = Ψ_p, moves x along null 𝕁 by the rule (R_p) and keeps n̄_p,
-u_p, s_p and r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9) in their blocks of W.
+arm, with any number d of self-motions (redundancy.SelfMotion); :func:`solve_orders` forms the
+known terms Ψ_p (Eqs. 10-14), solves 𝕁 x = Ψ_p, moves x along null 𝕁 by the rule (R_p) and
+keeps n̄_p, u_p, s_p and r_λ^(p) = Φ_{p-1} + J n̄_p (Eq. 9) in their blocks of W.
 """
 
 from __future__ import annotations
 
-import math
-
+from ..tolerances import RANK_TOLERANCE
 from .kinematics_terms import curve_rows, jacobian_rows
 from .layout import (
     I_K,
@@ -22,15 +21,11 @@ from .layout import (
     V_E,
     V_INV,
     V_JINV,
-    V_JNULL,
     V_KT,
-    V_NULL,
-    V_PREV,
+    V_STEP,
     V_TOT,
+    V_WANT,
     V_X,
-    V_Z0,
-    V_Z1,
-    V_Z2,
     V_ZERO,
     W_ARC,
     W_CURVE,
@@ -38,21 +33,26 @@ from .layout import (
     W_JAC,
     W_JGRAM,
     W_JLOW,
+    W_JNULL,
     W_JSHIFT,
     W_JT,
     W_KNOWN,
     W_LOW,
     W_MAT,
     W_N,
+    W_NULL,
     W_PHI,
+    W_PREV,
     W_PTS,
     W_RHS,
+    W_RULE,
     W_S,
     W_SHIFT,
     W_TERMS,
     W_U,
     W_VEC,
     W_X,
+    W_Z,
     accessor,
     block,
     jit,
@@ -63,6 +63,7 @@ from .linalg import (
     cholesky_solve,
     deflated_solve,
     gram,
+    inverse,
     inverse_trace,
     pinv_apply,
     stacked_gram,
@@ -74,6 +75,9 @@ __all__ = ["factor", "rule_setup", "solve_orders"]
 
 #: The general path's conditioning bound on trace(M) trace(M⁻¹), with a margin.
 _CONDITION = 1e8 * (1.0 - 1e-3)
+#: Below this |C|_F |C⁻¹|_F of the rule's conditions C, the general path's pseudoinverse of C
+#: (redundancy.SelfMotion, rcond RANK_TOLERANCE) is C⁻¹: cond(C) <= |C|_F |C⁻¹|_F.
+_RULE_CONDITION = (1.0 - 1e-3) / RANK_TOLERANCE
 
 
 @accessor
@@ -92,27 +96,24 @@ def factor(ip, W):
     """𝕁 of Eq. 39 factored once: 0, or 6 when ill-conditioned (the general path decides).
 
     Full column rank: Cholesky of 𝕁ᵀ𝕁 (the general path inverts it: the same solution to
-    rounding). One self-motion (rank cols - 1): the truncated factor of :mod:`.linalg`.
+    rounding). d = nv - task rank self-motions (rank cols - d): the truncated factor of
+    :mod:`.linalg`, and null 𝕁 in its block.
     """
     nv, k = ip[I_NV], ip[I_K]
     rows3, cols = 3 * k, nv - 1 + k
     M, L = block(W, ip, W_MAT, rows3, cols), block(W, ip, W_LOW, cols, cols)
     G, e = block(W, ip, W_GRAM, cols, cols), _vec(W, ip, V_E, cols)
     inv = _vec(W, ip, V_INV, cols)
-    if rows3 < cols:
-        return 6
+    trace = stacked_gram(M, G, nv)
     if ip[I_RED] == 0:
-        trace = stacked_gram(M, G, nv)
-        if not cholesky(G, L, inv):
+        if rows3 < cols or not cholesky(G, L, inv):
             return 6
         product = trace * inverse_trace(L, inv, e)
-    elif nv - ip[I_RANK] == 1:
-        shifted = block(W, ip, W_SHIFT, cols, cols)
-        null, previous = _vec(W, ip, V_NULL, cols), _vec(W, ip, V_PREV, cols)
-        trace = stacked_gram(M, G, nv)
-        product = truncated_factor(G, trace, shifted, L, inv, null, previous, e)
     else:
-        return 6  # several self-motions: never compiled (fast.unsupported)
+        d = nv - ip[I_RANK]
+        shifted = block(W, ip, W_SHIFT, cols, cols)
+        null, previous = block(W, ip, W_NULL, d, cols), block(W, ip, W_PREV, d, cols)
+        product = truncated_factor(G, trace, shifted, L, inv, null, previous, e)
     if not product < _CONDITION:
         return 6
     return 0
@@ -120,37 +121,42 @@ def factor(ip, W):
 
 @jit
 def rule_setup(ip, fp, W, lead):
-    """(status, 1 / (Z^(0)ᵀ W N)): J' factored, Z^(0) = null J', the rule's one condition.
+    """0 with J' factored, Z^(0) = null J' and the rule's d conditions Zᵀ W N inverted, or 14.
 
-    redundancy.SelfMotion with one self-motion: status 14 where the rule is off or degenerate.
+    redundancy.SelfMotion: 14 where the rule is off (J' near singular) or where its conditions
+    are near singular (the general path's pseudoinverse would truncate them).
     """
-    nv, k = ip[I_NV], ip[I_K]
-    rank = ip[I_RANK]
-    if not (0 < rank < nv) or nv - rank != 1 or 3 * k < nv:
-        return 14, 0.0
-    jac, z0 = block(W, ip, W_JAC, 3 * k, nv), _vec(W, ip, V_Z0, nv)
+    nv, k, rank = ip[I_NV], ip[I_K], ip[I_RANK]
+    d, cols = nv - rank, nv - 1 + k
+    if not 0 < rank < nv:
+        return 14
+    jac, z0 = block(W, ip, W_JAC, 3 * k, nv), block(W, ip, W_Z, d, nv)
     jgram = block(W, ip, W_JGRAM, nv, nv)
     product = truncated_factor(
         jgram, gram(jac, jgram), block(W, ip, W_JSHIFT, nv, nv), block(W, ip, W_JLOW, nv, nv),
-        _vec(W, ip, V_JINV, nv), z0, _vec(W, ip, V_PREV, nv), _vec(W, ip, V_E, nv),
+        _vec(W, ip, V_JINV, nv), z0, block(W, ip, W_PREV, d, nv), _vec(W, ip, V_E, nv),
     )  # fmt: skip
     if not product < _CONDITION:
-        return 14, 0.0  # J' near singular: the rule is off there (general path)
-    null, joint_null = _vec(W, ip, V_NULL, nv - 1 + k), _vec(W, ip, V_JNULL, nv)
-    c = 0
-    for j in range(nv):
-        if j == lead:
-            joint_null[j] = 0.0
-        else:
-            joint_null[j] = null[c]
-            c += 1
-    weight = fp[ip[P_O_W] :]
-    condition = 0.0
-    for j in range(nv):
-        condition += z0[j] * weight[j] * joint_null[j]
-    if condition == 0.0 or not math.isfinite(condition):
-        return 14, 0.0
-    return 0, 1.0 / condition
+        return 14  # J' near singular: the rule is off there (general path)
+    null, joint_null = block(W, ip, W_NULL, d, cols), block(W, ip, W_JNULL, d, nv)
+    for a in range(d):
+        c = 0
+        for j in range(nv):
+            if j == lead:
+                joint_null[a, j] = 0.0
+            else:
+                joint_null[a, j] = null[a, c]
+                c += 1
+    weight, rule = fp[ip[P_O_W] :], block(W, ip, W_RULE, 2 * d, d)
+    for a in range(d):
+        for b in range(d):
+            acc = 0.0
+            for j in range(nv):
+                acc += z0[a, j] * weight[j] * joint_null[b, j]
+            rule[a, b] = acc
+    if not inverse(rule[:d], rule[d:]) < _RULE_CONDITION:
+        return 14
+    return 0
 
 
 @jit
@@ -201,8 +207,11 @@ def _rhs(p, S, W, ip, k, nv, order):
 
 
 @jit
-def _basis_next(jac, lower, inv, z0, jd, jd1, z1, second, total, x, out):
-    """Set out = -J'⁺ (jd Z^(0) + 2 jd1 Z^(1)) (the second term with ``second``) by its factor."""
+def _basis_next(jac, lower, inv, null, z0, jd, jd1, z1, second, total, x, out):
+    """Set out = -J'⁺ (jd z0 + 2 jd1 z1) (the second term with ``second``) by its factor.
+
+    z0, z1: one self-motion's Z^(0), Z^(1); ``null``: the rows of Z^(0) (J'⁺ deflates them).
+    """
     rows, nv = jac.shape
     for row in range(rows):
         acc = 0.0
@@ -215,18 +224,35 @@ def _basis_next(jac, lower, inv, z0, jd, jd1, z1, second, total, x, out):
             for j in range(nv):
                 acc += jd1[row, j] * z1[j]
             total[row] += 2.0 * acc
-    pinv_apply(jac, lower, inv, z0, total, x)
+    pinv_apply(jac, lower, inv, null, total, x)
     for j in range(nv):
         out[j] = -x[j]
 
 
 @jit
-def _self_motion(p, S, fp, W, ip, lead, solve, x):
+def _wanted(p, d, z, weight, N, current, wanted):
+    """-Σ_k C(p-1, k) Z^(k)ᵀ W n_{p-k} of (R_p) per self-motion, n_p its minimum-norm part."""
+    nv = z.shape[1]
+    for a in range(d):
+        total = 0.0
+        for j in range(nv):
+            total += z[a, j] * (-weight[j] * current[j])
+        for kk in range(1, p):
+            coef = 1.0 if kk == p - 1 else float(p - 1)  # C(p-1, k), p <= 3
+            acc = 0.0
+            for j in range(nv):
+                acc += z[kk * d + a, j] * (weight[j] * N[p - 1 - kk, j])
+            total -= coef * acc
+        wanted[a] = total
+
+
+@jit
+def _self_motion(p, S, fp, W, ip, lead, x):
     """(R_p): Σ_k C(p-1, k) Z^(k)ᵀ W n_{p-k} = 0, moving x along null 𝕁 (redundancy.py)."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
-    rows3, cols = 3 * k, nv - 1 + k
+    rows3, cols, d = 3 * k, nv - 1 + k, nv - ip[I_RANK]
     N, current = block(W, ip, W_N, order, nv), _vec(W, ip, V_CUR, nv)
-    z0, z1, z2 = _vec(W, ip, V_Z0, nv), _vec(W, ip, V_Z1, nv), _vec(W, ip, V_Z2, nv)
+    z = block(W, ip, W_Z, 3 * d, nv)
     c = 0
     for j in range(nv):
         if j == lead:
@@ -241,26 +267,23 @@ def _self_motion(p, S, fp, W, ip, lead, solve, x):
             jacobian_rows(S, P, N[0], _vec(W, ip, V_ZERO, nv), curve[:k], curve[:k], p - 1, jt)
         else:
             jacobian_rows(S, P, N[0], N[1], curve[:k], curve[k : 2 * k], p - 1, jt)
-        _basis_next(
-            jac, block(W, ip, W_JLOW, nv, nv), _vec(W, ip, V_JINV, nv), z0,
-            jt[(p - 2) * rows3 : (p - 1) * rows3],
-            jt[:rows3], z1, p == 3, _vec(W, ip, V_TOT, rows3), _vec(W, ip, V_X, nv),
-            z1 if p == 2 else z2,
-        )  # fmt: skip
-    weight = fp[ip[P_O_W] :]
-    wanted = 0.0
-    for j in range(nv):
-        wanted += z0[j] * (-weight[j] * current[j])
-    for kk in range(1, p):
-        coef = 1.0 if (kk == p - 1 or kk == 0) else float(p - 1)  # C(p-1, k), p <= 3
-        zk = z1 if kk == 1 else z2
+        for a in range(d):
+            _basis_next(
+                jac, block(W, ip, W_JLOW, nv, nv), _vec(W, ip, V_JINV, nv), z[:d], z[a],
+                jt[(p - 2) * rows3 : (p - 1) * rows3], jt[:rows3], z[d + a], p == 3,
+                _vec(W, ip, V_TOT, rows3), _vec(W, ip, V_X, nv), z[(p - 1) * d + a],
+            )  # fmt: skip
+    wanted, step = _vec(W, ip, V_WANT, d), _vec(W, ip, V_STEP, d)
+    _wanted(p, d, z, fp[ip[P_O_W] :], N, current, wanted)
+    rule, null = block(W, ip, W_RULE, 2 * d, d), block(W, ip, W_NULL, d, cols)
+    for b in range(d):
         acc = 0.0
-        for j in range(nv):
-            acc += zk[j] * (weight[j] * N[p - 1 - kk, j])
-        wanted -= coef * acc
-    step, null = 0.0 + solve * wanted, _vec(W, ip, V_NULL, cols)
-    for c in range(cols):
-        x[c] += step * null[c]
+        for a in range(d):
+            acc += rule[d + b, a] * wanted[a]
+        step[b] = acc
+    for b in range(d):
+        for c in range(cols):
+            x[c] += step[b] * null[b, c]
 
 
 @jit
@@ -288,13 +311,13 @@ def _store(p, W, ip, lead, x, k, nv, order):
 
 
 @pipeline
-def solve_orders(ip, fp, S, W, lead, solve):
+def solve_orders(ip, fp, S, W, lead):
     """Orders 1..p: Ψ_p, x = 𝕁⁺ Ψ_p (by the factor of :func:`factor`), the rule, n̄_p, u_p, s_p."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
     cols = nv - 1 + k
     M, L = block(W, ip, W_MAT, 3 * k, cols), block(W, ip, W_LOW, cols, cols)
     X, rhs = block(W, ip, W_X, order, cols), block(W, ip, W_RHS, order, 3 * k)
-    null, inv = _vec(W, ip, V_NULL, cols), _vec(W, ip, V_INV, cols)
+    inv = _vec(W, ip, V_INV, cols)
     _first(W, ip, lead, k, nv, order)
     for p in range(1, order + 1):
         if p > 1:
@@ -304,6 +327,6 @@ def solve_orders(ip, fp, S, W, lead, solve):
         if ip[I_RED] == 0:  # x = (𝕁ᵀ𝕁)⁻¹ 𝕁ᵀ Ψ by the Cholesky factor
             cholesky_solve(L, inv, x, x)
         else:  # x = 𝕁⁺ Ψ by the truncated factor
-            deflated_solve(L, inv, null, x)
-            _self_motion(p, S, fp, W, ip, lead, solve, x)
+            deflated_solve(L, inv, block(W, ip, W_NULL, nv - ip[I_RANK], cols), x)
+            _self_motion(p, S, fp, W, ip, lead, x)
         _store(p, W, ip, lead, x, k, nv, order)

@@ -329,14 +329,13 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     status = factor(ip, W)
     if status:
         return status
-    solve = 0.0
     if ip[I_RED]:
         if _in_range_zone(ip, fp, q):
             return 14  # the metric varies with q there (redundancy.RangeMetric): general path
-        status, solve = rule_setup(ip, fp, W, lead)
+        status = rule_setup(ip, fp, W, lead)
         if status:
             return status
-    solve_orders(ip, fp, S, W, lead, solve)
+    solve_orders(ip, fp, S, W, lead)
     return _finish(ip, fp, st, S, q, dq, t, out, W, lead)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import kinova_line, panda_line, random_configuration
+from helpers import kinova_line, line_scenario, panda_line, random_configuration
 
 from speedratio_pin import (
     Limits,
@@ -236,6 +236,23 @@ def _short_chain(n):
     )  # fmt: skip
 
 
+def _tiago_line():
+    """TIAGo dual's left arm on its torso (8 joints, 3 points: 2 self-motions, 𝕁 9 × 10)."""
+    from speedratio_pin.model.named_robots import example_robot_data_dir
+
+    urdf = example_robot_data_dir() / "tiago_description/robots/tiago_dual.urdf"
+    robot = Robot.from_urdf(urdf, tip="arm_left_tool_link")
+    q0 = robot.configuration([0.2, -0.71, 0.65, 2.09, 1.64, -0.6, 0.67, -0.92])  # no range zone
+    return line_scenario(robot, q0, robot.joint_names[1], "tiago_line")
+
+
+def _one_point_panda_line():
+    """The Panda with one control point (7 joints, task rank 3: 4 self-motions, 𝕁 3 × 7)."""
+    robot = Robot.from_example("panda", points=[[0.0, 0.0, 0.1]])
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    return line_scenario(robot, q0, "panda_joint1", "panda_one_point")
+
+
 SCENARIOS = {
     "lamina": paper_example,
     "one_dof_arc": lambda: _short_chain(1),
@@ -244,6 +261,8 @@ SCENARIOS = {
     "panda_singular_start": lambda: scenarios.singular_start("panda"),
     "panda_line": panda_line,
     "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
+    "tiago_line": _tiago_line,
+    "panda_one_point": _one_point_panda_line,
 }
 
 
@@ -453,18 +472,6 @@ def test_paper_feedback_law_agrees(order):
     assert report["compiled"] >= 0.9 * report["steps"], fast.summary
 
 
-def test_many_self_motions_stay_on_the_general_path():
-    robot = Robot.from_example("panda", points=[[0.0, 0.0, 0.1]])  # 7 joints, 1 point
-    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-    pose = robot.tip_pose(q0)
-    task = Task(
-        Line(pose.translation + pose.rotation @ robot.points[0], np.array([0.0, 0.0, 1.0])),
-        PolynomialTiming.rest_to_rest(1.0, 0.0, 0.05), np.zeros((1, 3)),
-    )  # fmt: skip
-    tracker = CompiledTracker(robot, task, lead="auto", period=0.01)
-    assert tracker._fast.reason is not None
-
-
 # -- the linear algebra of the split kernel ------------------------------------------------
 
 
@@ -494,22 +501,36 @@ def test_stacked_products_equal_the_dense_sums(nv, k):
     assert np.allclose(x, matrix.T @ y, rtol=1e-14, atol=1e-14)
 
 
-def test_truncated_factor_applies_the_truncated_pseudoinverse():
+@pytest.mark.parametrize("m, n, d", [(9, 7, 1), (9, 10, 2), (3, 5, 3), (9, 8, 1)])
+def test_truncated_factor_applies_the_truncated_pseudoinverse(m, n, d):
     from speedratio_pin.compiled.linalg import gram, pinv_apply, truncated_factor
 
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(9, 7)) @ np.diag([1, 1, 1, 1, 1, 1, 0.0])
-    a = a @ np.linalg.qr(rng.normal(size=(7, 7)))[0]  # rank 6, no zero column
-    n = a.shape[1]
+    rng = np.random.default_rng(3 + 10 * d + n)
+    a = rng.normal(size=(m, n - d)) @ rng.normal(size=(n - d, n))  # rank n - d
     g, shifted, lower = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
-    inv, v, previous, e = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    product = truncated_factor(g, gram(a, g), shifted, lower, inv, v, previous, e)
+    inv, e = np.empty(n), np.empty(n)
+    basis, previous = np.empty((d, n)), np.empty((d, n))
+    product = truncated_factor(g, gram(a, g), shifted, lower, inv, basis, previous, e)
     assert np.isfinite(product) and product >= np.linalg.cond(lower @ lower.T) * (1 - 1e-9)
-    assert np.abs(a @ v).max() <= 1e-12 and abs(np.linalg.norm(v) - 1) <= 1e-14
-    y, x = rng.normal(size=9), np.empty(n)
-    pinv_apply(a, lower, inv, v, y, x)
+    assert np.abs(a @ basis.T).max() <= 1e-12 * np.abs(a).max()
+    assert np.abs(basis @ basis.T - np.eye(d)).max() <= 1e-14
+    y, x = rng.normal(size=m), np.empty(n)
+    pinv_apply(a, lower, inv, basis, y, x)
     expected = np.linalg.pinv(a, rcond=1e-10) @ y
     assert np.abs(x - expected).max() <= 1e-10 * np.abs(expected).max()
+
+
+def test_inverse_by_gauss_jordan_and_its_condition_bound():
+    from speedratio_pin.compiled.linalg import inverse
+
+    rng = np.random.default_rng(5)
+    for d in (1, 2, 3, 5):
+        a = rng.normal(size=(d, d))
+        out = np.empty((d, d))
+        bound = inverse(a.copy(), out)
+        assert np.abs(out @ a - np.eye(d)).max() <= 1e-12 * np.linalg.cond(a)
+        assert np.linalg.cond(a) * (1 - 1e-12) <= bound <= d * np.linalg.cond(a) * (1 + 1e-12)
+    assert inverse(np.zeros((2, 2)), np.empty((2, 2))) == np.inf
 
 
 def test_settings_changed_in_place_are_noticed_at_the_next_step():
