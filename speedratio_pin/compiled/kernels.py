@@ -5,8 +5,9 @@ step: :mod:`.layout` (slot tables, work layout), :mod:`.kinematics_terms` (Lie-b
 derivative terms, Eq. 9), :mod:`.linalg` (Cholesky and the truncated pseudoinverse's factor),
 :mod:`.task_terms` (task clock, compiled tasks), :mod:`.desired_terms` (desired and corrected
 motion, arc terms, 𝕁 of Eq. 39), :mod:`.solves` (the solves per order, the self-motion rule),
-:mod:`.servo_terms` (the servo's targets, held velocity and balanced aim) and :mod:`.step` (the
-checks, lead rates, limiter exit, joint command; :func:`step_kernel`).
+:mod:`.metric_terms` (the rule's metric in the range zones), :mod:`.servo_terms` (the
+servo's targets, held velocity and balanced aim) and :mod:`.step` (the checks, lead rates,
+limiter exit, joint command; :func:`step_kernel`).
 """
 
 from __future__ import annotations

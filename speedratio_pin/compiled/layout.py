@@ -39,6 +39,7 @@ WORK_BLOCKS = (
     ("w_z", lambda nv, k, p, c, d: 3 * d),  # Z^(0), Z^(1), Z^(2): rows i·d + self-motion
     ("w_prev", lambda nv, k, p, c, d: d),  # scratch of the null bases' iteration
     ("w_rule", lambda nv, k, p, c, d: 2 * d),  # the rule's d × d conditions Zᵀ W N, its inverse
+    ("w_metric", lambda nv, k, p, c, d: 3),  # the metric W^(0) and its terms F1, F2 at q
     ("w_n", lambda nv, k, p, c, d: p),  # n̄_p, the joint-curve derivatives
     ("w_x", lambda nv, k, p, c, d: p),  # the solutions of 𝕁 x = Ψ_p
     ("w_rhs", lambda nv, k, p, c, d: p),  # Ψ_p
@@ -118,8 +119,8 @@ W_DES, W_COR, W_PTS = IP["w_des"], IP["w_cor"], IP["w_pts"]
 W_JAC, W_ARC, W_MAT = IP["w_jac"], IP["w_arc"], IP["w_mat"]
 W_GRAM, W_SHIFT, W_LOW = IP["w_gram"], IP["w_shift"], IP["w_low"]
 W_JGRAM, W_JSHIFT, W_JLOW = IP["w_jgram"], IP["w_jshift"], IP["w_jlow"]
-W_NULL, W_JNULL, W_Z, W_PREV, W_RULE = (
-    IP["w_null"], IP["w_jnull"], IP["w_z"], IP["w_prev"], IP["w_rule"]
+W_NULL, W_JNULL, W_Z, W_PREV, W_RULE, W_METRIC = (
+    IP["w_null"], IP["w_jnull"], IP["w_z"], IP["w_prev"], IP["w_rule"], IP["w_metric"]
 )
 W_N, W_X, W_RHS, W_PHI, W_CURVE = IP["w_n"], IP["w_x"], IP["w_rhs"], IP["w_phi"], IP["w_curve"]
 W_TERMS, W_JT, W_U, W_S = IP["w_terms"], IP["w_jt"], IP["w_u"], IP["w_s"]

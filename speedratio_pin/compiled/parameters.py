@@ -104,13 +104,11 @@ def _task_arrays(task, mode: int, rows: int, cols: int, k: int) -> dict[str, np.
 
 
 def _metric_block(robot) -> np.ndarray:
-    """The redundancy metric's block: 1/s², then the free band's low and high ends (nv each).
+    """The redundancy metric's block: 1/s², then each joint's range ends and zone (nv each).
 
-    The kernel's rule has the constant metric 1/s²: it declines (status 14) where a joint is
-    inside a range zone of :class:`.redundancy.RangeMetric`, outside [low, high].
+    The kernel's metric (:mod:`.metric_terms`) is :class:`.redundancy.RangeMetric`'s.
     """
-    low, high = range_metric(robot).bounds()
-    return np.concatenate([1.0 / robot.speed_scale**2, low, high])
+    return np.concatenate([1.0 / robot.speed_scale**2, *range_metric(robot).ends()])
 
 
 def float_parameters(tracker, task) -> tuple[np.ndarray, dict[str, int], tuple]:

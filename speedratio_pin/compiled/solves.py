@@ -16,7 +16,6 @@ from .layout import (
     I_ORDER,
     I_RANK,
     I_RED,
-    P_O_W,
     V_CUR,
     V_E,
     V_INV,
@@ -39,6 +38,7 @@ from .layout import (
     W_KNOWN,
     W_LOW,
     W_MAT,
+    W_METRIC,
     W_N,
     W_NULL,
     W_PHI,
@@ -70,6 +70,7 @@ from .linalg import (
     stacked_t_apply,
     truncated_factor,
 )
+from .metric_terms import weighted
 
 __all__ = ["factor", "rule_setup", "solve_orders"]
 
@@ -147,7 +148,7 @@ def rule_setup(ip, fp, W, lead):
             else:
                 joint_null[a, j] = null[a, c]
                 c += 1
-    weight, rule = fp[ip[P_O_W] :], block(W, ip, W_RULE, 2 * d, d)
+    weight, rule = block(W, ip, W_METRIC, 1, nv)[0], block(W, ip, W_RULE, 2 * d, d)
     for a in range(d):
         for b in range(d):
             acc = 0.0
@@ -230,18 +231,16 @@ def _basis_next(jac, lower, inv, null, z0, jd, jd1, z1, second, total, x, out):
 
 
 @jit
-def _wanted(p, d, z, weight, N, current, wanted):
-    """-Σ_k C(p-1, k) Z^(k)ᵀ W n_{p-k} of (R_p) per self-motion, n_p its minimum-norm part."""
+def _wanted(p, d, z, metric, N, current, wanted):
+    """-Σ_k C(p-1, k) Z^(k)ᵀ (W n_1)^(p-1-k) of (R_p) per self-motion, n_p its minimum-norm part."""
     nv = z.shape[1]
     for a in range(d):
         total = 0.0
-        for j in range(nv):
-            total += z[a, j] * (-weight[j] * current[j])
-        for kk in range(1, p):
-            coef = 1.0 if kk == p - 1 else float(p - 1)  # C(p-1, k), p <= 3
+        for kk in range(p):
+            coef = 1.0 if (kk == 0 or kk == p - 1) else float(p - 1)  # C(p-1, k), p <= 3
             acc = 0.0
             for j in range(nv):
-                acc += z[kk * d + a, j] * (weight[j] * N[p - 1 - kk, j])
+                acc += z[kk * d + a, j] * weighted(metric, N, current, p - 1 - kk, p, j)
             total -= coef * acc
         wanted[a] = total
 
@@ -274,7 +273,7 @@ def _self_motion(p, S, fp, W, ip, lead, x):
                 _vec(W, ip, V_TOT, rows3), _vec(W, ip, V_X, nv), z[(p - 1) * d + a],
             )  # fmt: skip
     wanted, step = _vec(W, ip, V_WANT, d), _vec(W, ip, V_STEP, d)
-    _wanted(p, d, z, fp[ip[P_O_W] :], N, current, wanted)
+    _wanted(p, d, z, block(W, ip, W_METRIC, 3, nv), N, current, wanted)
     rule, null = block(W, ip, W_RULE, 2 * d, d), block(W, ip, W_NULL, d, cols)
     for b in range(d):
         acc = 0.0

@@ -33,7 +33,6 @@ from .layout import (
     P_M_ST,
     P_M_WK,
     P_O_SC,
-    P_O_W,
     P_W_ROWS,
     P_W_WIDTH,
     S_H,
@@ -76,6 +75,7 @@ from .layout import (
     pipeline,
 )  # fmt: skip
 from .limit_terms import limits_status
+from .metric_terms import metric_terms
 from .servo_terms import servo_commit
 from .solves import factor, rule_setup, solve_orders
 
@@ -292,17 +292,6 @@ def _finish(ip, fp, st, S, q, dq, t, out, W, lead):
     return 0
 
 
-@jit
-def _in_range_zone(ip, fp, q):
-    """True when a joint is inside a range zone of the metric (outside the free band)."""
-    nv = ip[I_NV]
-    band = fp[ip[P_O_W] + nv :]
-    for j in range(nv):
-        if q[j] < band[j] or q[j] > band[nv + j]:
-            return True
-    return False
-
-
 @pipeline
 def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     """One common-path tracker step; 0 with ``out`` filled, else a status (general path).
@@ -330,8 +319,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     if status:
         return status
     if ip[I_RED]:
-        if _in_range_zone(ip, fp, q):
-            return 14  # the metric varies with q there (redundancy.RangeMetric): general path
+        metric_terms(ip, fp, q, W)  # the metric at q and its terms (redundancy.RangeMetric)
         status = rule_setup(ip, fp, W, lead)
         if status:
             return status

@@ -61,16 +61,16 @@ from ..tolerances import ANGULAR_ZERO, RANK_TOLERANCE
 from .series import compose
 
 __all__ = [
-    "RangeMetric", "SelfMotion", "default_speed_scale", "linear_coordinates", "metric_weight",
-    "range_metric", "RANGE_ZONE",
+    "NEAREST", "POWER", "RangeMetric", "SelfMotion", "default_speed_scale", "linear_coordinates",
+    "metric_weight", "range_metric", "RANGE_ZONE",
 ]  # fmt: skip
 
 #: Fraction of a joint's range, at each end, in which the range term of the metric acts.
 RANGE_ZONE = 0.1
 #: Closest approach to a range end, as a fraction of the zone, the weight is computed at.
-_NEAREST = 1e-3
+NEAREST = 1e-3
 #: Power of the range term: the weight grows as (δ/d)^4 and joins 1 with 3 zero derivatives.
-_POWER = 4
+POWER = 4
 
 
 def linear_coordinates(model: pin.Model) -> np.ndarray:
@@ -138,11 +138,12 @@ class RangeMetric:
         self.zone = RANGE_ZONE * (self.upper - self.lower)
         self.nv = nv
 
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(nv,) low and high ends of the free band (±1e300 for a joint without a range)."""
-        low, high = np.full(self.nv, -1e300), np.full(self.nv, 1e300)
-        low[self.ranged], high[self.ranged] = self.lower + self.zone, self.upper - self.zone
-        return low, high
+    def ends(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(nv,) each joint's range ends and zone δ (±1e300 and 0 for a joint without a range)."""
+        lower, upper, zone = np.full(self.nv, -1e300), np.full(self.nv, 1e300), np.zeros(self.nv)
+        ranged = self.ranged
+        lower[ranged], upper[ranged], zone[ranged] = self.lower, self.upper, self.zone
+        return lower, upper, zone
 
     def series(self, base: np.ndarray, q: np.ndarray, jet: np.ndarray) -> np.ndarray:
         """(m+1, nv) W^(b), b = 0..m, along θ(λ) = q ⊕ Σ jet[k-1] λ^k / k! (m = len(jet)).
@@ -158,8 +159,8 @@ class RangeMetric:
             j, zone = self.ranged[i], self.zone[i]
             low_end = near_low[i] <= near_high[i]
             distance, sign = (near_low[i], 1.0) if low_end else (near_high[i], -1.0)
-            clamped = distance < _NEAREST * zone
-            outer = _zone_derivatives(max(distance, _NEAREST * zone), zone, m)
+            clamped = distance < NEAREST * zone
+            outer = _zone_derivatives(max(distance, NEAREST * zone), zone, m)
             out[0, j] = base[j] * outer[0]
             if m and not clamped:
                 signs = sign ** np.arange(1, m + 1)
@@ -171,8 +172,8 @@ def _zone_derivatives(distance: float, zone: float, m: int) -> np.ndarray:
     """(m+1,) d^k g/dd^k, k = 0..m, of g(d) = 1 + (δ/d - 1)⁴ = 1 + Σ_i C(4,i) (-1)^(4-i) δ^i/d^i."""
     out = np.zeros(m + 1)
     out[0] = 1.0
-    for i in range(_POWER + 1):
-        coefficient = comb(_POWER, i) * (-1.0) ** (_POWER - i) * zone**i
+    for i in range(POWER + 1):
+        coefficient = comb(POWER, i) * (-1.0) ** (POWER - i) * zone**i
         rising = 1.0
         for k in range(m + 1):
             out[k] += coefficient * (-1.0) ** k * rising * distance ** (-i - k)

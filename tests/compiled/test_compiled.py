@@ -236,13 +236,18 @@ def _short_chain(n):
     )  # fmt: skip
 
 
-def _tiago_line():
-    """TIAGo dual's left arm on its torso (8 joints, 3 points: 2 self-motions, 𝕁 9 × 10)."""
+def _tiago_line(in_zones=False):
+    """TIAGo dual's left arm on its torso (8 joints, 3 points: 2 self-motions, 𝕁 9 × 10).
+
+    ``in_zones``: the torso 0.03 m from its low end and arm joint 4 0.106 rad from its high end,
+    both inside their range zones (the metric varies, redundancy.RangeMetric) all run long.
+    """
     from speedratio_pin.model.named_robots import example_robot_data_dir
 
     urdf = example_robot_data_dir() / "tiago_description/robots/tiago_dual.urdf"
     robot = Robot.from_urdf(urdf, tip="arm_left_tool_link")
-    q0 = robot.configuration([0.2, -0.71, 0.65, 2.09, 1.64, -0.6, 0.67, -0.92])  # no range zone
+    torso, arm4 = (0.03, 2.25) if in_zones else (0.2, 1.64)
+    q0 = robot.configuration([torso, -0.71, 0.65, 2.09, arm4, -0.6, 0.67, -0.92])
     return line_scenario(robot, q0, robot.joint_names[1], "tiago_line")
 
 
@@ -262,6 +267,7 @@ SCENARIOS = {
     "panda_line": panda_line,
     "kinova_line": kinova_line,  # continuous joints: nq 9, nv 6
     "tiago_line": _tiago_line,
+    "tiago_in_range_zones": lambda: _tiago_line(in_zones=True),
     "panda_one_point": _one_point_panda_line,
 }
 
