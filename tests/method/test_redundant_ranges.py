@@ -130,12 +130,17 @@ def test_panda_near_a_range_end_completes():
     assert _margin(robot, run) > 0.0
 
 
-def test_the_compiled_step_declines_in_a_zone_and_agrees():
-    """Joint 7 0.6 rad from its end: steps in a zone go to the general path (status 14)."""
+def test_the_compiled_step_in_a_zone_agrees():
+    """Joint 7 0.6 rad from its end: the steps in its zone are compiled (compiled/metric_terms)
+    with the general path's commands."""
     q0 = [*PANDA_Q0[:6], PANDA_Q0[6] - 0.55]
-    _, tracker, fast = _panda_run(q0, compiled=True)
+    robot, tracker, fast = _panda_run(q0, compiled=True)
+    metric = range_metric(robot)
+    lower, upper, zone = metric.ends()
+    inside = np.minimum(fast.q - lower, upper - fast.q) < zone
+    assert inside.any(axis=1).sum() > 10  # steps with a joint in its zone
     counts = tracker._fast.counts
-    assert counts[14] > 0 and counts[0] > 0  # declined in the zone, compiled off it
+    assert counts[14] == 0 and counts[0] >= len(fast.q) - 3, tracker._fast.summary
     _, _, plain = _panda_run(q0, compiled=False)
     for flags in ("lead", "dwell", "singular", "saturated"):
         assert np.array_equal(getattr(plain, flags), getattr(fast, flags)), flags
