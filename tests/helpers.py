@@ -324,3 +324,21 @@ def kinova_line():
     robot = Robot.from_example("kinova")
     q0 = robot.configuration([np.pi - 0.01, 2.9, 1.3, -2.07, 1.4, 0.0])
     return line_scenario(robot, q0, "j2s6s200_joint_1", "kinova_line")
+
+
+def compare_clocks(plain, fast, saturated: bool, tight: float) -> None:
+    """The task clocks of a general and a compiled tracker after one step of each.
+
+    A nominal step commits the clock's own rate: the same. A time-scaled step commits the rate
+    of the progress its command makes (``TaskClock.commit_progress``), computed by each path:
+    the same τ and α, and ν to ``tight`` as the commands agree; the compiled tracker then takes
+    the general one's clock, so both start every step from the same state, as they are fed the
+    same measurements.
+    """
+    a, b = plain.clock._last, fast.clock._last
+    if not saturated:
+        assert a == b
+        return
+    assert (a[0], a[1], a[3]) == (b[0], b[1], b[3])
+    assert abs(a[2] - b[2]) <= tight * max(abs(a[2]), 1e-300), (a, b)
+    fast.clock._last = a

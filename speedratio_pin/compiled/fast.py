@@ -1,14 +1,14 @@
 """The compiled hot path as a hook: :class:`FastStep` and :class:`CompiledTracker` (issue 14).
 
 ``FastStep(tracker).step(t, q, dq)`` returns the same
-:class:`~speedratio_pin.control.commands.Command`
-as ``tracker.step`` on the common path, with the same side effects (the task clock's commit,
-``_last_rate``, ``_point``), or None when the step needs the general path: the first step (start
-check), a singular or near-singular configuration, a lead switch, a dwell, a limit within a
-factor 2 of binding, the final hold, an ill-conditioned 𝕁, a value near any threshold the
-general path decides by, or input the general path would refuse (it then raises its typed
-error). One Pinocchio call, ``computeJointJacobians`` on a private ``Data``, feeds the kernel
-of :mod:`.kernels`; the task is evaluated in the kernel for a helix, circle or line at a fixed
+:class:`~speedratio_pin.control.commands.Command` as ``tracker.step`` on the common path, with
+the same side effects (the task clock's commit, ``_last_rate``, ``_point``), or None when the
+step needs the general path: the first step (start check), a singular or near-singular
+configuration, a lead switch, a dwell, a limit that stops the clock (or a time-scaled step the
+tracker would degrade from), the final hold, an ill-conditioned 𝕁, a value near any threshold
+the general path decides by, or input the general path would refuse (it then raises its typed
+error). One Pinocchio call, ``computeJointJacobians`` on a private ``Data``, feeds the kernel of
+:mod:`.kernels`; the task is evaluated in the kernel for a helix, circle or line at a fixed
 orientation with polynomial timing, and by ``Task.time_derivatives`` otherwise.
 
 :meth:`Tracker.step` takes it first (``Tracker(compiled=True)``, the default) and falls back
@@ -24,8 +24,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..control.commands import Command
+from ..control.commands import Command, Status, StepInfo
 from ..control.feedback import Feedback
+from ..control.limits import binding_name
 from ..control.tracker import Tracker
 from . import kernels
 from .angles import AngleMap
@@ -72,6 +73,8 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
 PERSISTENT = frozenset(name for name, (persists, _) in GENERAL_PATH.items() if persists)
 
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+_SAT, _TAU, _NU = ST["saturated"], ST["tau"], ST["nu"]
+_UNSEEN = object()  # no tracker state is this: the next step copies the tracker's
 _LIMITS_NEAR = STATUS.index("limits near")  # also counts the steps a look-ahead plan slows
 _new = tuple.__new__  # a named tuple without its Python-level __new__
 _empty = np.empty
@@ -197,6 +200,8 @@ class FastStep:
         angles = q if self._angles is None else self._angles.angles(q)
         self._kernel(self._ip.copy(), self._mem.copy(), self._jacobian, pose, angles,
                      np.zeros(self._nv), 0.0, out)  # fmt: skip
+        if self._python_aim:
+            kernels.aim_entry(self._ip.copy(), self._mem.copy(), self._jacobian, out)
 
     # -- parameters -------------------------------------------------------------------------
     def _build_parameters(self) -> None:
@@ -217,6 +222,7 @@ class FastStep:
         ip[IP["m_wk"]], ip[IP["m_end"]] = n_fp + n_st + n_base, mem.size
         self._ip, self._mem, self._fp = ip, mem, mem[:n_fp]
         self._servo = ServoMemory(ip, mem, tracker.servo.holds_velocity)  # aim, held velocity
+        self._python_aim = mode == 0 and bool(ip[IP["balance"]])  # P(τ*) given from Python
         self._sc = self._fp[: SC["n_sc"]]
         self._st = mem[n_fp : n_fp + n_st]
         self._base = mem[n_fp + n_st : n_fp + n_st + n_base].reshape(self._k, 4, 3)
@@ -341,30 +347,62 @@ class FastStep:
         self._counts[_LIMITS_NEAR] += 1
         return True
 
-    def _command(self, tracker: Tracker, t: float, lead: int, out: np.ndarray) -> Command:
-        """The tracker's state after a compiled step and its :class:`Command`."""
+    def _command(self, tracker: Tracker, t: float, lead: int, out: np.ndarray) -> Command | None:
+        """The tracker's state after a compiled step and its :class:`Command`.
+
+        None for a time-scaled step the general path would take on from (a degraded step that
+        keeps the timing, ``Tracker.general_step``): nothing is committed, and the kernel's
+        memory is read again from the tracker at the next step.
+        """
+        scaled = self._st[_SAT] != 0.0
+        if scaled and tracker._can_degrade() and (
+            tracker._keeping_time or tracker.lags(t, float(self._st[_TAU]), float(self._st[_NU]))
+        ):  # fmt: skip
+            self._forget()
+            self._counts[_LIMITS_NEAR] += 1
+            self._decline(STATUS[_LIMITS_NEAR])
+            return None
         self._compiled += 1
+        if scaled and self._python_aim:  # the aim at the slowed clock: P(τ*) at its ν
+            self._servo.restore_aim(tracker)
+            self._servo.task_positions(self._task, self._st)
+            kernels.aim_entry(self._ip, self._mem, self._jacobian, out)
         self._servo.push(tracker, out)  # the held velocity and the aim, as the general path
         tau, nu, alpha, delay, point, committed_rate, rate0 = self._scalars.tolist()
         point = int(point)
         tracker.clock._last = self._last_obj = (t, tau, committed_rate, alpha)
         tracker._last_rate = self._rate_obj = rate0
         tracker._point = point
-        info = _new(_LAZY_INFO, (
+        lazy = _new(_LAZY_INFO, (
             lead, point, tau, delay, nu, out, self._info_layout,
             self._coordination_layout, [None, None],
         ))  # fmt: skip
+        info: StepInfo = lazy
+        if scaled:  # a time-scaled step's info: plain, as Tracker.command makes it
+            info = lazy.materialize()._replace(
+                saturated=True, binding=self._binding(), status=Status.TIME_SCALED
+            )
         first, second, top, q_next, dq_hold = self._slices
         third = out[top] if top is not None else None
         if tracker.measurement_delay:
             joint = (out[first], out[second], third)
             tracker.remember_unseen(joint, out[dq_hold])
         target = out[q_next] if self._angles is None else self._angles.configuration(out[q_next])
-        if not self.lazy:
-            plain = info.materialize()
-            plain = plain._replace(coordination=info.coordination.materialize())
+        if not self.lazy:  # plain named tuples, the coordination too
+            plain = info if scaled else lazy.materialize()
+            plain = plain._replace(coordination=lazy.coordination.materialize())
             return _new(Command, (out[first], out[second], third, plain, target, out[dq_hold]))
         return _new(Command, (out[first], out[second], third, info, target, out[dq_hold]))
+
+    def _binding(self) -> str:
+        """The binding limit of a time-scaled step, as the time scaler names it."""
+        kind, joint = int(self._st[ST["binding_kind"]]), int(self._st[ST["binding_joint"]])
+        return "" if kind < 0 else binding_name(kind, self._names[joint])
+
+    def _forget(self) -> None:
+        """Read the clock, the last lead rate and the servo's memory again at the next step."""
+        self._last_obj = self._rate_obj = _UNSEEN
+        self._servo.forget()
 
     def _sync_state(self, tracker: Tracker, lead: int) -> None:
         """Copy the tracker's clock, last lead rate and lead into the kernel's state."""

@@ -19,6 +19,8 @@ __all__ = ["IP", "SC", "ST", "STATUS", "MARGIN", "WORK_BLOCKS", "work_layout", "
 #: Relative margin kept from every threshold of the general path.
 MARGIN = 1e-6
 
+#: Rows of the time scaler's block (``timing_terms``: per joint, rates, the point's P*).
+SCALE_ROWS = 18
 #: Blocks of the work matrix W, in order: (name, rows) as a function of (nv, K, order, cols, d),
 #: d the number of self-motions (at least 1: the blocks of the rule are then unused).
 WORK_BLOCKS = (
@@ -40,6 +42,7 @@ WORK_BLOCKS = (
     ("w_prev", lambda nv, k, p, c, d: d),  # scratch of the null bases' iteration
     ("w_rule", lambda nv, k, p, c, d: 2 * d),  # the rule's d × d conditions Zᵀ W N, its inverse
     ("w_metric", lambda nv, k, p, c, d: 3),  # the metric W^(0) and its terms F1, F2 at q
+    ("w_scale", lambda nv, k, p, c, d: SCALE_ROWS),  # the time scaler's rows (timing_terms.py)
     ("w_n", lambda nv, k, p, c, d: p),  # n̄_p, the joint-curve derivatives
     ("w_x", lambda nv, k, p, c, d: p),  # the solutions of 𝕁 x = Ψ_p
     ("w_rhs", lambda nv, k, p, c, d: p),  # Ψ_p
@@ -79,7 +82,7 @@ SC = {
     for i, name in enumerate((
         "kp", "kv", "decay", "h", "switch_ratio", "singular_tolerance", "max_joint_rate",
         "t_start", "t_end", "catch_up", "max_rate", "timing_slack", "pitch", "jump_share",
-        "reach", "peak_s", "peak_c", "n_sc",
+        "reach", "peak_s", "peak_c", "scale_max", "n_sc",
     ))
 }  # fmt: skip
 #: Persistent and per-step scalars: slots of ``st``.
@@ -88,7 +91,7 @@ ST = {
     for i, name in enumerate((
         "has_last", "t_last", "tau_last", "nu_last", "alpha_last", "has_last_rate",
         "last_rate", "lead", "tau", "nu", "alpha", "delay", "point", "nu_committed",
-        "rate0", "has_hold", "n_st",
+        "rate0", "has_hold", "saturated", "binding_joint", "binding_kind", "n_st",
     ))
 }  # fmt: skip
 #: Why the kernel left a step to the general path (status codes > 0).
@@ -122,6 +125,7 @@ W_JGRAM, W_JSHIFT, W_JLOW = IP["w_jgram"], IP["w_jshift"], IP["w_jlow"]
 W_NULL, W_JNULL, W_Z, W_PREV, W_RULE, W_METRIC = (
     IP["w_null"], IP["w_jnull"], IP["w_z"], IP["w_prev"], IP["w_rule"], IP["w_metric"]
 )
+W_SCALE = IP["w_scale"]
 W_N, W_X, W_RHS, W_PHI, W_CURVE = IP["w_n"], IP["w_x"], IP["w_rhs"], IP["w_phi"], IP["w_curve"]
 W_TERMS, W_JT, W_U, W_S = IP["w_terms"], IP["w_jt"], IP["w_u"], IP["w_s"]
 W_KNOWN, W_VEC = IP["w_known"], IP["w_vec"]
@@ -129,9 +133,10 @@ W_AIM, W_HOLD, W_TOOL, W_AIMTASK = IP["w_aim"], IP["w_hold"], IP["w_tool"], IP["
 S_KP, S_KV, S_DECAY, S_H, S_SWITCH, S_SING, S_MAXRATE = range(7)
 S_T0, S_T1, S_CATCH, S_MAXCLOCK, S_SLACK, S_PITCH = 7, 8, 9, 10, 11, 12
 S_JUMP, S_REACH, S_PEAK_S, S_PEAK_C = 13, 14, 15, 16  # the servo's (servo.py, limits.py)
+S_SCALEMAX = 17  # the time scaler's max_rate
 T_HAS, T_T, T_TAU, T_NU, T_ALPHA, T_HASRATE, T_RATE, T_LEAD = range(8)
 T_OTAU, T_ONU, T_OALPHA, T_ODELAY, T_OPOINT = 8, 9, 10, 11, 12
-T_HASHOLD = 15
+T_HASHOLD, T_SAT, T_BJOINT, T_BKIND = 15, 16, 17, 18  # the time scaler's outcome
 
 #: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`).
 jit = cached_jit(boundscheck=False, nogil=True, error_model="numpy")

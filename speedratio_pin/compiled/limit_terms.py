@@ -4,8 +4,9 @@
 they fit every limit: by its fast exit (every limit at most half used) or by its first
 :meth:`~speedratio_pin.control.limits.TimeScaler._try` at the nominal clock when nothing is
 clipped. :func:`limits_status` is both: 0 where the nominal command fits with a margin
-(:data:`.layout.MARGIN`) on every bound, 12 ("limits near") where a bound may bind, and the
-general path's bisection on the clock rate decides. The bounds are the time scaler's, per joint:
+(:data:`.layout.MARGIN`) on every bound, 12 ("limits near") where a bound may bind: the
+time scaler's stage (:func:`.timing_terms.time_scale`) then decides. The bounds are the time
+scaler's, per joint:
 
 - q̇ = n λ̇ within ±v_max, the braking bound of the range at q (one period at v, the set-point
   lead L of a lagging position servo, then braking at a_max: v h L + v²/(2 a_max) <= room) and,

@@ -45,7 +45,7 @@ def unsupported(tracker) -> str | None:
 
 
 #: How many leading entries of :func:`settings` the kernel's parameters are built from.
-PARAMETERS = 15
+PARAMETERS = 17
 
 
 def settings(tracker) -> tuple:
@@ -61,7 +61,8 @@ def settings(tracker) -> tuple:
         tracker.order, tracker.temporal_point, tracker.auto_lead, tracker.singular_tolerance,
         tracker.max_joint_rate, tracker.selector.switch_ratio, scaler.count_jumps,
         id(scaler.velocity), id(scaler.acceleration), tracker.task, tracker.clock.catch_up,
-        servo.kind, servo.time_constant, servo.balance, scaler.jump_share, tracker._started,
+        servo.kind, servo.time_constant, servo.balance, scaler.jump_share, scaler.max_rate,
+        tracker.clock.max_rate, tracker._started,
         tracker._period, tracker.servo.kind, tracker.measurement_delay,
         tracker.feedback,
     )  # fmt: skip
@@ -137,6 +138,7 @@ def float_parameters(tracker, task) -> tuple[np.ndarray, dict[str, int], tuple]:
         sc[SC["timing_slack"]] = 1e-9 * max(1.0, abs(task.timing.t_end))
     sc[SC["pitch"]] = pitch
     sc[SC["jump_share"]] = scaler.jump_share
+    sc[SC["scale_max"]] = scaler.max_rate
     return fp, {name: int(s) for name, s in zip(blocks, starts)}, (mode, rows, cols, pitch)
 
 

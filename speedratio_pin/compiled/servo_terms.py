@@ -19,10 +19,18 @@ from .layout import (
     I_BALANCE,
     I_K,
     I_LAG,
+    I_NV,
     I_SERVO,
     I_TASK,
     IP,
+    P_M_BASE,
+    P_M_END,
+    P_M_ST,
+    P_M_WK,
     P_O_SC,
+    P_W_ROWS,
+    P_W_WIDTH,
+    S_H,
     S_PEAK_C,
     S_PEAK_S,
     S_REACH,
@@ -47,7 +55,7 @@ from .layout import (
 )  # fmt: skip
 from .task_terms import task_positions
 
-__all__ = ["servo_commit", "screw_points", "ServoMemory"]
+__all__ = ["aim_entry", "servo_commit", "screw_points", "ServoMemory"]
 
 
 @jit
@@ -134,6 +142,20 @@ def _balanced_aim(ip, fp, st, S, W, out, h, nv, k):
 
 
 @jit
+def aim_entry(ip, mem, S, out):
+    """The balanced aim again, from ``mem``: a time-scaled step on a task evaluated in Python.
+
+    Its P(τ*) is taken before the kernel at the nominal ν (:meth:`ServoMemory.task_positions`);
+    after a step that slowed the clock, :class:`.fast.FastStep` puts the aim back, takes P(τ*)
+    at the slowed ν and calls this, as ``Tracker._servo_command`` gives ``Servo.aim`` the
+    scaling's clock rate.
+    """
+    fp, st = mem[: ip[P_M_ST]], mem[ip[P_M_ST] : ip[P_M_BASE]]
+    W = mem[ip[P_M_WK] : ip[P_M_END]].reshape((ip[P_W_ROWS], ip[P_W_WIDTH]))
+    _balanced_aim(ip, fp, st, S, W, out, fp[ip[P_O_SC] + S_H], ip[I_NV], ip[I_K])
+
+
+@jit
 def servo_commit(ip, fp, st, S, W, q, out, h, nv, order):
     """The servo's fields and memory after a compiled step (Tracker._servo_command, §11).
 
@@ -178,6 +200,10 @@ class ServoMemory:
         self._hold_obj: object = object()
         self._period: float | None = None
 
+    def forget(self) -> None:
+        """Copy the tracker's aim and held velocity again at the next :meth:`pull`."""
+        self._aim_obj, self._hold_obj = object(), object()
+
     def pull(self, tracker) -> None:
         """Copy what the general path (or a reset) left into the kernel's memory."""
         aim, hold = tracker._aim, tracker._last_hold
@@ -203,6 +229,10 @@ class ServoMemory:
         sc[SC["reach"]] = -math.expm1(-period / servo.time_constant) if lag else 1.0
         peak = servo.peak(period)
         sc[SC["peak_s"]], sc[SC["peak_c"]] = peak if peak is not None else (0.0, 0.0)
+
+    def restore_aim(self, tracker) -> None:
+        """Put the aim the tracker keeps (this period's) back in the kernel's memory."""
+        self._aim[:] = tracker._aim
 
     def task_positions(self, task, st: np.ndarray) -> None:
         """P_i(τ*) of a task the kernel does not evaluate, τ* = min(τ + ν s*, t_end)."""

@@ -3,12 +3,12 @@
 :func:`step_kernel` does what :meth:`Tracker.step` does on its common path, from the Jacobian
 Pinocchio's ``computeJointJacobians`` leaves in ``data.J`` and the pose of the points' joint:
 :func:`.desired_terms.motion_terms` (clock, desired and corrected motion, Frenet terms, 𝕁 of
-Eq. 39), :func:`.solves.factor`, :func:`.solves.rule_setup` (a redundant arm; status 14 where a
-joint is in a range zone of the metric, :class:`.redundancy.RangeMetric`),
-:func:`.solves.solve_orders` (Eqs. 9-16), then here the singular tests (Sec. 2.5), the lead
-switch and the temporal point (Sec. 2.6), the lead rates (Eqs. 20-22), the dwell, the
-limiter's stage (:mod:`.limit_terms`, §8) and the joint command (Eqs. 23-25) with the servo's
-targets.
+Eq. 39), :func:`.solves.factor`, :func:`.metric_terms.metric_terms` and
+:func:`.solves.rule_setup` (a redundant arm's self-motion rule), :func:`.solves.solve_orders`
+(Eqs. 9-16), then here the singular tests (Sec. 2.5), the lead switch and the temporal point
+(Sec. 2.6), the lead rates (Eqs. 20-22), the dwell, the time scaler
+(:func:`.timing_terms.time_scale`, §8), the joint command (Eqs. 23-25), the clock's commit and
+the servo's targets.
 
 Every decision the general path takes by a threshold is taken with a margin: when a value is
 near a threshold (or the step needs anything but the common path), the kernel returns a
@@ -50,6 +50,7 @@ from .layout import (
     T_OPOINT,
     T_OTAU,
     T_RATE,
+    T_SAT,
     T_T,
     T_TAU,
     W_COR,
@@ -74,10 +75,10 @@ from .layout import (
     near,
     pipeline,
 )  # fmt: skip
-from .limit_terms import limits_status
 from .metric_terms import metric_terms
 from .servo_terms import servo_commit
 from .solves import factor, rule_setup, solve_orders
+from .timing_terms import commit_progress, lead_rates, time_scale
 
 __all__ = ["step_kernel", "step_entry"]
 
@@ -163,32 +164,6 @@ def _temporal_point(ip, u, k):
 
 
 @jit
-def _lead_rates(C, curve, point, k, order, rates):
-    """λ̇, λ̈ (, λ⃛) of the temporal point's corrected motion (Eqs. 20-22); returns |r_λ'|²."""
-    c1, c2, c3 = point, k + point, 2 * k + point
-    norm_sq = curve[c1, 0] * curve[c1, 0] + curve[c1, 1] * curve[c1, 1]
-    norm_sq += curve[c1, 2] * curve[c1, 2]
-    row = 4 * point
-    rate1 = (C[row + 1, 0] * curve[c1, 0] + C[row + 1, 1] * curve[c1, 1]
-             + C[row + 1, 2] * curve[c1, 2]) / norm_sq  # fmt: skip
-    rates[0] = rate1
-    rate2 = 0.0
-    if order >= 2:
-        acc = 0.0
-        for c in range(3):
-            acc += (C[row + 2, c] - rate1**2 * curve[c2, c]) * curve[c1, c]
-        rate2 = acc / norm_sq
-        rates[1] = rate2
-    if order >= 3:
-        acc = 0.0
-        for c in range(3):
-            known3 = 3 * rate1 * rate2 * curve[c2, c] + rate1**3 * curve[c3, c]
-            acc += (C[row + 3, c] - known3) * curve[c1, c]
-        rates[2] = acc / norm_sq
-    return norm_sq
-
-
-@jit
 def _dwell(ip, st, C, n, best, point, rate1, norm_sq):
     """11 when a fixed lead dwells (lead.check_dwell: the general path warns or raises)."""
     if ip[I_AUTO]:
@@ -228,13 +203,18 @@ def _joint_command(ip, fp, n, rates, out, order):
 
 
 @jit
-def _commit(st, t, rates, point):
-    """The clock commits (ν, α) nominal (§8), the lead rate and the temporal point."""
+def _commit(st, t, rate0, point, nu, alpha):
+    """The clock commits (ν, α) (§8), the nominal lead rate λ̇ and the temporal point.
+
+    (ν, α): nominal, or for a time-scaled step the progress rate and 0
+    (:func:`.timing_terms.commit_progress`).
+    """
     st[T_OPOINT] = point
     st[T_HAS], st[T_T], st[T_TAU] = 1.0, t, st[T_OTAU]
-    st[T_NU], st[T_ALPHA] = max(st[T_ONU], 0.0), st[T_OALPHA]
-    st[T_HASRATE], st[T_RATE] = 1.0, rates[0]
-    st[T_OPOINT + 1], st[T_OPOINT + 2] = st[T_NU], rates[0]
+    st[T_NU], st[T_ALPHA] = max(nu, 0.0), alpha
+    st[T_OALPHA] = alpha
+    st[T_HASRATE], st[T_RATE] = 1.0, rate0
+    st[T_OPOINT + 1], st[T_OPOINT + 2] = st[T_NU], rate0
 
 
 @jit
@@ -257,7 +237,7 @@ def _copy_outputs(ip, W, out, k, nv, cols, order):
 
 
 @pipeline
-def _finish(ip, fp, st, S, q, dq, t, out, W, lead):
+def _finish(ip, fp, st, S, q, dq, t, base, out, W, lead):
     """After the solves: singular tests, lead, temporal point, rates, dwell, limits, command."""
     nv, k, order = ip[I_NV], ip[I_K], ip[I_ORDER]
     cols = nv - 1 + k
@@ -274,19 +254,24 @@ def _finish(ip, fp, st, S, q, dq, t, out, W, lead):
         return status
     rates = out[ip[Y_RATES] : ip[Y_RATES] + order]
     C, curve = block(W, ip, W_COR, 4 * k, 3), block(W, ip, W_CURVE, order * k, 3)
-    norm_sq = _lead_rates(C, curve, point, k, order, rates)
+    norm_sq = lead_rates(C, 4 * point, curve, point, k, order, rates)
     status = _dwell(ip, st, C, n, best, point, rates[0], norm_sq)
     if status:
         return status
     h = fp[ip[P_O_SC] + S_H] if ip[I_PERIOD] else 0.0
     start = W[ip[W_HOLD], :nv] if st[T_HASHOLD] != 0.0 else dq  # Tracker.plan's servo_dq
-    status = limits_status(ip, fp, n, rates, q, start, h, order)
+    rate0 = rates[0]  # the nominal λ̇ (the tracker's last rate, for the dwell test)
+    status = time_scale(ip, fp, st, W, base, out, curve, point, n, rates, q, start, h, order)
     if status:
         return status
     status = _joint_command(ip, fp, n, rates, out, order)
     if status:
         return status
-    _commit(st, t, rates, point)
+    if st[T_SAT] != 0.0:  # TaskClock.commit_progress
+        nu = commit_progress(st, fp, ip, t, rates, curve, base, point, h, order)
+        _commit(st, t, rate0, point, nu, 0.0)
+    else:
+        _commit(st, t, rate0, point, st[T_ONU], st[T_OALPHA])
     servo_commit(ip, fp, st, S, W, q, out, h, nv, order)
     _copy_outputs(ip, W, out, k, nv, cols, order)
     return 0
@@ -324,7 +309,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
         if status:
             return status
     solve_orders(ip, fp, S, W, lead)
-    return _finish(ip, fp, st, S, q, dq, t, out, W, lead)
+    return _finish(ip, fp, st, S, q, dq, t, base, out, W, lead)
 
 
 @jit

@@ -349,16 +349,13 @@ class TimeScaler:
         room = np.minimum(bounds.high - velocity, velocity - bounds.low)
         room /= np.maximum(self.velocity, TINY) if np.isfinite(self.velocity).all() else 1.0
         j = int(np.argmin(room))
-        what = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)")[bounds.kind[j]]
-        if room[j] > BINDING_ROOM:
-            what = "acceleration limit"
-        return f"{what} of {self.names[j]!r}"
+        return binding_name(3 if room[j] > BINDING_ROOM else int(bounds.kind[j]), self.names[j])
 
     def _infeasible(self, n, rates, q, bounds: _Bounds) -> str:
         velocity = n[0] * rates[0]
         over = np.maximum(velocity - bounds.high, bounds.low - velocity)
         j = int(np.argmax(over))
-        what = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)")[bounds.kind[j]]
+        what = BOUND_KINDS[bounds.kind[j]]
         if over[j] <= 0:
             return (
                 "no command follows the path within the acceleration limits even with the "
@@ -370,6 +367,16 @@ class TimeScaler:
             f"joint {self.names[j]!r} at {q[j]:.6g} needs q̇ = {velocity[j]:.4g}, outside "
             f"[{bounds.low[j]:.4g}, {bounds.high[j]:.4g}] ({what})"
         )
+
+
+#: What bounds a joint (``_Bounds.kind``, then 3 for the acceleration limit), for messages.
+BOUND_KINDS = ("velocity limit", "range end (braking)", "velocity jump (Δq̇/h)",
+               "acceleration limit")  # fmt: skip
+
+
+def binding_name(kind: int, joint: str) -> str:
+    """The binding limit as ``Scaling.binding`` names it, e.g. "velocity limit of 'theta3'"."""
+    return f"{BOUND_KINDS[kind]} of {joint!r}"
 
 
 def _braking(room: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:

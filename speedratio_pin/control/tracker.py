@@ -489,19 +489,25 @@ class Tracker:
             raise
 
     def _lagging(self, plan: StepPlan) -> bool:
-        """True when the time-scaled ``plan`` leaves a point ``max_lag`` behind its timing.
+        """True when the time-scaled ``plan`` leaves a point ``max_lag`` behind its timing."""
+        scaling = plan.scaling
+        return scaling.saturated and self.lags(plan.t, plan.clock.time, scaling.clock_rate)
 
-        Behind: its position at the clock's next time τ + ν h is further than ``max_lag`` from
-        its timed one P(t + h) (both within the task's end). Only the package's time scaler's
+    def lags(self, t: float, time: float, rate: float) -> bool:
+        """True when a time-scaled step (clock at τ = ``time``, rate ν) leaves a point behind.
+
+        Behind: further than ``max_lag`` at the clock's next time τ + ν h from where the timing
+        puts it, P(t + h) (both within the task's end). Only the package's time scaler's
         slowing counts: a :class:`~.stages.Limiter` of one's own decides the timing itself.
+        The compiled step asks it too.
         """
-        if self.max_lag is None or not plan.scaling.saturated or not self._period:
+        if self.max_lag is None or not self._period:
             return False
         if type(self.limiter) is not TimeScaler:  # a limiter of one's own times the task itself
             return False
         task, h = self.task, self._period
-        timed = min(plan.t + h, task.t_end)
-        kept = min(plan.clock.time + plan.scaling.clock_rate * h, task.t_end)
+        timed = min(t + h, task.t_end)
+        kept = min(time + rate * h, task.t_end)
         if kept >= timed:
             return False
         gap = task.positions(timed) - task.positions(kept)

@@ -1,6 +1,7 @@
 """The compiled hot path (issue 14): kernels against Pinocchio and finite differences, and
 CompiledTracker against Tracker step by step (commands to 1e-10 relative, or within the step's
-own rounding sensitivity where it is ill-conditioned), with every fallback case."""
+own rounding sensitivity where it is ill-conditioned; the clock the same, helpers.compare_clocks),
+with every fallback case."""
 
 from __future__ import annotations
 
@@ -9,7 +10,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import kinova_line, line_scenario, panda_line, random_configuration
+from helpers import (
+    compare_clocks,
+    kinova_line,
+    line_scenario,
+    panda_line,
+    random_configuration,
+)
 
 from speedratio_pin import (
     Limits,
@@ -187,7 +194,7 @@ def _lockstep(scenario, order, **overrides):
         tracker.set_period(1.0 / scenario.rate, order)
         tracker.reset()
     rng = np.random.default_rng(0)
-    report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0}
+    report = {"steps": 0, "tight": 0, "worst": 0.0, "worst_over_sensitivity": 0.0, "scaled": 0}
     for k in range(len(run.lead)):
         t, q, dq = run.times[k], run.q[k], run.dq[k]
         saved = (plain.clock._last, plain._last_rate, plain.lead)
@@ -196,7 +203,8 @@ def _lockstep(scenario, order, **overrides):
             b.info.lead, b.info.temporal_point, b.info.saturated, b.info.dwell,
         )  # fmt: skip
         assert (a.info.singularity, a.info.binding) == (b.info.singularity, b.info.binding)
-        assert plain.clock._last == fast.clock._last
+        report["scaled"] += int(a.info.saturated)
+        compare_clocks(plain, fast, a.info.saturated, TIGHT)
         assert plain._last_rate == pytest.approx(fast._last_rate, rel=1e-9, abs=1e-300)
         assert plain.lead == fast.lead and plain._point == fast._point
         diffs = np.array([_rel(x, y) for x, y in zip(_parts(a, order), _parts(b, order))])
@@ -340,13 +348,16 @@ def test_singular_start_falls_back():
     assert tracker._fast.counts[[4, 7, 8]].sum() == 1  # at rest, singular or near it
 
 
-def test_binding_limits_fall_back_and_agree():
-    """Limits that bind slow the clock on the general path; the commands still agree."""
+@pytest.mark.parametrize("order", [2, 3])
+def test_binding_limits_slow_the_clock_in_the_kernel_and_agree(order):
+    """Limits that bind slow the clock: the kernel's time scaler (compiled/timing_terms.py)
+    gives the general path's commands, binding limit and clock on every time-scaled step."""
     scenario = paper_example()
     tight = Limits(velocity=0.6, acceleration=15.0, count_jumps=False)
-    report, fast = _lockstep(scenario, 2, limits=tight)
-    assert fast.counts[12] > 0, fast.summary  # "limits near"
-    assert report["worst"] <= 1e-6
+    report, fast = _lockstep(scenario, order, limits=tight)
+    assert report["scaled"] >= 20, report  # the run is time-scaled for a while
+    assert fast.counts[12] == 0, fast.summary  # no step left as "limits near"
+    assert report["compiled"] >= report["steps"] - 6, fast.summary
 
 
 @pytest.mark.parametrize("order", [2, 3])

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import kinova_line, panda_line
+from helpers import compare_clocks, kinova_line, panda_line
 
 from speedratio_pin import (
     paper_example,
@@ -99,7 +99,7 @@ def _compare_state(plain, fast, a, b, h):
     with it by about the step's difference times the motion over the period (FK rounding:
     1e-16 m).
     """
-    assert plain.clock._last == fast.clock._last
+    compare_clocks(plain, fast, a.info.saturated, TIGHT)
     assert plain.lead == fast.lead and plain._point == fast._point
     assert (plain._last_hold is None) == (fast._last_hold is None)
     if plain._last_hold is not None:
@@ -309,3 +309,22 @@ def test_simulate_takes_the_compiled_path_on_the_servo(servo, delay):
             assert tracker._fast.counts[0] >= 0.95 * len(runs[0].lead), tracker._fast.summary
     assert tracker.measurement_delay is None  # simulate told it the delay for the run only
     assert np.abs(runs[0].positions - runs[1].positions).max() <= 1e-8  # as test_compiled.py
+
+
+@pytest.mark.parametrize("order", [2, 3])
+@pytest.mark.parametrize("servo", ["acceleration", "velocity", "position_lag"])
+@pytest.mark.parametrize("name", ["lamina", "ur5_singular_start"])
+def test_a_ramped_start_is_time_scaled_in_the_kernel(name, servo, order):
+    """Δq̇/h counted against 15 rad/s² (the benchmark's ramped scenes): the singular start ramps
+    along the path, the time scaler slowing the clock for its first steps. The kernel's time
+    scaler (compiled/timing_terms.py) takes those steps with the general path's commands, binding
+    limit, clock (helpers.compare_clocks) and aim (the UR5's task is evaluated in Python: its
+    P(τ*) is taken again at the slowed clock); a step whose clock would stop stays general."""
+    from dataclasses import replace
+
+    scenario = SCENARIOS[name]()
+    scenario = replace(scenario, limits=replace(scenario.limits, count_jumps=True))
+    report, fast = _lockstep(scenario, order, servo)
+    assert report["scaled"] >= 3, report  # the ramp is time-scaled
+    assert fast.counts[12] <= 2, (fast.summary, report)
+    assert report["compiled"] >= 0.95 * report["steps"], fast.summary
