@@ -32,6 +32,7 @@ from .layout import (
     I_K,
     I_LAW,
     I_NV,
+    MARGIN,
     P_O_ACC,
     P_O_LOWER,
     P_O_RANGED,
@@ -66,7 +67,7 @@ __all__ = ["commit_progress", "lead_rates", "time_scale"]
 
 # rows of the w_scale block: per joint (nv wide), then rates (3 wide) and the point's P* rows
 _LOW, _HIGH, _KIND, _ALOW, _AHIGH, _BASE, _JLOW, _JHIGH, _REST, _SLOPE, _OFFSET = range(11)
-_TRIAL, _FOUND, _STILL, _CSTAR = 11, 12, 13, 14  # P* in rows 14-17: P (unused), Ṗ*, P̈*, P⃛*
+_TRIAL, _FOUND, _CSTAR = 11, 12, 14  # P* in rows 14-17: P (unused), Ṗ*, P̈*, P⃛*
 ROWS = SCALE_ROWS
 
 
@@ -200,20 +201,15 @@ def _try(ip, fp, n, rates, q, h, ahead, order, R, target):
 
 
 @jit
-def _trial(ip, fp, st, W, base, out, curve, point, x, damped, order, R):
-    """The rates at x into row _TRIAL: the clock at x ν, or the stopped clock's damped x^k."""
+def _trial(ip, fp, st, W, base, out, curve, point, x, order, R):
+    """The rates with the clock at x ν, into row _TRIAL (``slowed`` of TimeScaler.apply)."""
     trial = R[_TRIAL, :order]
-    if damped:
-        for p in range(order):
-            trial[p] = R[_STILL, p] * x ** (p + 1)
-    else:
-        _rates_at(ip, fp, W, base, out, curve, point, x * st[T_ONU], st[T_OALPHA], order, trial)
+    _rates_at(ip, fp, W, base, out, curve, point, x * st[T_ONU], st[T_OALPHA], order, trial)
     return trial
 
 
 @jit
-def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, damped, most,
-            target):  # fmt: skip
+def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, most, target):
     """TimeScaler._search: (found, x) with the x nearest 1 in [0, most] whose rates fit.
 
     The interval of λ̇ (affine in x) first; below 1 the largest x that fits, by bisection, above
@@ -221,15 +217,15 @@ def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, da
     _FOUND.
     """
     nv = n.shape[1]
-    zero = _trial(ip, fp, st, W, base, out, curve, point, 0.0, damped, order, R)[0]
-    one = _trial(ip, fp, st, W, base, out, curve, point, 1.0, damped, order, R)[0]
+    zero = _trial(ip, fp, st, W, base, out, curve, point, 0.0, order, R)[0]
+    one = _trial(ip, fp, st, W, base, out, curve, point, 1.0, order, R)[0]
     for j in range(nv):
         R[_OFFSET, j], R[_SLOPE, j] = n[0, j] * zero, n[0, j] * (one - zero)
     found, lo, hi = _interval(R[_SLOPE, :nv], R[_OFFSET, :nv], R[_LOW, :nv], R[_HIGH, :nv])
     if not found or hi < 0.0 or lo > most:
         return False, 0.0
     low, high = (lo, lo) if lo > 1.0 else (max(lo, 0.0), min(hi, 1.0))
-    trial = _trial(ip, fp, st, W, base, out, curve, point, low, damped, order, R)
+    trial = _trial(ip, fp, st, W, base, out, curve, point, low, order, R)
     fits, _ = _try(ip, fp, n, trial, q, h, ahead, order, R, target)
     if not fits:
         return False, 0.0
@@ -238,7 +234,7 @@ def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, da
         return True, low
     for _ in range(BISECTIONS):
         middle = 0.5 * (low + high)
-        trial = _trial(ip, fp, st, W, base, out, curve, point, middle, damped, order, R)
+        trial = _trial(ip, fp, st, W, base, out, curve, point, middle, order, R)
         fits, _ = _try(ip, fp, n, trial, q, h, ahead, order, R, target)
         if fits:
             low = middle
@@ -269,6 +265,10 @@ def _tightest(ip, fp, n, rates, R):
 def time_scale(ip, fp, st, W, base, out, curve, point, n, rates, q, dq, h, order):
     """The limited rates in ``rates`` (module docstring): 0, or 12 for the general path.
 
+    12 where the clock would stop: the clock rate x ν or its fraction x at most
+    ``STOPPED_FRACTION`` (with the margin), where the general path calls the step stopped (a
+    stall, Tracker.general_step) or a joint stopped at its range end (TimeScaler._check_range).
+
     Sets st's ``saturated`` (the clock is committed by the progress made), its binding joint
     and kind (-1: none named) and ν (T_ONU) to the clock rate the rates stand for.
     """
@@ -288,9 +288,10 @@ def time_scale(ip, fp, st, W, base, out, curve, point, n, rates, q, dq, h, order
         rates[:] = trial
         return 0
     most = fp[ip[P_O_SC] + S_SCALEMAX] / max(nu, TINY)
-    found, x = _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R,
-                       False, most, rates[0])  # fmt: skip
-    if not found or x * nu / max(nu, TINY) <= STOPPED_FRACTION:
+    found, x = _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, most,
+                       rates[0])  # fmt: skip
+    stop = STOPPED_FRACTION * (1.0 + MARGIN)  # general_step's "stopped" and _check_range's
+    if not found or x * nu <= stop or x * nu / max(nu, TINY) <= stop:
         return 12  # a stopped clock: the general path (a stall, a range end, its error)
     rates[:] = R[_FOUND, :order]
     st[T_SAT], st[T_ONU] = 1.0, x * nu
