@@ -34,10 +34,7 @@ from .layout import (
     I_NV,
     MARGIN,
     P_O_ACC,
-    P_O_LOWER,
-    P_O_RANGED,
     P_O_SC,
-    P_O_UPPER,
     P_O_VEL,
     S_DECAY,
     S_JUMP,
@@ -61,7 +58,7 @@ from .layout import (
     block,
     jit,
 )  # fmt: skip
-from .limit_terms import _braking, _velocity_bounds, limits_status
+from .limit_terms import _velocity_bounds, limits_status
 
 __all__ = ["commit_progress", "lead_rates", "time_scale"]
 
@@ -145,13 +142,9 @@ def _bounds(ip, fp, q, dq, h, ahead, R):
     """TimeScaler.velocity_bounds with the jump bound: rows _LOW, _HIGH and the kind (0-2)."""
     share = fp[ip[P_O_SC] + S_JUMP]
     for j in range(q.shape[0]):
-        vmax, amax = fp[ip[P_O_VEL] + j], fp[ip[P_O_ACC] + j]
-        low, high, kind = -vmax, vmax, 0.0
-        if fp[ip[P_O_RANGED] + j] != 0.0:
-            up = _braking(fp[ip[P_O_UPPER] + j] - q[j], amax, ahead)
-            down = _braking(q[j] - fp[ip[P_O_LOWER] + j], amax, ahead)
-            kind = 1.0 if up < high else 0.0
-            high, low = min(high, up), max(low, -down)
+        amax = fp[ip[P_O_ACC] + j]
+        low, high = _velocity_bounds(ip, fp, j, q[j], ahead)
+        kind = 1.0 if high < fp[ip[P_O_VEL] + j] else 0.0  # the braking bound is the tighter
         if ip[I_JUMPS]:
             jump = amax * (h * share)
             if dq[j] + jump < high:
