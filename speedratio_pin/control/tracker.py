@@ -642,7 +642,7 @@ class Tracker:
         """
         seen = self.observe(t, q, dq)
         h = float(self._period or 0.0)
-        start, box, omega, target = self._degraded_problem(seen, h)
+        start, box, omega, target, error_rates = self._degraded_problem(seen, h)
         holds = self.servo.holds_velocity
         warm = None
         if exact is not None:
@@ -651,7 +651,7 @@ class Tracker:
             warm = (held_velocity(joint, h) if holds else joint[0] + joint[1] * h) - start
             warm = warm / h  # towards its velocity at t + h (its held one)
         step = least_deviation(
-            seen.state, start, target, seen.errors, seen.error_rates, seen.desired[:, 2], box,
+            seen.state, start, target, seen.errors, error_rates, seen.desired[:, 2], box,
             2 * omega, h, warm, DAMPING if self._keeping_time or within is not None else WARM,
             holds,
         )  # fmt: skip
@@ -689,11 +689,15 @@ class Tracker:
             ) from cause
 
     def _degraded_problem(self, seen, h: float):
-        """(start velocity, acceleration box, ω, target P̈*) of a degraded step (§14).
+        """(start velocity, acceleration box, ω, target P̈*, ė) of a degraded step (§14).
 
         The servo's held velocity (no jump), the time scaler's box per joint (and |q̇| below
         ``max_joint_rate`` at the period's end), the critically damped rate ω = min(k_e,
-        1/(4h)) (k_v h <= 1/2) and P̈* = P̈ - 2ω ė - ω² e.
+        1/(4h)) (k_v h <= 1/2) and P̈* = P̈ - 2ω ė - ω² e, with ė = J q̇_start - Ṗ: the
+        points' rate at the velocity the step starts from. On a servo that holds a velocity
+        that is the held one, not the measured: a lagging position servo's joints end each
+        period at (h/T) e^(-h/T) / (1 - e^(-h/T)) of their mean speed (0.77 at T = 2h), and
+        a measured ė that low pushed every degraded step ahead, 8 mm off on lamina-ramped.
         """
         start = self._last_hold if self._last_hold is not None else seen.dq
         low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h,
@@ -701,8 +705,9 @@ class Tracker:
         rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
         box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
         omega = min(self.feedback.decay_rate, 0.25 / h)
-        target = seen.desired[:, 2] - 2 * omega * seen.error_rates - omega**2 * seen.errors
-        return start, box, omega, target
+        rates = seen.state.jacobians @ start - seen.desired[:, 1]
+        target = seen.desired[:, 2] - 2 * omega * rates - omega**2 * seen.errors
+        return start, box, omega, target, rates
 
     def command(self, plan: StepPlan) -> Command:
         """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.

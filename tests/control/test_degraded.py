@@ -8,6 +8,7 @@ import pytest
 import speedratio_pin as srp
 from speedratio_pin.control.degraded import acceleration_box, least_deviation
 from speedratio_pin.sim import scenarios
+from speedratio_pin.sim.plants import make_plant
 from speedratio_pin.sweep.campaign import plan
 from speedratio_pin.sweep.runner import task_text
 from speedratio_pin.taskfiles.taskfile import load_task_text
@@ -81,6 +82,42 @@ def test_a_knock_it_could_not_leave_is_recovered_within_the_limits():
     assert "degraded" in statuses[90:]
     assert back is not None and back - 1.0 <= 1.0  # exact again within one second
     assert max(errors[int(round(2.0 * 90)) :]) <= 1e-5  # the issue's bar after recovery
+
+
+def _knocked_errors(servo: str, knock: float) -> np.ndarray:
+    """The knock case on ``servo`` (a position servo lagging T = 2h): the tool's error against
+    the task's timing at ten instants per period."""
+    example, h = scenarios.get("lamina"), 1 / 90
+    lag = 2 * h if servo == "position" else None
+    tracker = example.tracker(limits=srp.Limits(LIMIT, LIMIT), servo=servo, period=h,
+                              servo_time_constant=lag)  # fmt: skip
+    robot, task, plant = example.robot, example.task, make_plant(servo, example.robot, h, 2, lag)
+    q, dq, errors, taus = example.q0.copy(), np.zeros(robot.nv), [], h * np.arange(1, 11) / 10
+    for k in range(int(round(task.timing.duration * 90))):
+        if k == 90:
+            q[3] -= knock
+        motion = plant.advance(q, dq, tracker.step(k * h, q, dq), q, taus)
+        for s, (x, *_) in zip(taus, motion):
+            desired = task.positions(min(k * h + s, task.t_end))
+            errors.append(np.linalg.norm(robot.positions(x) - desired, axis=1).max())
+        q, dq = motion[-1][:2]
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("servo", ["velocity", "position"])
+def test_a_knock_is_recovered_on_a_servo_that_holds_a_velocity(servo):
+    """The knock above on a velocity servo and on a position servo lagging T = 2h: one second
+    after it the tool is on the motion of the run without it. A lag's joints end each period
+    at (h/T) e^(-h/T) / (1 - e^(-h/T)) = 0.77 of their mean speed, so the measured error rate
+    is far below the one a degraded step commands from: measured, it pushed every degraded
+    step ahead, 8 mm off for the rest of the task. The degraded step now takes the rate of the
+    held velocity it starts from (docs/design.md §14). Bound: after the episode (about 0.5 s)
+    the exact step's correction decays the difference at k_e = 22.5 /s, e^(-11) of a
+    millimetre by then."""
+    knocked, clean = _knocked_errors(servo, 0.2), _knocked_errors(servo, 0.0)
+    after = 2 * 90 * 10  # t = 2 s
+    assert knocked[90 * 10 : after].max() > 1e-2  # the knock moved the tool
+    np.testing.assert_allclose(knocked[after:], clean[after:], rtol=0, atol=1e-7)
 
 
 def test_without_degrade_the_exact_step_raises():
