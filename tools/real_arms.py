@@ -6,8 +6,8 @@ Per arm: the URDF loaded as a user would (``Robot.from_urdf``, its default tip, 
 ambiguous the first listed candidate whose name says tool, hand or end effector), a regular start
 (of 50 seeded draws inside the ranges, the one where the smallest singular value of the points'
 Jacobian is largest), a 5 cm rest-to-rest line of the tool in 1 s
-along a seeded direction (its orientation held, with three points, where the arm's task rank is 6;
-one point otherwise), ``lead="auto"``, ``period=1/rate``, the URDF's velocity limits and
+along a seeded direction (in the plane a planar arm moves in; its orientation held, with three
+points, where the arm's task rank is 6; one point otherwise), ``lead="auto"``, ``period=1/rate``, the URDF's velocity limits and
 15 rad/s². Printed: the joints, nq / nv, the run's status and max error, the fraction of steps the
 compiled kernel took (``tracker.compiled_steps``) and the reasons the others took the general path
 (``tracker.fallback_reasons``; what each means: ``speedratio_pin.compiled.fast.GENERAL_PATH``).
@@ -124,6 +124,8 @@ def line_run(name: str, rate: float = 100.0, seed: int = 0):
     q0 = _start(robot, rng)
     pose = robot.tip_pose(q0)
     direction = rng.normal(size=3)
+    if robot.motion_normal is not None:  # a planar arm: in the plane its points move in
+        direction -= (direction @ robot.motion_normal) * robot.motion_normal
     if robot.nv < 3:  # a planar or 1-DOF chain: along the tool's own velocity
         direction = robot.state(q0).jacobians[0] @ np.ones(robot.nv)
         if not np.linalg.norm(direction) > 1e-9:

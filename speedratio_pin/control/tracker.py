@@ -50,6 +50,7 @@ from ..method.lead import (
     misses,
     singular_motion_lead,
 )
+from ..method.reach import check_in_plane
 from ..method.singular import Singularity, check_leavable
 from ..method.temporal import checked_joint_derivatives, temporal_point
 from ..model.joints import JointMap
@@ -266,6 +267,7 @@ class Tracker:
         self._names = joints.names
         self.order, self.branch, self.on_dwell = given["order"], given["branch"], given["on_dwell"]
         self.start_tolerance = settings["start_tolerance"]
+        check_in_plane(robot, task, self.start_tolerance)
         self.singular_tolerance = settings["singular_tolerance"]
         self.max_joint_rate = settings["max_joint_rate"]
         self.temporal_point = given["temporal_point"]

@@ -127,6 +127,7 @@ class Robot:
         self._bookkeeping(model)
         self.data = model.createData()
         self._task_rank: int | None = None
+        self._motion_normal: tuple[np.ndarray] | None = None
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
@@ -224,15 +225,37 @@ class Robot:
         configurations inside the limits.
         """
         if self._task_rank is None:
-            rng = np.random.default_rng(0)
-            low, high = np.maximum(self.lower, -np.pi), np.minimum(self.upper, np.pi)
             rank = 0
-            for _ in range(4):
-                jac = self.state(self.configuration(rng.uniform(low, high))).jacobians
+            for jac in self._generic_jacobians():
                 values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
                 rank = max(rank, int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY))))
             self._task_rank = rank
         return self._task_rank
+
+    @property
+    def motion_normal(self) -> np.ndarray | None:
+        """The unit normal of the plane every point moves in on a planar arm, else None.
+
+        On a planar arm (revolute axes along one normal n, prismatic ones normal to it) every
+        point's velocity is normal to n at every configuration: the 3 x (4 K nv) matrix of the
+        points' Jacobian columns at the 4 configurations of :attr:`task_rank` has rank 2, and
+        n is its left null vector.
+        """
+        if self._motion_normal is None:
+            columns = np.concatenate([jac.transpose(1, 0, 2).reshape(3, -1)
+                                      for jac in self._generic_jacobians()], axis=1)  # fmt: skip
+            left, values, _ = np.linalg.svd(columns)
+            planar = values[2] <= RANK_TOLERANCE * max(values[0], TINY)
+            self._motion_normal = (left[:, 2].copy() if planar else np.zeros(0),)
+        normal = self._motion_normal[0]
+        return normal if normal.size else None
+
+    def _generic_jacobians(self) -> list[np.ndarray]:
+        """(K, 3, nv) point Jacobians at 4 seeded random configurations inside the limits."""
+        rng = np.random.default_rng(0)
+        low, high = np.maximum(self.lower, -np.pi), np.minimum(self.upper, np.pi)
+        draws = [self.configuration(rng.uniform(low, high)) for _ in range(4)]
+        return [self.state(q).jacobians for q in draws]
 
     @property
     def speed_scale(self) -> np.ndarray:

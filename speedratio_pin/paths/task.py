@@ -296,6 +296,17 @@ class Task:
         sigma = self.timing.derivatives(t, 0)[0]
         return self.path_derivatives(sigma, 0)[:, 0]
 
+    def plane_excursion(self, normal, samples: int = 64) -> float:
+        """The largest distance a point's path gets from its start along ``normal`` [m].
+
+        Over ``samples`` + 1 instants of the timing's domain: how far the task leaves the plane
+        through each start point normal to ``normal`` (a planar arm's, ``Robot.motion_normal``).
+        """
+        normal = np.asarray(normal, dtype=float)
+        times = np.linspace(self.t_start, self.t_end, samples + 1)
+        heights = np.array([self.positions(t) @ normal for t in times])  # (samples + 1, K)
+        return float(np.abs(heights - heights[0]).max())
+
     def path_geometries(self, t: float, m: int = 3) -> list[PathGeometry]:
         """Geometry of each point path at the desired point at time t, in the motion's direction.
 
