@@ -5,12 +5,13 @@
 Per arm: the URDF loaded as a user would (``Robot.from_urdf``, its default tip, or where that is
 ambiguous the first listed candidate whose name says tool, hand or end effector), a regular start
 (of 50 seeded draws inside the ranges, the one where the smallest singular value of the points'
-Jacobian is largest), a 5 cm rest-to-rest line of the tool in 1 s
-along a seeded direction (in the plane a planar arm moves in; its orientation held, with three
-points, where the arm's task rank is 6; one point otherwise), ``lead="auto"``, ``period=1/rate``, the URDF's velocity limits and
-15 rad/s². Printed: the joints, nq / nv, the run's status and max error, the fraction of steps the
-compiled kernel took (``tracker.compiled_steps``) and the reasons the others took the general path
-(``tracker.fallback_reasons``; what each means: ``speedratio_pin.compiled.fast.GENERAL_PATH``).
+Jacobian is largest), a 5 cm rest-to-rest line of the tool in 1 s along a seeded direction (in
+the plane a planar arm moves in; its orientation held, with three points, where the arm's task
+rank is 6; one point otherwise), ``lead="auto"``, ``period=1/rate``, the URDF's velocity limits
+and 15 rad/s². Printed: the joints, nq / nv, the run's status and max error, the fraction of
+steps the compiled kernel took (``tracker.compiled_steps``) and the reasons the others took the
+general path (``tracker.fallback_reasons``; what each means:
+``speedratio_pin.compiled.fast.GENERAL_PATH``).
 """
 
 from __future__ import annotations
