@@ -62,6 +62,10 @@ class PerformanceWarning(UserWarning):
     """A tracker's steps take the general path for a reason that persists (named once)."""
 
 
+class ModelWarning(UserWarning):
+    """A model that loads but holds something a user likely did not mean (an empty range)."""
+
+
 class KernelCacheWarning(RuntimeWarning):
     """numba's cache of the compiled kernels was corrupt: the bad entries were rebuilt."""
 

@@ -11,14 +11,17 @@ joint kinds and velocity coordinates are in :mod:`.coordinates`, the named robot
 
 from __future__ import annotations
 
+import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from types import FrameType
 
 import numpy as np
 import pinocchio as pin
 
 from ..checks import real_array, vector
-from ..exceptions import StateError, StateTypeError
+from ..exceptions import ModelWarning, StateError, StateTypeError
 from ..maths.redundancy import default_speed_scale, linear_coordinates
 from ..tolerances import RANK_TOLERANCE, TINY
 from . import named_robots
@@ -36,6 +39,35 @@ __all__ = ["Robot", "KinematicState", "ROBOTS_DIR"]
 
 def _state_vector(x, size: int, what: str, hint: str = "") -> np.ndarray:
     return vector(x, size, what, StateError, StateTypeError, hint)
+
+
+def _warn_empty_ranges(names, lower: np.ndarray, upper: np.ndarray) -> None:
+    """One :class:`ModelWarning` naming the joints whose range is a single value.
+
+    A URDF ``<limit>`` of a revolute or prismatic joint without ``lower`` and ``upper`` gives
+    [0, 0] (the URDF default, which Pinocchio keeps): such a joint cannot move, and the first
+    motion that needs it raises a :class:`~speedratio_pin.exceptions.JointRangeError`.
+    """
+    empty = [f"{n} [{lo:g}, {hi:g}]" for n, lo, hi in zip(names, lower, upper)
+             if np.isfinite(lo) and lo >= hi]  # fmt: skip
+    if empty:
+        warnings.warn(
+            f"joint range empty, the joint cannot move: {', '.join(empty)} (a URDF <limit> "
+            "without lower and upper defaults to 0); give the range in the URDF, lock the "
+            "joint (locked=...), or make it continuous",
+            ModelWarning,
+            stacklevel=_callers_level(),
+        )
+
+
+def _callers_level() -> int:
+    """The ``stacklevel`` of the first frame outside this package (the user's call)."""
+    package = __name__.partition(".")[0]
+    frame: FrameType | None = sys._getframe(2)  # the frame that called the warning's function
+    level = 2
+    while frame is not None and frame.f_globals.get("__name__", "").startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 class Robot:
@@ -137,6 +169,7 @@ class Robot:
         self._unit_pairs, self._quaternions = layout.unit_pairs, layout.quaternions
         self.velocity_joint = layout.velocity_joint
         self.lower, self.upper = layout.lower, layout.upper
+        _warn_empty_ranges(self.velocity_names, self.lower, self.upper)
         self._speeds(model)
         self._multi_dof = any(model.joints[j].nv > 1 for j in range(1, model.njoints))
         self._has_mimic = bool(self.mimic)

@@ -20,7 +20,7 @@ from helpers import (
 )
 
 from speedratio_pin import Robot
-from speedratio_pin.exceptions import StateError, StateTypeError
+from speedratio_pin.exceptions import ModelWarning, StateError, StateTypeError
 from speedratio_pin.maths.geometry import PathGeometry
 from speedratio_pin.maths.redundancy import SelfMotion, metric_weight, range_metric
 from speedratio_pin.method.coordination import coordinate
@@ -131,7 +131,8 @@ def test_speed_scale_is_the_velocity_limit_else_the_median_of_its_kind(tmp_path)
     based = Robot.from_urdf(path, tip="l5", root_joint="planar")  # base x, y [m], θ [rad]
     assert based.velocity_names[:3] == ["base_x", "base_y", "base_theta"]
     np.testing.assert_array_equal(based.speed_scale, [0.5, 0.5, 3.0, 2.0, 0.5, 4.0, 3.0, 0.5])
-    pendulum = Robot.from_urdf(ERD / "double_pendulum_description/urdf/double_pendulum.urdf")
+    with pytest.warns(ModelWarning):  # its ranges are [0, 0] (test_empty_ranges.py)
+        pendulum = Robot.from_urdf(ERD / "double_pendulum_description/urdf/double_pendulum.urdf")
     np.testing.assert_array_equal(pendulum.speed_scale, [1.0, 1.0])  # no limit anywhere
 
 

@@ -17,7 +17,7 @@ from speedratio_pin import (
     UnknownFrameError,
     simulate,
 )
-from speedratio_pin.exceptions import FrameTypeError, ModelTypeError, StateError
+from speedratio_pin.exceptions import FrameTypeError, ModelTypeError, ModelWarning, StateError
 from speedratio_pin.method.lead import resolve_lead
 from speedratio_pin.model.named_robots import example_robot_data_dir
 from speedratio_pin.paths import ConstantOrientation, Line
@@ -307,7 +307,8 @@ def test_a_planar_3r_tracks_a_planar_line():
 
 
 def test_zero_velocity_limits_are_no_limit():
-    robot = Robot.from_urdf(ERD / "double_pendulum_description/urdf/double_pendulum.urdf")
+    with pytest.warns(ModelWarning, match="joint range empty"):  # its ranges are [0, 0] too
+        robot = Robot.from_urdf(ERD / "double_pendulum_description/urdf/double_pendulum.urdf")
     assert robot.model.velocityLimit.tolist() == [0.0, 0.0]  # as the URDF writes it
     assert robot.velocity_limit.tolist() == [np.inf, np.inf]
 
