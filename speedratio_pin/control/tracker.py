@@ -707,9 +707,9 @@ class Tracker:
         rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
         box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
         omega = min(self.feedback.decay_rate, 0.25 / h)
-        rates = seen.state.jacobians @ start - seen.desired[:, 1]
-        target = seen.desired[:, 2] - 2 * omega * rates - omega**2 * seen.errors
-        return start, box, omega, target, rates
+        error_rates = seen.state.jacobians @ start - seen.desired[:, 1]
+        target = seen.desired[:, 2] - 2 * omega * error_rates - omega**2 * seen.errors
+        return start, box, omega, target, error_rates
 
     def command(self, plan: StepPlan) -> Command:
         """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.

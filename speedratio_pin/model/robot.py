@@ -158,8 +158,7 @@ class Robot:
         self.nq, self.nv = model.nq, model.nv
         self._bookkeeping(model)
         self.data = model.createData()
-        self._task_rank: int | None = None
-        self._motion_normal: tuple[np.ndarray] | None = None
+        self._generic_terms: tuple[int, np.ndarray | None] | None = None
 
     def _bookkeeping(self, model: pin.Model) -> None:
         """Names, index maps and limits per joint and per velocity coordinate."""
@@ -257,13 +256,7 @@ class Robot:
         the task implies is not a singularity. Computed once, from 4 seeded random
         configurations inside the limits.
         """
-        if self._task_rank is None:
-            rank = 0
-            for jac in self._generic_jacobians():
-                values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
-                rank = max(rank, int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY))))
-            self._task_rank = rank
-        return self._task_rank
+        return self._generic()[0]
 
     @property
     def motion_normal(self) -> np.ndarray | None:
@@ -274,21 +267,27 @@ class Robot:
         points' Jacobian columns at the 4 configurations of :attr:`task_rank` has rank 2, and
         n is its left null vector.
         """
-        if self._motion_normal is None:
-            columns = np.concatenate([jac.transpose(1, 0, 2).reshape(3, -1)
-                                      for jac in self._generic_jacobians()], axis=1)  # fmt: skip
+        return self._generic()[1]
+
+    def _generic(self) -> tuple[int, np.ndarray | None]:
+        """(:attr:`task_rank`, :attr:`motion_normal`), computed once.
+
+        From the points' Jacobians at 4 seeded random configurations inside the limits.
+        """
+        if self._generic_terms is None:
+            rng = np.random.default_rng(0)
+            low, high = np.maximum(self.lower, -np.pi), np.minimum(self.upper, np.pi)
+            draws = [self.configuration(rng.uniform(low, high)) for _ in range(4)]
+            jacobians = [self.state(q).jacobians for q in draws]
+            rank = 0
+            for jac in jacobians:
+                values = np.linalg.svd(jac.reshape(-1, self.nv), compute_uv=False)
+                rank = max(rank, int(np.sum(values > RANK_TOLERANCE * max(values[0], TINY))))
+            columns = np.concatenate([j.transpose(1, 0, 2).reshape(3, -1) for j in jacobians], 1)
             left, values, _ = np.linalg.svd(columns)
             planar = values[2] <= RANK_TOLERANCE * max(values[0], TINY)
-            self._motion_normal = (left[:, 2].copy() if planar else np.zeros(0),)
-        normal = self._motion_normal[0]
-        return normal if normal.size else None
-
-    def _generic_jacobians(self) -> list[np.ndarray]:
-        """(K, 3, nv) point Jacobians at 4 seeded random configurations inside the limits."""
-        rng = np.random.default_rng(0)
-        low, high = np.maximum(self.lower, -np.pi), np.minimum(self.upper, np.pi)
-        draws = [self.configuration(rng.uniform(low, high)) for _ in range(4)]
-        return [self.state(q).jacobians for q in draws]
+            self._generic_terms = (rank, left[:, 2].copy() if planar else None)
+        return self._generic_terms
 
     @property
     def speed_scale(self) -> np.ndarray:
