@@ -64,6 +64,9 @@ GENERAL_PATH: dict[str, tuple[bool, str]] = {
     "degraded episode": (False, "a degraded step (Tracker.degraded_step, BVLS in scipy) and the "
                          "first exact step after it; the recovering exact steps that follow "
                          "are compiled"),
+    "singular departure": (False, "a singular departure's timed holds (control/timed.py: "
+                           "scipy's bounded least squares on the forward kinematics), on a "
+                           "servo that holds a velocity, while a rest start ramps"),
     "input types": (False, "t not a float, q or dq not float64 arrays of the model's sizes: the "
                     "general path converts them or raises its typed error"),
     "no lead": (False, "no leading joint chosen yet"),

@@ -23,7 +23,8 @@ import copy
 import numpy as np
 
 from ..exceptions import SpeedRatioError
-from ..tolerances import REST_FRACTION, TINY
+from ..tolerances import RECOVERED_ERROR, REST_FRACTION, TINY
+from .timed import Departure
 
 __all__ = ["HORIZON", "leaving_branch", "look_ahead"]
 
@@ -42,8 +43,12 @@ def look_ahead(tracker, t: float, q: np.ndarray, dq: np.ndarray) -> int:
     """
     if not tracker.period:
         return 1
-    scores = {sign: _rollout(_trial(tracker, sign), t, q, dq) for sign in (1, -1)}
-    return min(scores, key=lambda sign: (*scores[sign], -sign))
+    runs = {sign: _rollout(_trial(tracker, sign), t, q, dq) for sign in (1, -1)}
+    sign = min(runs, key=lambda sign: (*runs[sign][0], -sign))
+    holds, ends = runs[sign][1]
+    if tracker.servo.holds_velocity and len(holds):  # the timed holds' reference (.timed)
+        tracker._departure = Departure(t, float(tracker.period), np.array(holds), np.array(ends))
+    return sign
 
 
 def _trial(tracker, sign: int):
@@ -58,24 +63,42 @@ def _trial(tracker, sign: int):
     return trial
 
 
-def _rollout(trial, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[float, float, float]:
-    """(failed, delay at the end, largest error) of ``trial`` run on an ideal servo."""
+def _rollout(trial, t: float, q: np.ndarray, dq: np.ndarray):
+    """((failed, delay at the end, largest error), (holds, ends)) of ``trial`` on an ideal servo.
+
+    The held velocities (``dq_hold``) of its steps until one is neither slowed nor behind the
+    task's timing by more than RECOVERED_ERROR (1e-5 m), and the configurations they end at
+    (q ⊕ h dq_hold, where the polynomial ends too: the held velocity is its mean): the
+    departure (:class:`~.timed.Departure`).
+    """
     h, robot = float(trial.period), trial.robot
     end = min(trial.task.t_end, t + HORIZON)
     steps = max(int(np.ceil((end - t) / h)), 1)
-    worst, delay = 0.0, 0.0
+    worst, delay, holds, ends, departing = 0.0, 0.0, [], [], True
     q, dq = np.array(q, dtype=float), np.array(dq, dtype=float)
     for k in range(steps):
         try:
             command = trial.general_step(t + k * h, q, dq)
         except SpeedRatioError:
-            return 1.0, float(steps - k), np.inf  # failed: the earlier, the worse
+            return (1.0, float(steps - k), np.inf), ([], [])  # failed: the earlier, the worse
         worst = max(worst, float(np.linalg.norm(command.info.errors, axis=1).max()))
         delay = command.info.delay
+        behind = command.info.saturated or _behind(trial, t + k * h, command.info)
+        departing = departing and (k == 0 or behind)
+        if departing and command.dq_hold is not None:
+            holds.append(command.dq_hold)
+            ends.append(robot.integrate(q, command.dq_hold * h))
         jerk = command.dddq if command.dddq is not None else 0.0 * dq
         q = robot.integrate(q, command.dq * h + command.ddq * (h * h / 2) + jerk * (h**3 / 6))
         dq = command.dq + command.ddq * h + jerk * (h * h / 2)
-    return 0.0, delay, worst
+    return (0.0, delay, worst), (holds, ends)
+
+
+def _behind(trial, t: float, info) -> bool:
+    """True when a point of ``info``'s step is more than RECOVERED_ERROR behind P(t)."""
+    task = trial.task
+    gap = task.positions(min(t, task.t_end)) - task.positions(info.task_time)
+    return float(np.linalg.norm(gap, axis=1).max()) > RECOVERED_ERROR
 
 
 def leaving_branch(tracker, t: float, q: np.ndarray, dq: np.ndarray, situation) -> int | str:
@@ -92,5 +115,8 @@ def leaving_branch(tracker, t: float, q: np.ndarray, dq: np.ndarray, situation) 
         tracker._branch_choice = None
         return "auto"
     if tracker._branch_choice is None:
-        tracker._branch_choice = look_ahead(tracker, t, q, dq)
+        choice = look_ahead(tracker, t, q, dq)
+        if not tracker.period:  # a first step without a period: looked at again with one
+            return choice
+        tracker._branch_choice = choice
     return tracker._branch_choice

@@ -165,6 +165,10 @@ class Recovery:
             self.episode = True
             self._stalled_since = None
 
+    def departed(self) -> None:
+        """A timed hold was commanded (:mod:`.timed`): an episode its exact steps end."""
+        self.degrading, self.episode, self._stalled_since = False, True, None
+
     def diverging(self, t: float, error: float, max_deviation: float | None) -> bool:
         """True when degraded steps held the error above ``max_deviation`` too long.
 

@@ -75,6 +75,7 @@ from .servo import Servo, UnseenCommands, end_velocity, held_velocity
 from .settings import check_settings, positive
 from .stages import LeadPolicy, Limiter, SingularityStrategy
 from .strategies import DEFAULT_STRATEGIES, Ordinary, Situation, select
+from .timed import Departure, reached_time, timed_hold, tube_box
 
 __all__ = ["StepInfo", "Command", "StepPlan", "Tracker", "register_fast_step"]
 
@@ -100,6 +101,11 @@ RESUME_RATE = 0.5
 #: that keeps the timing (``max_lag``).
 _STALLED = "the exact step's clock stopped or crawling"
 _KEEPING_TIME = "the exact step's clock lags more than max_lag: the timing kept"
+_DEPARTING = "a singular departure: the held velocity nearest the timing (.timed)"
+#: A departure goes on past its first lagging step (the second) only where the timed hold ends
+#: the period at most this fraction of the exact run's error from the timing: elsewhere the lag
+#: lies along the lost direction, where no hold helps, and the exact step is compiled.
+DEPARTURE_GAIN = 0.8
 
 #: The common step's compiled implementation, a callable ``factory(tracker)`` whose result has
 #: ``.step(t, q, dq) -> Command | None`` (None: take the general path). The tracker does not
@@ -366,6 +372,7 @@ class Tracker:
         self.recovery.reset()
         self._branch_choice: int | None = None
         self._keeping_time = False  # degraded steps that keep the timing (max_lag)
+        self._departure: Departure | None = None  # a singular departure's timed holds (.timed)
         self.clock.plan = None
         if self._learner is not None:
             self._learner.forget_time()
@@ -405,14 +412,16 @@ class Tracker:
             if period is not None:
                 self._apply_period(period)
         fast = self._fast
-        if fast is not None and not self.recovery.degrading:
+        if fast is not None and not self.recovery.degrading and not self._departing(t):
             command = fast.step(t, q, dq)  # the common step, compiled; None: general path
             if command is not None:
                 self.compiled_steps += 1
                 command = self._recovering(t, command) if self.recovery.episode else command
             reason = fast.declined, fast.declined_persists
         else:
-            command, reason = None, self._no_fast or ("degraded episode", False)
+            command, reason = None, self._no_fast or (
+                "degraded episode" if self.recovery.degrading else "singular departure", False
+            )  # fmt: skip
         if command is None:
             command = self.general_step(t, q, dq)
             self._count_general(*reason)
@@ -466,6 +475,10 @@ class Tracker:
         """
         try:
             plan = self.plan(t, q, dq)
+            if self._departing(t):
+                command = self._timed(t, q, dq, plan)
+                if command is not None:
+                    return command
             stopped = plan.scaling.saturated and plan.scaling.clock_rate <= STOPPED_FRACTION
             stalled = self.recovery.stalled(t, stopped)
             slow = plan.scaling.clock_rate < RESUME_RATE * plan.clock.rate
@@ -484,6 +497,10 @@ class Tracker:
         except (JointRangeError, StrategyChainError):
             raise  # the path pushes a joint into its range end; a chain that claims nothing
         except (LimitsError, SingularityError) as cause:
+            if isinstance(cause, LimitsError) and self._departing(t):
+                command = self._timed(t, q, dq)
+                if command is not None:
+                    return command
             if self._can_degrade():
                 return self.degraded_step(t, q, dq, cause, getattr(cause, "exact", None))
             if self._period is None and not self._started:
@@ -494,6 +511,11 @@ class Tracker:
         """True when the time-scaled ``plan`` leaves a point ``max_lag`` behind its timing."""
         scaling = plan.scaling
         return scaling.saturated and self.lags(plan.t, plan.clock.time, scaling.clock_rate)
+
+    def _departing(self, t: float) -> bool:
+        """True within a singular departure's timed holds (:mod:`.timed`, ``max_lag`` given)."""
+        return (self._departure is not None and self._departure.covers(t)
+                and self.max_lag is not None and self._can_degrade())  # fmt: skip
 
     def lags(self, t: float, time: float, rate: float) -> bool:
         """True when a time-scaled step (clock at τ = ``time``, rate ν) leaves a point behind.
@@ -702,14 +724,60 @@ class Tracker:
         a measured ė that low pushed every degraded step ahead, 8 mm off on lamina-ramped.
         """
         start = self._last_hold if self._last_hold is not None else seen.dq
-        low, high = acceleration_box(self.limiter, self.joints.positions(seen.q), start, h,
-                                     self.servo.holds_velocity)  # fmt: skip
-        rate = self.max_joint_rate  # without velocity limits, |q̇| stays below it too
-        box = np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
+        box = self._acceleration_box(seen.q, start, h)
         omega = min(self.feedback.decay_rate, 0.25 / h)
         error_rates = seen.state.jacobians @ start - seen.desired[:, 1]
         target = seen.desired[:, 2] - 2 * omega * error_rates - omega**2 * seen.errors
         return start, box, omega, target, error_rates
+
+    def _acceleration_box(self, q, start: np.ndarray, h: float):
+        """(lo, hi) of q̈ from the velocity ``start`` (:func:`.degraded.acceleration_box`).
+
+        Also |q̇| below ``max_joint_rate`` at the period's end (without velocity limits too).
+        """
+        low, high = acceleration_box(self.limiter, self.joints.positions(q), start, h,
+                                     self.servo.holds_velocity)  # fmt: skip
+        rate = self.max_joint_rate
+        return np.maximum(low, (-rate - start) / h), np.minimum(high, (rate - start) / h)
+
+    def _timed(self, t: float, q, dq, plan: StepPlan | None = None) -> Command | None:
+        """The timed hold of a singular departure's step (:mod:`.timed`), or None.
+
+        None where it would leave a point further than ``max_lag`` from its timed position, and
+        (ending the departure) where its second step gains too little (:data:`DEPARTURE_GAIN`).
+        ``plan``: the exact step (None where the limits refused it). It commits the clock at
+        the task time the points reach (:func:`.timed.reached_time`), and an episode the
+        exact steps recover from once the departure's steps are over.
+        """
+        h, departure = float(self._period or 0.0), cast(Departure, self._departure)
+        seen = plan if plan is not None else self.observe(t, q, dq)
+        start = self._last_hold if self._last_hold is not None else seen.dq
+        low, high = self._acceleration_box(seen.q, start, h)
+        k = departure.step_of(t)
+        box = tube_box(self.robot, seen.q, departure.ends[k], (start + low * h, start + high * h),
+                       h)  # fmt: skip
+        hold = timed_hold(self.robot, self.task, seen.q, t, h, departure.holds[k], box)
+        worst = float(hold.errors.max())
+        if k == 1 and not worst <= DEPARTURE_GAIN * float(hold.reference_errors.max()):
+            self._departure = None  # the lag lies along the lost direction: the exact step's
+            return None
+        if not worst <= cast(float, self.max_lag):
+            return None
+        ddq = (hold.velocity - start) / h
+        joint = np.array([start + ddq * (h / 2), ddq, np.zeros_like(ddq)])[: self.order]
+        self._started, self._last_rate = True, None
+        self.recovery.departed()
+        reached = reached_time(self.task, hold.positions, seen.clock.time,
+                               min(t + h, self.task.t_end))  # fmt: skip
+        self.clock.commit(t, seen.clock._replace(time=reached - h), 1.0, 0.0)  # τ(t + h)
+        lead = plan.coordination.lead if plan is not None else self.lead
+        lead = int(np.argmax(np.abs(ddq))) if lead is None else lead
+        info = StepInfo(
+            lead, Singularity.NONSINGULAR, False, seen.errors, seen.error_rates, None,
+            np.zeros(0), True, 0 if plan is None else plan.point, False, seen.clock.time,
+            seen.clock.delay, 1.0, _DEPARTING, Status.DEGRADED, worst,
+        )  # fmt: skip
+        return self._servo_command(seen.q, joint, info, seen.clock.time, 1.0)
 
     def command(self, plan: StepPlan) -> Command:
         """The joint command of ``plan`` (Eqs. 23-25); commits the clock, lead and servo state.
