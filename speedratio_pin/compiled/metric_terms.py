@@ -50,12 +50,10 @@ def metric_terms(ip, fp, q, W):
             continue
         low_end = near_low <= near_high
         distance, sign = (near_low, 1.0) if low_end else (near_high, -1.0)
-        if distance < NEAREST * zone:  # held at its closest value, no derivatives
-            rows[0, j] = base * _zone_derivative(NEAREST * zone, zone, 0)
-            continue
-        rows[0, j] = base * _zone_derivative(distance, zone, 0)
-        rows[1, j] = base * _zone_derivative(distance, zone, 1) * sign
-        rows[2, j] = base * _zone_derivative(distance, zone, 2)
+        held = distance < NEAREST * zone  # held at its closest value, no derivatives
+        at = NEAREST * zone if held else distance
+        for m in range(1 if held else 3):  # m not a constant: one compile of _zone_derivative
+            rows[m, j] = base * _zone_derivative(at, zone, m) * (sign if m == 1 else 1.0)
 
 
 @accessor

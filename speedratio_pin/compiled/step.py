@@ -252,9 +252,10 @@ def _finish(ip, fp, st, S, q, dq, t, base, out, W, lead):
     status, point = _temporal_point(ip, u, k)
     if status:
         return status
-    rates = out[ip[Y_RATES] : ip[Y_RATES] + order]
+    # a strided view (layout "A", as the time scaler's rows): lead_rates is compiled once
+    rates = out[ip[Y_RATES] : ip[Y_RATES] + order : 1]
     C, curve = block(W, ip, W_COR, 4 * k, 3), block(W, ip, W_CURVE, order * k, 3)
-    norm_sq = lead_rates(C, 4 * point, curve, point, k, order, rates)
+    norm_sq = lead_rates(C[4 * point : 4 * point + 4], curve, point, k, order, rates)
     status = _dwell(ip, st, C, n, best, point, rates[0], norm_sq)
     if status:
         return status

@@ -69,29 +69,29 @@ ROWS = SCALE_ROWS
 
 
 @jit
-def lead_rates(C, row, curve, point, k, order, rates):
-    """λ̇, λ̈ (, λ⃛) of a corrected motion (rows row+1.. of C: Ṗ*, P̈*, P⃛*) (Eqs. 20-22).
+def lead_rates(C, curve, point, k, order, rates):
+    """λ̇, λ̈ (, λ⃛) of a corrected motion (rows 1-3 of C: Ṗ*, P̈*, P⃛*) (Eqs. 20-22).
 
     ``curve``: r_λ^(p) of every point (row (p-1) K + point); returns |r_λ'|².
     """
     c1, c2, c3 = point, k + point, 2 * k + point
     norm_sq = curve[c1, 0] * curve[c1, 0] + curve[c1, 1] * curve[c1, 1]
     norm_sq += curve[c1, 2] * curve[c1, 2]
-    rate1 = (C[row + 1, 0] * curve[c1, 0] + C[row + 1, 1] * curve[c1, 1]
-             + C[row + 1, 2] * curve[c1, 2]) / norm_sq  # fmt: skip
+    rate1 = (C[1, 0] * curve[c1, 0] + C[1, 1] * curve[c1, 1]
+             + C[1, 2] * curve[c1, 2]) / norm_sq  # fmt: skip
     rates[0] = rate1
     rate2 = 0.0
     if order >= 2:
         acc = 0.0
         for c in range(3):
-            acc += (C[row + 2, c] - rate1**2 * curve[c2, c]) * curve[c1, c]
+            acc += (C[2, c] - rate1**2 * curve[c2, c]) * curve[c1, c]
         rate2 = acc / norm_sq
         rates[1] = rate2
     if order >= 3:
         acc = 0.0
         for c in range(3):
             known3 = 3 * rate1 * rate2 * curve[c2, c] + rate1**3 * curve[c3, c]
-            acc += (C[row + 3, c] - known3) * curve[c1, c]
+            acc += (C[3, c] - known3) * curve[c1, c]
         rates[2] = acc / norm_sq
     return norm_sq
 
@@ -115,7 +115,7 @@ def _rates_at(ip, fp, W, base, out, curve, point, nu, alpha, order, rates):
             velocity = out[ip[Y_ERATE] + 3 * point + a] + D[4 * point + 1, a]
             star[1, a], star[2, a] = d1, d2 - (kv * (velocity - d1) + kp * error)
             star[3, a] = d3
-    lead_rates(star, 0, curve, point, k, order, rates)
+    lead_rates(star, curve, point, k, order, rates)
 
 
 @jit
@@ -222,7 +222,8 @@ def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, mo
     fits, _ = _try(ip, fp, n, trial, q, h, ahead, order, R, target)
     if not fits:
         return False, 0.0
-    R[_FOUND, :order] = trial
+    for p in range(order):  # loops, not slice copies (whose shape checks compile slowly)
+        R[_FOUND, p] = trial[p]
     if lo > 1.0:  # only a faster clock keeps the velocity within the jump bound
         return True, low
     for _ in range(BISECTIONS):
@@ -231,7 +232,8 @@ def _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, mo
         fits, _ = _try(ip, fp, n, trial, q, h, ahead, order, R, target)
         if fits:
             low = middle
-            R[_FOUND, :order] = trial
+            for p in range(order):
+                R[_FOUND, p] = trial[p]
         else:
             high = middle
     return True, low
@@ -274,11 +276,13 @@ def time_scale(ip, fp, st, W, base, out, curve, point, n, rates, q, dq, h, order
     ahead = h / fp[ip[P_O_SC] + S_REACH]
     _bounds(ip, fp, q, dq, h, ahead, R)
     trial = R[_TRIAL, :order]
-    trial[:] = rates
+    for p in range(order):  # loops, not slice copies (whose shape checks compile slowly)
+        trial[p] = rates[p]
     fits, clipped = _try(ip, fp, n, trial, q, h, ahead, order, R, math.nan)
     if fits:  # the nominal clock, λ̈ (λ⃛) clipped or not
         st[T_SAT] = 1.0 if clipped else 0.0
-        rates[:] = trial
+        for p in range(order):
+            rates[p] = trial[p]
         return 0
     most = fp[ip[P_O_SC] + S_SCALEMAX] / max(nu, TINY)
     found, x = _search(ip, fp, st, W, base, out, curve, point, n, q, h, ahead, order, R, most,
@@ -286,7 +290,8 @@ def time_scale(ip, fp, st, W, base, out, curve, point, n, rates, q, dq, h, order
     stop = STOPPED_FRACTION * (1.0 + MARGIN)  # general_step's "stopped" and _check_range's
     if not found or x * nu <= stop or x * nu / max(nu, TINY) <= stop:
         return 12  # a stopped clock: the general path (a stall, a range end, its error)
-    rates[:] = R[_FOUND, :order]
+    for p in range(order):
+        rates[p] = R[_FOUND, p]
     st[T_SAT], st[T_ONU] = 1.0, x * nu
     st[T_BJOINT], st[T_BKIND] = _tightest(ip, fp, n, rates, R)
     return 0
