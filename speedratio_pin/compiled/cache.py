@@ -26,13 +26,14 @@ from pathlib import Path
 import numba
 from numba.core import config
 from numba.core.caching import FunctionCache, UserProvidedCacheLocator
+from numba.core.registry import CPUDispatcher
 from numba.misc.appdirs import AppDirs
 
 from ..exceptions import KernelCacheWarning
 
 __all__ = [
-    "PYTHON_ONLY", "RebuildingCache", "cache_locations", "cached_jit", "drop_stale",
-    "sources_digest",
+    "PYTHON_ONLY", "RebuildingCache", "StageDispatcher", "cache_locations", "cached_jit",
+    "drop_stale", "sources_digest",
 ]
 
 HERE = Path(os.path.abspath(os.path.dirname(__file__)))  # as numba sees it (not resolved)
@@ -143,14 +144,40 @@ class RebuildingCache(FunctionCache):
             )
 
 
-def cached_jit(**options):
-    """``numba.njit(cache=True, **options)`` whose dispatchers cache in a RebuildingCache."""
+class StageDispatcher(CPUDispatcher):
+    """The dispatcher of a kernel stage compiled without numba's Python wrapper.
+
+    Compiled code calls it as any jitted function; a call from Python raises ``TypeError``
+    (numba would call a null entry point: the process would crash).
+    """
+
+    def __call__(self, *args, **kwargs):
+        """Refuse: a stage has no Python entry point."""
+        raise TypeError(
+            f"{self.py_func.__qualname__} is a stage of the compiled step, compiled without a "
+            "Python wrapper: call it from jitted code (or its .py_func)"
+        )
+
+
+def cached_jit(python: bool = True, **options):
+    """``numba.njit(cache=True, **options)`` whose dispatchers cache in a RebuildingCache.
+
+    ``python=False``: no Python wrapper and no cfunc wrapper (``no_cpython_wrapper``,
+    ``no_cfunc_wrapper``), a :class:`StageDispatcher`: less to compile for a function that only
+    compiled code calls.
+    """
+    if not python:
+        options = dict(options, no_cpython_wrapper=True, no_cfunc_wrapper=True)
     decorator = numba.njit(cache=True, **options)
 
     def jit(function):
-        dispatcher = decorator(function)
         if numba.config.DISABLE_JIT:  # NUMBA_DISABLE_JIT=1: the plain function, no cache
-            return dispatcher
+            return decorator(function)
+        if python:
+            dispatcher = decorator(function)
+        else:
+            dispatcher = StageDispatcher(py_func=function, locals={},
+                                         targetoptions=dict(options, nopython=True))  # fmt: skip
         dispatcher._cache = RebuildingCache(dispatcher.py_func)
         return dispatcher
 

@@ -11,7 +11,7 @@ differences in tests/compiled/test_compiled.py.
 
 from __future__ import annotations
 
-from .layout import P_O_POINTS, jit
+from .layout import P_O_POINTS, entry, jit
 
 __all__ = ["curve_terms", "jacobian_terms", "point_kinematics"]
 
@@ -119,7 +119,7 @@ def curve_rows(S, r, t1, t2, t3, order, out):
                 out[row, 0], out[row, 1], out[row, 2] = z0 + c0, z1 + c1, z2 + c2
 
 
-@jit
+@entry
 def curve_terms(S, r, t1, t2, t3, order, out, scratch=None):
     """d^k r_i/dλ^k, k = 1..order (<= 3), along θ' = t1, θ'' = t2, θ''' = t3: out (order, K, 3).
 
@@ -180,7 +180,7 @@ def jacobian_rows(S, r, t1, t2, curve1, curve2, order, out):
         v5 += s5 * a1
 
 
-@jit
+@entry
 def jacobian_terms(S, r, t1, t2, curve1, curve2, order, out, scratch=None):
     """λ-derivatives of the point Jacobians along θ' = t1 (, θ'' = t2): out (order, 3K, nv).
 

@@ -138,8 +138,14 @@ T_HAS, T_T, T_TAU, T_NU, T_ALPHA, T_HASRATE, T_RATE, T_LEAD = range(8)
 T_OTAU, T_ONU, T_OALPHA, T_ODELAY, T_OPOINT = 8, 9, 10, 11, 12
 T_HASHOLD, T_SAT, T_BJOINT, T_BKIND = 15, 16, 17, 18  # the time scaler's outcome
 
-#: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`).
-jit = cached_jit(boundscheck=False, nogil=True, error_model="numpy")
+#: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`), compiled without
+#: numba's Python and cfunc wrappers (:class:`.cache.StageDispatcher`: only compiled code calls
+#: them; a call from Python raises TypeError): each wrapper was lowered, optimized and machine-
+#: compiled for every stage at a cold start, for nothing.
+jit = cached_jit(python=False, boundscheck=False, nogil=True, error_model="numpy")
+#: The kernels called from Python (:mod:`.fast`: step_entry, aim_entry, clock_at; the tests: a
+#: few stages of linalg, kinematics_terms, metric_terms and servo_terms): with the wrappers.
+entry = cached_jit(boundscheck=False, nogil=True, error_model="numpy")
 #: The pipeline functions (a few calls of stages each): inlined into their caller at numba's
 #: IR level, which saves the calls' argument passing (measured: 8 % of the kernel); the stages
 #: themselves stay separate functions (inlining them too made the kernel slower).

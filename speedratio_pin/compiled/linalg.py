@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .layout import jit
+from .layout import entry, jit
 
 __all__ = [
     "cholesky", "cholesky_solve", "deflated_solve", "gram", "inverse", "inverse_trace",
@@ -64,7 +64,7 @@ def cholesky_solve(lower, inv, b, x):
         x[i] = acc * inv[i]
 
 
-@jit
+@entry
 def gram(a, out):
     """Set out = aᵀa (both triangles); returns its trace."""
     m, n = a.shape
@@ -158,7 +158,7 @@ def _null_basis(lower, inv, basis, previous, e):
             break
 
 
-@jit
+@entry
 def truncated_factor(g, trace, shifted, lower, inv, basis, previous, e):
     """The factor of a⁺ (a: m × n of rank n - d) truncated at rank n - d, and null a.
 
@@ -204,7 +204,7 @@ def deflated_solve(lower, inv, basis, x):
             x[i] -= along * basis[a, i]
 
 
-@jit
+@entry
 def pinv_apply(a, lower, inv, basis, y, x):
     """Set x = a⁺ y with the factor of :func:`truncated_factor`: (I - VᵀV)(G + s VᵀV)⁻¹ aᵀ y."""
     m, n = a.shape
@@ -216,7 +216,7 @@ def pinv_apply(a, lower, inv, basis, y, x):
     deflated_solve(lower, inv, basis, x)
 
 
-@jit
+@entry
 def inverse(a, out):
     """Set out = a⁻¹ (a: d × d, overwritten) by Gauss-Jordan with partial pivoting.
 
@@ -255,7 +255,7 @@ def inverse(a, out):
     return math.sqrt(size * inverse_size)
 
 
-@jit
+@entry
 def stacked_gram(M, out, nv):
     """Set out = 𝕁ᵀ𝕁 for 𝕁 = [J* | -T] (Eq. 39): column nv - 1 + i is zero but in rows 3i..3i+2.
 
@@ -280,7 +280,7 @@ def stacked_gram(M, out, nv):
     return trace
 
 
-@jit
+@entry
 def stacked_t_apply(M, y, x, nv):
     """Set x = 𝕁ᵀ y (the sums of aᵀ y without the zero terms of 𝕁's T columns)."""
     split = nv - 1

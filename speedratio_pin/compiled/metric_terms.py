@@ -12,7 +12,7 @@ and the metric is the constant 1/s². :func:`weighted` gives (W n_1)^(m) of (R_p
 from __future__ import annotations
 
 from ..maths.redundancy import NEAREST, POWER
-from .layout import I_NV, P_O_W, W_METRIC, accessor, block, jit
+from .layout import I_NV, P_O_W, W_METRIC, accessor, block, entry, jit
 
 __all__ = ["metric_terms", "weighted"]
 
@@ -36,7 +36,7 @@ def _zone_derivative(distance, zone, k):
     return total
 
 
-@jit
+@entry
 def metric_terms(ip, fp, q, W):
     """The rows W^(0), F1, F2 (nv each) of the metric at θ = q (module docstring)."""
     nv = ip[I_NV]

@@ -51,6 +51,7 @@ from .layout import (
     Y_ERR,
     Y_QNEXT,
     block,
+    entry,
     jit,
 )  # fmt: skip
 from .task_terms import task_positions
@@ -80,7 +81,7 @@ def _targets(ip, fp, out, q, h, nv, order):
         out[y_hold + j] = step / h
 
 
-@jit
+@entry
 def screw_points(S, hold, scale, pts):
     """The points ``pts`` moved from q to q + δ, δ = hold * scale: Π_j exp([S_j] δ_j) p.
 
@@ -141,7 +142,7 @@ def _balanced_aim(ip, fp, st, S, W, out, h, nv, k):
             aim[i, a] = -0.5 * (error - (1 - share) * out[y_err + 3 * i + a] - share * aim[i, a])
 
 
-@jit
+@entry
 def aim_entry(ip, mem, S, out):
     """The balanced aim again, from ``mem``: a time-scaled step on a task evaluated in Python.
 

@@ -71,6 +71,7 @@ from .layout import (
     Y_S,
     Y_U,
     block,
+    entry,
     jit,
     near,
     pipeline,
@@ -313,7 +314,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     return _finish(ip, fp, st, S, q, dq, t, base, out, W, lead)
 
 
-@jit
+@entry
 def step_entry(ip, mem, S, H, q, dq, t, out):
     """:func:`step_kernel` with fp, st, base and W in one array ``mem`` (fewer arguments)."""
     fp = mem[: ip[P_M_ST]]

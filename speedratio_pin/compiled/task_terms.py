@@ -37,6 +37,7 @@ from .layout import (
     T_OTAU,
     T_T,
     T_TAU,
+    entry,
     jit,
     near,
 )  # fmt: skip
@@ -116,7 +117,7 @@ def task_positions(fp, ip, tau, rows, scratch):
             rows[i, c] = derivs[c] + fp[oo + 3 * i + c]
 
 
-@jit
+@entry
 def clock_at(fp, ip, st, t):
     """The task clock at t into st (τ, ν, α, delay): 0, or a status for the general path."""
     sc = fp[ip[P_O_SC] :]

@@ -586,3 +586,15 @@ def test_a_changed_stage_source_drops_the_cached_kernels(tmp_path):
     (tmp_path / "solves.py").write_text("y = 3\n")  # a callee's file only
     assert drop_stale(tmp_path) and not any(p.exists() for p in stale)
     assert sources_digest(HERE) != sources_digest(tmp_path)
+
+
+def test_a_stage_without_a_python_wrapper_refuses_a_python_call():
+    """A stage has no Python entry point (less to compile): a Python call raises, not crashes."""
+    from speedratio_pin.compiled.cache import StageDispatcher
+    from speedratio_pin.compiled.layout import near
+    from speedratio_pin.compiled.linalg import gram
+
+    assert isinstance(near, StageDispatcher) and not isinstance(gram, StageDispatcher)
+    with pytest.raises(TypeError, match="without a Python wrapper"):
+        near(1.0, 1.0)
+    assert near.py_func(1.0, 1.0)  # the plain function still runs
