@@ -141,7 +141,9 @@ T_HASHOLD, T_SAT, T_BJOINT, T_BKIND = 15, 16, 17, 18  # the time scaler's outcom
 #: The stages, cached on disk (a corrupt cache entry is rebuilt: :mod:`.cache`), compiled without
 #: numba's Python and cfunc wrappers (:class:`.cache.StageDispatcher`: only compiled code calls
 #: them; a call from Python raises TypeError): each wrapper was lowered, optimized and machine-
-#: compiled for every stage at a cold start, for nothing.
+#: compiled for every stage at a cold start, for nothing. With the specializations made once
+#: (no literal or layout duplicates, no slice copies: docs/design.md §15, "Start-up") a cold
+#: ``speedratio-pin compile`` took 35.5-36.0 s against 42.3-43.3 s before, on one machine.
 jit = cached_jit(python=False, boundscheck=False, nogil=True, error_model="numpy")
 #: The kernels called from Python (:mod:`.fast`: step_entry, aim_entry, clock_at; the tests: a
 #: few stages of linalg, kinematics_terms, metric_terms and servo_terms): with the wrappers.
