@@ -12,7 +12,7 @@ and the metric is the constant 1/s². :func:`weighted` gives (W n_1)^(m) of (R_p
 from __future__ import annotations
 
 from ..maths.redundancy import NEAREST, POWER
-from .layout import I_NV, P_O_W, W_METRIC, accessor, block, jit
+from .layout import I_NV, P_O_W, W_METRIC, accessor, block, entry, jit
 
 __all__ = ["metric_terms", "weighted"]
 
@@ -36,7 +36,7 @@ def _zone_derivative(distance, zone, k):
     return total
 
 
-@jit
+@entry
 def metric_terms(ip, fp, q, W):
     """The rows W^(0), F1, F2 (nv each) of the metric at θ = q (module docstring)."""
     nv = ip[I_NV]
@@ -50,12 +50,10 @@ def metric_terms(ip, fp, q, W):
             continue
         low_end = near_low <= near_high
         distance, sign = (near_low, 1.0) if low_end else (near_high, -1.0)
-        if distance < NEAREST * zone:  # held at its closest value, no derivatives
-            rows[0, j] = base * _zone_derivative(NEAREST * zone, zone, 0)
-            continue
-        rows[0, j] = base * _zone_derivative(distance, zone, 0)
-        rows[1, j] = base * _zone_derivative(distance, zone, 1) * sign
-        rows[2, j] = base * _zone_derivative(distance, zone, 2)
+        held = distance < NEAREST * zone  # held at its closest value, no derivatives
+        at = NEAREST * zone if held else distance
+        for m in range(1 if held else 3):  # m not a constant: one compile of _zone_derivative
+            rows[m, j] = base * _zone_derivative(at, zone, m) * (sign if m == 1 else 1.0)
 
 
 @accessor

@@ -71,6 +71,7 @@ from .layout import (
     Y_S,
     Y_U,
     block,
+    entry,
     jit,
     near,
     pipeline,
@@ -252,9 +253,10 @@ def _finish(ip, fp, st, S, q, dq, t, base, out, W, lead):
     status, point = _temporal_point(ip, u, k)
     if status:
         return status
-    rates = out[ip[Y_RATES] : ip[Y_RATES] + order]
+    # a strided view (layout "A", as the time scaler's rows): lead_rates is compiled once
+    rates = out[ip[Y_RATES] : ip[Y_RATES] + order : 1]
     C, curve = block(W, ip, W_COR, 4 * k, 3), block(W, ip, W_CURVE, order * k, 3)
-    norm_sq = lead_rates(C, 4 * point, curve, point, k, order, rates)
+    norm_sq = lead_rates(C[4 * point : 4 * point + 4], curve, point, k, order, rates)
     status = _dwell(ip, st, C, n, best, point, rates[0], norm_sq)
     if status:
         return status
@@ -312,7 +314,7 @@ def step_kernel(ip, fp, st, S, H, q, dq, t, base, out, W):
     return _finish(ip, fp, st, S, q, dq, t, base, out, W, lead)
 
 
-@jit
+@entry
 def step_entry(ip, mem, S, H, q, dq, t, out):
     """:func:`step_kernel` with fp, st, base and W in one array ``mem`` (fewer arguments)."""
     fp = mem[: ip[P_M_ST]]
