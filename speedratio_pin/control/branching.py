@@ -46,7 +46,8 @@ def look_ahead(tracker, t: float, q: np.ndarray, dq: np.ndarray) -> int:
     runs = {sign: _rollout(_trial(tracker, sign), t, q, dq) for sign in (1, -1)}
     sign = min(runs, key=lambda sign: (*runs[sign][0], -sign))
     holds, ends = runs[sign][1]
-    if tracker.servo.holds_velocity and len(holds):  # the timed holds' reference (.timed)
+    ramps = tracker.servo.holds_velocity and getattr(tracker.limiter, "count_jumps", False)
+    if ramps and len(holds):  # the jump limit ramps the start: the timed holds' reference
         tracker._departure = Departure(t, float(tracker.period), np.array(holds), np.array(ends))
     return sign
 

@@ -104,12 +104,16 @@ def test_a_singular_departure_keeps_closer_to_the_timing(index):
     assert timed.final_position_error <= 1e-6 and timed.max_position_error <= TRACKING_TOLERANCE
 
 
-def test_no_departure_on_the_acceleration_servo_or_with_a_branch_given():
-    """Timed holds need a servo that holds a velocity and the look-ahead's exact run."""
+def test_no_departure_on_the_acceleration_servo_with_a_branch_given_or_jumps_not_counted():
+    """Timed holds need a servo that holds a velocity, the jumps counted (the ramp they take
+    up) and the look-ahead's exact run."""
     scenario = _campaign_task("panda", 23)
-    limits = replace(scenario.limits, count_jumps=True)
-    for kind in ({"servo": "acceleration"}, {"servo": "velocity", "branch": 1}):
-        tracker = scenario.tracker(limits=limits, period=1.0 / scenario.rate, **kind)
+    counted = replace(scenario.limits, count_jumps=True)
+    free = replace(scenario.limits, count_jumps=False)
+    for kind in ({"servo": "acceleration", "limits": counted},
+                 {"servo": "velocity", "branch": 1, "limits": counted},
+                 {"servo": "velocity", "limits": free}):  # fmt: skip
+        tracker = scenario.tracker(period=1.0 / scenario.rate, **kind)
         tracker.step(scenario.task.t_start, scenario.q0, np.zeros(tracker.robot.nv))
         assert tracker._departure is None
 
