@@ -116,8 +116,5 @@ def leaving_branch(tracker, t: float, q: np.ndarray, dq: np.ndarray, situation) 
         tracker._branch_choice = None
         return "auto"
     if tracker._branch_choice is None:
-        choice = look_ahead(tracker, t, q, dq)
-        if not tracker.period:  # a first step without a period: looked at again with one
-            return choice
-        tracker._branch_choice = choice
+        tracker._branch_choice = look_ahead(tracker, t, q, dq)
     return tracker._branch_choice
