@@ -766,6 +766,7 @@ class Tracker:
         ddq = (hold.velocity - start) / h
         joint = np.array([start + ddq * (h / 2), ddq, np.zeros_like(ddq)])[: self.order]
         self._started, self._last_rate = True, None
+        self._point = plan.point if plan is not None else getattr(self, "_point", 0)
         self.recovery.departed()
         reached = reached_time(self.task, hold.positions, seen.clock.time,
                                min(t + h, self.task.t_end))  # fmt: skip

@@ -110,7 +110,7 @@ def _compare_state(plain, fast, a, b, h):
     assert np.abs(plain._aim - fast._aim).max() <= tolerance
 
 
-def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0):
+def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0, **given):
     """Step a Tracker and a CompiledTracker on the measured states of one run; compare.
 
     ``same_state``: each step starts the compiled tracker from copies of the general one's aim
@@ -119,8 +119,9 @@ def _lockstep(scenario, order, servo, general_every=0, same_state=True, delay=0)
     ``general_every``: every so many steps the compiled tracker takes its general path
     (its state then comes from the general path, and the next compiled step starts from it).
     ``delay``: the measurement is this many periods old (the run's and both trackers').
+    ``given``: more Tracker settings.
     """
-    settings = _settings(scenario, order, servo)
+    settings = dict(_settings(scenario, order, servo), **given)
     if delay:
         settings["measurement_delay"] = delay
     robot, task = scenario.robot, scenario.task
@@ -319,12 +320,14 @@ def test_a_ramped_start_is_time_scaled_in_the_kernel(name, servo, order):
     along the path, the time scaler slowing the clock for its first steps. The kernel's time
     scaler (compiled/timing_terms.py) takes those steps with the general path's commands, binding
     limit, clock (helpers.compare_clocks) and aim (the UR5's task is evaluated in Python: its
-    P(τ*) is taken again at the slowed clock); a step whose clock would stop stays general."""
+    P(τ*) is taken again at the slowed clock); a step whose clock would stop stays general.
+    The path kept (``max_lag=None``): with it, a rest start on a servo that holds a velocity
+    leaves by timed holds on the general path instead (tests/control/test_timed.py)."""
     from dataclasses import replace
 
     scenario = SCENARIOS[name]()
     scenario = replace(scenario, limits=replace(scenario.limits, count_jumps=True))
-    report, fast = _lockstep(scenario, order, servo)
+    report, fast = _lockstep(scenario, order, servo, max_lag=None)
     assert report["scaled"] >= 3, report  # the ramp is time-scaled
     assert fast.counts[12] <= 2, (fast.summary, report)
     assert report["compiled"] >= 0.95 * report["steps"], fast.summary
