@@ -759,10 +759,10 @@ class Tracker:
         hold = timed_hold(self.robot, self.task, seen.q, t, h, departure.holds[k], box)
         worst = float(hold.errors.max())
         if k == 1 and not worst <= DEPARTURE_GAIN * float(hold.reference_errors.max()):
-            self._departure = None  # the lag lies along the lost direction: the exact step's
+            self._departure = None  # the lag lies along the lost direction: exact steps from here
             return None
-        if not worst <= cast(float, self.max_lag):
-            return None
+        if not worst <= cast(float, self.max_lag) or not np.all(np.isfinite(hold.velocity)):
+            return None  # (NaN fails the first test too): the exact or degraded step instead
         ddq = (hold.velocity - start) / h
         joint = np.array([start + ddq * (h / 2), ddq, np.zeros_like(ddq)])[: self.order]
         self._started, self._last_rate = True, None
