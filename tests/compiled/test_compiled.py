@@ -17,6 +17,7 @@ from helpers import (
     panda_line,
     random_configuration,
 )
+from numba.core import config as numba_config
 
 from speedratio_pin import (
     Limits,
@@ -588,6 +589,7 @@ def test_a_changed_stage_source_drops_the_cached_kernels(tmp_path):
     assert sources_digest(HERE) != sources_digest(tmp_path)
 
 
+@pytest.mark.skipif(numba_config.DISABLE_JIT, reason="without numba's JIT a stage is Python")
 def test_a_stage_without_a_python_wrapper_refuses_a_python_call():
     """A stage has no Python entry point (less to compile): a Python call raises, not crashes."""
     from speedratio_pin.compiled.cache import StageDispatcher
