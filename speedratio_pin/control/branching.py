@@ -24,7 +24,7 @@ import numpy as np
 
 from ..exceptions import SpeedRatioError
 from ..tolerances import RECOVERED_ERROR, REST_FRACTION, TINY
-from .timed import Departure
+from .timed import Departure, timing_gap
 
 __all__ = ["HORIZON", "leaving_branch", "look_ahead"]
 
@@ -97,9 +97,7 @@ def _rollout(trial, t: float, q: np.ndarray, dq: np.ndarray):
 
 def _behind(trial, t: float, info) -> bool:
     """True when a point of ``info``'s step is more than RECOVERED_ERROR behind P(t)."""
-    task = trial.task
-    gap = task.positions(min(t, task.t_end)) - task.positions(info.task_time)
-    return float(np.linalg.norm(gap, axis=1).max()) > RECOVERED_ERROR
+    return timing_gap(trial.task, t, info.task_time) > RECOVERED_ERROR
 
 
 def leaving_branch(tracker, t: float, q: np.ndarray, dq: np.ndarray, situation) -> int | str:

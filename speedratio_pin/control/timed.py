@@ -40,7 +40,7 @@ from .degraded import WARM
 
 __all__ = [
     "SAMPLES", "TUBE", "Departure", "TimedHold", "hold_jacobian", "hold_residual",
-    "reached_time", "timed_hold", "tube_box",
+    "reached_time", "timed_hold", "timing_gap", "tube_box",
 ]  # fmt: skip
 
 #: The instants of the period, in periods, where the held velocity's error is taken.
@@ -125,6 +125,15 @@ def tube_box(robot, q, end, box: tuple[np.ndarray, np.ndarray], h: float,
     return np.where(apart, nearest, near[0]), np.where(apart, nearest, near[1])
 
 
+def timing_gap(task, timed: float, kept: float) -> float:
+    """max_i |P_i(timed) - P_i(kept)| [m], both times taken within the task's end.
+
+    How far a clock at ``kept`` leaves a point from where the timing puts it.
+    """
+    gap = task.positions(min(timed, task.t_end)) - task.positions(min(kept, task.t_end))
+    return float(np.linalg.norm(gap, axis=1).max())
+
+
 def reached_time(task, positions: np.ndarray, low: float, high: float) -> float:
     """The task time in [low, high] whose P is nearest ``positions`` (K, 3) (max over points).
 
@@ -139,9 +148,7 @@ def reached_time(task, positions: np.ndarray, low: float, high: float) -> float:
         return float(np.linalg.norm(positions - task.positions(tau), axis=1).max())
 
     found = minimize_scalar(gap, bounds=(low, high), method="bounded", options={"xatol": 1e-9})
-    best = float(found.x)
-    return best if gap(best) <= min(gap(low), gap(high)) else (low if gap(low) <= gap(high)
-                                                                 else high)  # fmt: skip
+    return float(min((float(found.x), low, high), key=gap))  # Brent's, unless an end is nearer
 
 
 def timed_hold(robot, task, q: np.ndarray, t: float, h: float, reference: np.ndarray,

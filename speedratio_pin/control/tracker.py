@@ -75,7 +75,7 @@ from .servo import Servo, UnseenCommands, end_velocity, held_velocity
 from .settings import check_settings, positive
 from .stages import LeadPolicy, Limiter, SingularityStrategy
 from .strategies import DEFAULT_STRATEGIES, Ordinary, Situation, select
-from .timed import Departure, reached_time, timed_hold, tube_box
+from .timed import Departure, reached_time, timed_hold, timing_gap, tube_box
 
 __all__ = ["StepInfo", "Command", "StepPlan", "Tracker", "register_fast_step"]
 
@@ -419,15 +419,17 @@ class Tracker:
                 command = self._recovering(t, command) if self.recovery.episode else command
             reason = fast.declined, fast.declined_persists
         else:
-            command, reason = None, self._no_fast or (
-                "degraded episode" if self.recovery.degrading else "singular departure", False
-            )  # fmt: skip
+            command, reason = None, self._no_fast or (self._episode_reason(), False)
         if command is None:
             command = self.general_step(t, q, dq)
             self._count_general(*reason)
         if learner is not None:
             learner.commit(self._period)
         return command
+
+    def _episode_reason(self) -> str:
+        """Why a tracker with a compiled step takes the general path for this step."""
+        return "degraded episode" if self.recovery.degrading else "singular departure"
 
     def _recovering(self, t: float, command: Command) -> Command:
         """A compiled exact step inside an episode: the general path's bookkeeping and status.
@@ -532,10 +534,7 @@ class Tracker:
         task, h = self.task, self._period
         timed = min(t + h, task.t_end)
         kept = min(time + rate * h, task.t_end)
-        if kept >= timed:
-            return False
-        gap = task.positions(timed) - task.positions(kept)
-        return float(np.linalg.norm(gap, axis=1).max()) > self.max_lag
+        return kept < timed and timing_gap(task, timed, kept) > self.max_lag
 
     def _hold_first(self, t: float, q, dq, cause: Exception) -> Command:
         """Hold the measured velocity at the first step of a tracker that knows no period yet.
